@@ -1,0 +1,6 @@
+#!/usr/bin/env bash
+# The main job on the bundled default: the quick ablation matrix on synthetic scenes.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/setup.sh
+exec .venv/bin/ablate --matrix quick.yaml "$@"
