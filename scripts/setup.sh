@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # One-time (idempotent) set-up: Debian packages, a virtual environment, the Python packages.
-# Re-running reuses what is installed: the venv is refreshed only when pyproject.toml changes.
+# Re-running reuses what is installed: the venv is refreshed only when pyproject.toml or this
+# script changes.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -21,12 +22,12 @@ fi
 PY=${PYTHON:-python3}
 [ -x .venv/bin/python ] || "$PY" -m venv .venv
 stamp=.venv/.surfbench-installed
-want=$(sha256sum pyproject.toml | cut -d' ' -f1)
+want=$(cat pyproject.toml scripts/setup.sh | sha256sum | cut -d' ' -f1)
 if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
   echo "setup: installing Python packages into .venv"
   # torch first, pinned to the CPU build on this machine's disk; the project's range admits it.
   .venv/bin/pip install -q torch==2.13.0
-  .venv/bin/pip install -q -e '.[dev]'
+  .venv/bin/pip install -q -e '.[dev,ray]'
   echo "$want" > "$stamp"
 fi
 # A real import, not a package list: open3d fails here when a system library is missing.
