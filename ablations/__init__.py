@@ -1,0 +1,21 @@
+"""The ablation harness: matrix files, a resumable runner, the SQLite store and the report.
+
+Python entry point: `ablations.run_matrix(path, out_dir, ...) -> Summary` (see runner.py);
+command line: `ablate --matrix paper.yaml` (see cli.py and docs/ablations.md).
+"""
+
+from __future__ import annotations
+
+from ablations.matrix import MatrixError
+from ablations.runner import LockedError, Summary, run_matrix
+from ablations.trainer import RunOutcome, RunSpec, Trainer
+
+__all__ = [
+    "run_matrix",
+    "Summary",
+    "MatrixError",
+    "LockedError",
+    "Trainer",
+    "RunSpec",
+    "RunOutcome",
+]

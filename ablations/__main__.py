@@ -1,0 +1,7 @@
+"""`python -m ablations ...` is `ablate ...`."""
+
+from __future__ import annotations
+
+from ablations.cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,312 @@
+"""Executors map RunSpec -> RunOutcome; everything else (store, resume, report) is shared.
+
+Both executors call the same `execute_run` inside the worker: a run works in runs/.partial-<id>
+and the folder is renamed to runs/<id> when the run ends, so runs/<id> is always complete. A run
+that was killed leaves its partial folder; the next attempt starts in it (recon resumes from its
+checkpoint there). Per-run timeouts kill the worker: a fresh process replaces it (local), or
+Ray's force-cancel kills the task's worker (ray).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import json
+import multiprocessing as mp
+import os
+import shutil
+import signal
+import sys
+import time
+import traceback
+from collections import deque
+from collections.abc import Iterator, Sequence
+from dataclasses import asdict, replace
+from multiprocessing.connection import Connection, wait
+from pathlib import Path
+from typing import Any
+
+from ablations.env import environment
+from ablations.trainer import RunOutcome, RunSpec, Trainer
+
+__all__ = [
+    "execute_run",
+    "partial_dir",
+    "remove_stale",
+    "LocalExecutor",
+    "RayExecutor",
+    "make_executor",
+]
+
+Result = tuple[RunSpec, RunOutcome]
+
+
+def _last_line(tb: str) -> str:
+    lines = [ln for ln in tb.strip().splitlines() if ln.strip()]
+    return lines[-1].strip() if lines else "unknown error"
+
+
+def _relative(path: str | Path | None, root: Path) -> str | None:
+    if path is None:
+        return None
+    p = Path(path)
+    return str(p.relative_to(root)) if p.is_absolute() and p.is_relative_to(root) else p.name
+
+
+def _commit_folder(tmp: Path, final: Path) -> None:
+    """Move `tmp` to `final`; an older `final` is moved aside first, then deleted."""
+    old = None
+    if final.exists():
+        old = final.with_name(f".old-{final.name}-{os.getpid()}-{time.time_ns()}")
+        os.rename(final, old)
+    os.rename(tmp, final)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def execute_run(trainer: Trainer, spec: RunSpec, run_root: Path, env: dict[str, Any]) -> RunOutcome:
+    """Run one spec in this process: never raises for a trainer error (-> status failed)."""
+    run_root = Path(run_root)
+    final = run_root / spec.run_id
+    tmp = partial_dir(run_root, spec.run_id)
+    tmp.mkdir(parents=True, exist_ok=True)
+    started = time.time()
+    try:
+        outcome = trainer.run(spec, tmp)
+        if outcome.status not in ("ok", "failed", "diverged"):
+            outcome = RunOutcome("failed", f"trainer returned status {outcome.status!r}")
+    except Exception:  # a broken run is a result, never the end of the matrix
+        tb = traceback.format_exc()
+        (tmp / "traceback.txt").write_text(tb)
+        outcome = RunOutcome("failed", _last_line(tb))
+    finished = time.time()
+    device = (outcome.metrics.get("cost") or {}).get("device")
+    outcome = replace(
+        outcome,
+        mesh=_relative(outcome.mesh, tmp),
+        log=_relative(outcome.log, tmp),
+        env={**environment(device), **env},
+        started=started,
+        finished=finished,
+        wall_s=finished - started,
+        run_dir=f"{run_root.name}/{spec.run_id}",
+    )
+    _write_run_json(tmp / "run.json", spec, outcome)
+    _commit_folder(tmp, final)
+    return outcome
+
+
+def partial_dir(run_root: Path, run_id: str) -> Path:
+    """Where a run works before its folder is renamed to runs/<id>."""
+    return Path(run_root) / f".partial-{run_id}"
+
+
+def _write_run_json(path: Path, spec: RunSpec, outcome: RunOutcome) -> None:
+    """The run's own provenance next to its files (the store holds the same)."""
+    info = {"spec": asdict(spec), "outcome": asdict(outcome)}
+    path.write_text(json.dumps(info, indent=1, sort_keys=True, default=str))
+
+
+def remove_stale(run_root: Path, run_ids: Sequence[str] = ()) -> None:
+    """Delete folders left half-replaced by a kill (.old-*) and the partial folders of `run_ids`
+    (the runs that must start afresh: --force)."""
+    stale = list(Path(run_root).glob(".old-*"))
+    stale += [partial_dir(run_root, r) for r in run_ids]
+    for p in stale:
+        shutil.rmtree(p, ignore_errors=True)
+
+
+def _timeout_outcome(spec: RunSpec, started: float, env: dict[str, Any]) -> RunOutcome:
+    now = time.time()
+    reason = f"timed out after {spec.timeout_s:g} s (timeout_s); the worker was killed"
+    return RunOutcome(
+        "timeout", reason, env=env, started=started, finished=now, wall_s=now - started
+    )
+
+
+def _die_with_parent(parent_pid: int) -> None:
+    """Linux: get SIGKILL when the parent dies, so orphans never write into a resumed matrix."""
+    if sys.platform.startswith("linux"):
+        try:
+            ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # 1 = PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            pass
+    if os.getppid() != parent_pid:
+        os._exit(1)
+
+
+def _worker_main(conn: Connection, trainer: Trainer, env: dict, parent_pid: int) -> None:
+    _die_with_parent(parent_pid)
+    while True:
+        try:
+            msg = conn.recv()
+        except (EOFError, OSError):
+            return
+        if msg is None:
+            return
+        spec, run_root = msg
+        outcome = execute_run(trainer, spec, run_root, env)
+        try:
+            conn.send(outcome)
+        except (BrokenPipeError, OSError):
+            return
+
+
+class _Worker:
+    def __init__(self, ctx: Any, trainer: Trainer, env: dict):
+        self.conn, child = ctx.Pipe(duplex=True)
+        self.proc = ctx.Process(
+            target=_worker_main, args=(child, trainer, env, os.getpid()), name="ablate-worker"
+        )
+        self.proc.start()
+        child.close()  # so that the worker's death reads as EOF here
+        self.task: tuple[RunSpec, float] | None = None
+
+    def stop(self, kill: bool = False) -> None:
+        if not kill:
+            try:
+                self.conn.send(None)
+            except (BrokenPipeError, OSError):
+                pass
+            self.proc.join(timeout=5)
+        if self.proc.is_alive():
+            self.proc.kill()
+            self.proc.join(timeout=5)
+        self.conn.close()
+
+
+class LocalExecutor:
+    """Long-lived spawned worker processes (one run at a time each), killed on timeout."""
+
+    def __init__(self, trainer: Trainer, workers: int = 1):
+        if workers < 1:
+            raise ValueError(f"--workers must be at least 1, got {workers}")
+        self.trainer = trainer
+        self.workers = workers
+
+    def map(self, specs: Sequence[RunSpec], run_root: Path, env: dict) -> Iterator[Result]:
+        ctx = mp.get_context("spawn")
+        pending = deque(specs)
+        idle: list[_Worker] = []
+        busy: dict[Connection, _Worker] = {}
+        try:
+            while pending or busy:
+                while pending and len(busy) < self.workers:
+                    w = idle.pop() if idle else _Worker(ctx, self.trainer, env)
+                    spec = pending.popleft()
+                    w.conn.send((spec, run_root))
+                    w.task = (spec, time.time())
+                    busy[w.conn] = w
+                for conn in wait(list(busy), timeout=_next_deadline(busy.values())):
+                    w = busy.pop(conn)
+                    yield self._receive(w, idle)
+                yield from self._expire(busy, run_root, env)
+        finally:
+            for w in [*idle, *busy.values()]:
+                w.stop(kill=w in busy.values())
+
+    def _receive(self, w: _Worker, idle: list[_Worker]) -> Result:
+        spec, started = w.task
+        w.task = None
+        try:
+            outcome = w.conn.recv()
+            idle.append(w)
+        except (EOFError, OSError):
+            w.proc.join(timeout=5)
+            reason = f"worker process died (exit code {w.proc.exitcode})"
+            outcome = RunOutcome("failed", reason, started=started, finished=time.time())
+            w.stop(kill=True)
+        return spec, outcome
+
+    def _expire(self, busy: dict, run_root: Path, env: dict) -> Iterator[Result]:
+        now = time.time()
+        for conn, w in list(busy.items()):
+            spec, started = w.task
+            if spec.timeout_s is not None and now - started >= spec.timeout_s:
+                del busy[conn]
+                w.stop(kill=True)
+                yield spec, _timeout_outcome(spec, started, env)
+
+
+def _next_deadline(workers: Any) -> float | None:
+    deadlines = [w.task[1] + w.task[0].timeout_s for w in workers if w.task and w.task[0].timeout_s]
+    return max(0.0, min(deadlines) - time.time()) if deadlines else None
+
+
+def _ray_task(trainer: Trainer, spec: RunSpec, run_root: Path, env: dict) -> RunOutcome:
+    return execute_run(trainer, spec, run_root, env)
+
+
+def _import_ray() -> Any:
+    try:
+        import ray
+    except ImportError as e:
+        raise RuntimeError(
+            "--executor ray needs the optional extra 'ray': pip install -e '.[ray]'"
+        ) from e
+    return ray
+
+
+class RayExecutor:
+    """Ray tasks (1 CPU each, 1 GPU when the cluster has GPUs); the output folder must be on a
+    file system every node sees. `workers` caps the runs in flight (default: the cluster's CPUs).
+    """
+
+    def __init__(self, trainer: Trainer, workers: int | None = None, address: str | None = None):
+        self.ray = _import_ray()
+        self.trainer = trainer
+        self.workers = workers
+        self.address = address
+
+    def map(self, specs: Sequence[RunSpec], run_root: Path, env: dict) -> Iterator[Result]:
+        ray = self.ray
+        started_here = not ray.is_initialized()
+        if started_here:
+            ray.init(address=self.address, include_dashboard=False, log_to_driver=True)
+        res = ray.cluster_resources()
+        cap = self.workers or max(1, int(res.get("CPU", 1)))
+        task = ray.remote(_ray_task).options(
+            num_cpus=1, num_gpus=1 if res.get("GPU", 0) >= 1 else 0, max_retries=0
+        )
+        trainer_ref = ray.put(self.trainer)
+        pending = deque(specs)
+        inflight: dict[Any, tuple[RunSpec, float]] = {}
+        try:
+            while pending or inflight:
+                while pending and len(inflight) < cap:
+                    spec = pending.popleft()
+                    inflight[task.remote(trainer_ref, spec, run_root, env)] = (spec, time.time())
+                deadlines = [t + s.timeout_s for s, t in inflight.values() if s.timeout_s]
+                timeout = max(0.0, min(deadlines) - time.time()) if deadlines else None
+                ready, _ = ray.wait(list(inflight), num_returns=1, timeout=timeout)
+                for ref in ready:
+                    yield self._get(ref, inflight.pop(ref))
+                now = time.time()
+                for ref, (spec, t0) in list(inflight.items()):
+                    if spec.timeout_s is not None and now - t0 >= spec.timeout_s:
+                        del inflight[ref]
+                        ray.cancel(ref, force=True)
+                        yield spec, _timeout_outcome(spec, t0, env)
+        finally:
+            for ref in inflight:
+                ray.cancel(ref, force=True)
+            if started_here:
+                ray.shutdown()
+
+    def _get(self, ref: Any, task: tuple[RunSpec, float]) -> Result:
+        spec, started = task
+        try:
+            return spec, self.ray.get(ref)
+        except Exception as e:  # the worker died (OOM, segfault): a failed run, not a crash
+            reason = f"ray task failed: {_last_line(str(e)) or type(e).__name__}"
+            return spec, RunOutcome("failed", reason, started=started, finished=time.time())
+
+
+def make_executor(
+    name: str, trainer: Trainer, workers: int | None = 1, address: str | None = None
+) -> LocalExecutor | RayExecutor:
+    """ "local" (spawned processes) or "ray"; raises ValueError for anything else."""
+    if name == "local":
+        return LocalExecutor(trainer, 1 if workers is None else workers)
+    if name == "ray":
+        return RayExecutor(trainer, workers, address)
+    raise ValueError(f"--executor {name!r}: expected 'local' or 'ray'")

@@ -1,0 +1,41 @@
+# The Neuralangelo ablations of DESIGN.md, each on the scenes built to show it.
+# The MegaSurf variants (MS, MS-frozen, MS-nocc) join this file when recon/prior lands.
+name: paper
+description: >-
+  Neuralangelo's two ideas (numerical gradients, coarse-to-fine hash levels) and its curvature
+  loss, one change at a time against the full method NG+P.
+base: {}  # the recon defaults are the full method NG+P
+variants:
+  - id: NG+P
+    label: NG+P (Neuralangelo)
+    overrides: {}
+  - id: NG
+    label: NG (no coarse-to-fine)
+    overrides: {schedule.progressive: false}
+  - id: AG+P
+    label: AG+P (analytic gradients)
+    overrides: {grad.mode: analytic}
+  - id: AG
+    label: AG (analytic, no coarse-to-fine)
+    overrides: {grad.mode: analytic, schedule.progressive: false}
+  - id: NG+P-curv
+    label: NG+P without curvature loss
+    overrides: {loss.curvature_weight: 0}
+  - id: NG+P-warmup
+    label: NG+P without curvature warm-up
+    overrides: {schedule.curvature_warmup: 0}
+reference: NG+P
+scenes:
+  - csg-object          # sharp edges and flat faces: gradient mode
+  - thin-rods           # thin structures: coarse-to-fine
+  - bowl                # concave smooth surface: curvature warm-up
+  - textureless-planes  # no photometric texture: the regularisers carry the geometry
+seeds: [0, 1, 2]
+metrics: [chamfer, acc, comp, f1, normal_consistency, psnr, ssim]
+timeout_s: 14400
+tables:
+  - {name: main, kind: metrics, delta: [chamfer, f1]}
+  - {name: cost, kind: cost}
+charts:
+  metric: chamfer
+  plots: [time, params, seeds, curves]

@@ -1,0 +1,191 @@
+"""From a matrix file to the list of runs: trainer-backed validation, run ids, narrowing.
+
+The whole matrix is validated before anything runs (config keys through `trainer.validate_config`,
+scene names and scene overrides through `trainer.known_scenes` / `validate_scene`). A run id is
+the hash of the resolved config + scene + scene overrides + seed (DESIGN.md, "Results"), so the
+same configuration on the same scene is one run whatever the variant is called.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ablations.matrix import (
+    Matrix,
+    MatrixError,
+    did_you_mean,
+    parse_matrix,
+    resolve_matrix_path,
+)
+from ablations.trainer import RunSpec, Trainer
+from recon.configtools import ConfigError, config_hash, parse_override_args
+
+__all__ = ["Plan", "build_plan", "parse_sets", "run_id"]
+
+
+@dataclass(frozen=True)
+class Plan:
+    matrix: Matrix
+    sets: dict[str, Any]  # --set overrides applied to every variant
+    runs: tuple[RunSpec, ...]  # the whole matrix: what the report covers
+    selected: tuple[RunSpec, ...]  # after --only / --scenes / --seeds: what may run
+
+
+def run_id(
+    config: Mapping[str, Any], scene: str, scene_overrides: Mapping[str, Any], seed: int
+) -> str:
+    """16 hex digits: config_hash(resolved config, {scene, scene_overrides, seed})."""
+    extra = {"scene": scene, "scene_overrides": dict(scene_overrides), "seed": seed}
+    return config_hash(dict(config), extra)
+
+
+def parse_sets(sets: Iterable[str] | Mapping[str, Any] | None) -> dict[str, Any]:
+    """--set items ("key=value") or a mapping -> {key: value}; raises ConfigError on bad items."""
+    if sets is None:
+        return {}
+    if isinstance(sets, Mapping):
+        return dict(sets)
+    return parse_override_args(list(sets))
+
+
+def _message(e: Exception) -> str:
+    return str(e.args[0]) if isinstance(e, KeyError) and e.args else str(e)
+
+
+def _attempt(problems: list[str], path: str, fn: Callable[..., Any], *args: Any) -> Any:
+    try:
+        return fn(*args)
+    except (ValueError, KeyError) as e:  # ConfigError is a ValueError
+        problems.append(f"{path}: {_message(e)}")
+        return _FAILED
+
+
+_FAILED = object()
+
+
+def _variant_configs(m: Matrix, trainer: Trainer, sets: dict, problems: list[str]) -> dict:
+    """Validate base, --set and each variant; return {variant id: combined overrides}."""
+    base_ok = _attempt(problems, "base", trainer.validate_config, m.base) is not _FAILED
+    sets_ok = True
+    if "seed" in sets:
+        problems.append("--set: 'seed' comes from the matrix's `seeds` (use --seeds)")
+        sets_ok = False
+    elif sets:
+        sets_ok = _attempt(problems, "--set", trainer.validate_config, sets) is not _FAILED
+    combined: dict[str, dict] = {}
+    resolved: dict[str, str] = {}
+    for v in m.variants:
+        path = f"variants[{v.index}]"
+        if _attempt(problems, f"{path}.overrides", trainer.validate_config, v.overrides) is _FAILED:
+            continue
+        if not (base_ok and sets_ok):
+            continue
+        ov = {**m.base, **v.overrides, **sets}
+        cfg = _attempt(problems, f"{path} (with base and --set)", trainer.resolve, ov)
+        if cfg is _FAILED:
+            continue
+        blob = json.dumps(cfg, sort_keys=True, default=str)
+        if blob in resolved:
+            other = resolved[blob]
+            why = " after --set" if sets else ""
+            problems.append(f"{path}: {v.id!r} resolves to the same config as {other!r}{why}")
+            continue
+        resolved[blob] = v.id
+        combined[v.id] = ov
+    return combined
+
+
+def _check_scenes(m: Matrix, trainer: Trainer, problems: list[str]) -> None:
+    known = list(trainer.known_scenes())
+    for s in m.scenes:
+        path = f"scenes[{s.index}]"
+        if s.name not in known:
+            problems.append(f"{path}: unknown scene {s.name!r}.{did_you_mean(s.name, known)}")
+            continue
+        where = f"{path}.overrides" if s.overrides else path
+        _attempt(problems, where, trainer.validate_scene, s.name, s.overrides)
+
+
+def _narrow(
+    m: Matrix,
+    only: list[str] | None,
+    scenes: list[str] | None,
+    seeds: list[int] | None,
+    problems: list[str],
+) -> tuple[set, set, set]:
+    ids = [v.id for v in m.variants]
+    names = [s.name for s in m.scenes] + [s.key for s in m.scenes]
+    for vid in only or []:
+        if vid not in ids:
+            problems.append(f"--only: no variant {vid!r} in the matrix.{did_you_mean(vid, ids)}")
+    for sc in scenes or []:
+        if sc not in names:
+            problems.append(f"--scenes: no scene {sc!r} in the matrix.{did_you_mean(sc, names)}")
+    for sd in seeds or []:
+        if sd not in m.seeds:
+            problems.append(f"--seeds: {sd} is not in the matrix's seeds {list(m.seeds)}")
+    keep_v = set(only) if only else set(ids)
+    keep_s = {s.key for s in m.scenes if not scenes or s.name in scenes or s.key in scenes}
+    keep_seed = set(seeds) if seeds else set(m.seeds)
+    return keep_v, keep_s, keep_seed
+
+
+def _expand(m: Matrix, trainer: Trainer, combined: dict[str, dict]) -> list[RunSpec]:
+    """Scene-major (scene, variant, seed), so that a worker reuses its rendered scene."""
+    runs = []
+    for s in m.scenes:
+        for v in m.variants:
+            for seed in m.seeds:
+                cfg = trainer.resolve({**combined[v.id], "seed": seed})
+                runs.append(
+                    RunSpec(
+                        run_id=run_id(cfg, s.name, s.overrides, seed),
+                        variant=v.id,
+                        label=v.label,
+                        scene=s.name,
+                        scene_key=s.key,
+                        scene_overrides=dict(s.overrides),
+                        seed=seed,
+                        overrides=dict(combined[v.id]),
+                        config=cfg,
+                        timeout_s=m.timeout_s,
+                    )  # fmt: skip
+                )
+    return runs
+
+
+def build_plan(
+    matrix: str | Path,
+    trainer: Trainer,
+    *,
+    sets: Iterable[str] | Mapping[str, Any] | None = None,
+    only: Iterable[str] | None = None,
+    scenes: Iterable[str] | None = None,
+    seeds: Iterable[int] | None = None,
+) -> Plan:
+    """Parse, validate (everything, before any run) and expand a matrix into runs.
+
+    Runs are ordered scene-major (scene, variant, seed) so that a worker reuses its rendered
+    scene. Raises MatrixError listing every problem with its YAML path or command-line option.
+    """
+    m = parse_matrix(resolve_matrix_path(matrix))
+    problems: list[str] = []
+    try:
+        set_map = parse_sets(sets)
+    except ConfigError as e:
+        raise MatrixError(str(m.path), [f"--set: {e}"]) from e
+    combined = _variant_configs(m, trainer, set_map, problems)
+    _check_scenes(m, trainer, problems)
+    only, scenes, seeds = (list(x) if x else None for x in (only, scenes, seeds))
+    keep_v, keep_s, keep_seed = _narrow(m, only, scenes, seeds, problems)
+    if problems:
+        raise MatrixError(str(m.path), problems)
+    runs = _expand(m, trainer, combined)
+    selected = tuple(
+        r for r in runs if r.variant in keep_v and r.scene_key in keep_s and r.seed in keep_seed
+    )
+    return Plan(m, set_map, tuple(runs), selected)

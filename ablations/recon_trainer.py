@@ -1,0 +1,89 @@
+"""The real trainer: synthetic scene -> rendered Dataset -> recon.train.train -> metrics.
+
+Per worker process the last rendered Dataset is cached (keyed by scene + scene overrides):
+the runner orders runs scene-major, so a worker renders each scene once. Imports of recon and
+synthetic are lazy so that the harness (and its tests with a stub) never pays for torch.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+from ablations.trainer import RunOutcome, RunSpec
+
+__all__ = ["ReconTrainer"]
+
+_CACHE: dict[str, Any] = {}  # {key: Dataset}, at most one entry per process
+
+
+def _synthetic() -> tuple[Any, Any, Any]:
+    """(load_scene, render, scene names) from the synthetic package."""
+    from synthetic.library import load_scene, scene_names
+    from synthetic.render import render
+
+    return load_scene, render, scene_names
+
+
+def _dataset(scene: str, overrides: dict[str, Any]) -> Any:
+    key = json.dumps([scene, overrides], sort_keys=True, default=str)
+    if key not in _CACHE:
+        load_scene, render, _ = _synthetic()
+        _CACHE.clear()
+        _CACHE[key] = render(load_scene(scene, overrides))
+    return _CACHE[key]
+
+
+def _save_gt(dataset: Any, path: Path | None) -> None:
+    """Write the GT mesh once (atomically: a temporary name, then rename)."""
+    if path is None or path.exists() or getattr(dataset, "gt_mesh", None) is None:
+        return
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.ply")
+    dataset.gt_mesh.export(tmp)
+    os.replace(tmp, path)
+
+
+class ReconTrainer:
+    """Implements ablations.trainer.Trainer with recon (config, train) and synthetic (scenes)."""
+
+    def known_scenes(self) -> list[str]:
+        return list(_synthetic()[2]())
+
+    def validate_config(self, overrides: dict[str, Any]) -> None:
+        from recon.config import make_config
+
+        make_config(overrides)
+
+    def validate_scene(self, scene: str, overrides: dict[str, Any]) -> None:
+        _synthetic()[0](scene, overrides)
+
+    def resolve(self, overrides: dict[str, Any]) -> dict[str, Any]:
+        from recon.config import make_config
+        from recon.configtools import to_dict
+
+        return to_dict(make_config(overrides))
+
+    def run(self, spec: RunSpec, out_dir: Path) -> RunOutcome:
+        from recon.config import make_config
+        from recon.train import train
+
+        dataset = _dataset(spec.scene, spec.scene_overrides)
+        _save_gt(dataset, spec.gt_path)
+        cfg = make_config({**spec.overrides, "seed": spec.seed})
+        result = train(cfg, dataset, out_dir, progress=spec.progress)
+        # The checkpoint only serves a resume after a kill (the run is over now); dropping it
+        # keeps a matrix's output small (a few MB per run otherwise).
+        (out_dir / "checkpoint.pt").unlink(missing_ok=True)
+        metrics = dict(result.metrics)
+        if not metrics and (out_dir / "metrics.json").is_file():
+            metrics = json.loads((out_dir / "metrics.json").read_text())
+        return RunOutcome(
+            status=result.status,
+            reason=result.reason,
+            metrics=metrics,
+            mesh=str(result.mesh_path) if result.mesh_path else None,
+            log=str(result.log_path) if result.log_path else None,
+        )

@@ -1,0 +1,257 @@
+"""`run_matrix`: validate, run what is missing (resumable), record, report.
+
+Resume semantics (docs/ablations.md): a run whose id has a row with status ok or diverged is
+finished and skipped; failed and timeout runs are retried on the next invocation (they may be
+transient or fixed since); `force=True` reruns every selected run. Only the parent writes the
+store, one transaction per finished run, so a kill loses only the runs in flight. An exclusive
+lock (fcntl) on the output folder stops two `ablate` processes from writing it at once.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import time
+from collections import Counter
+from collections.abc import Iterable, Iterator, Mapping
+from contextlib import contextmanager
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+from ablations.env import environment, git_state
+from ablations.executors import make_executor, remove_stale
+from ablations.plan import Plan, build_plan
+from ablations.store import STORE_NAME, Store
+from ablations.trainer import RunSpec, Trainer
+
+__all__ = ["run_matrix", "Summary", "PlanRow", "LockedError", "format_plan", "RUNS_DIR"]
+
+RUNS_DIR = "runs"
+GT_DIR = "gt"
+
+
+class LockedError(RuntimeError):
+    """Another process holds the output folder."""
+
+
+@dataclass(frozen=True)
+class PlanRow:
+    spec: RunSpec
+    status: str | None  # status in the store, None when never run
+    will_run: bool
+    est_s: float | None  # estimated seconds (from finished runs), None when unknown
+    steps: int | None  # train.steps of the resolved config, when it has one
+
+
+@dataclass
+class Summary:
+    matrix: str
+    matrix_path: Path
+    out_dir: Path
+    plan: list[PlanRow]
+    ran: int = 0
+    skipped: int = 0
+    counts: dict[str, int] = field(default_factory=dict)  # status -> runs of the selection
+    report: Path | None = None  # index.html
+    wall_s: float = 0.0
+    dry_run: bool = False
+
+
+@contextmanager
+def _locked(out_dir: Path) -> Iterator[None]:
+    out_dir.mkdir(parents=True, exist_ok=True)
+    fd = os.open(out_dir / ".lock", os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError as e:
+            raise LockedError(f"{out_dir}: another `ablate` is writing this folder") from e
+        yield
+    finally:
+        os.close(fd)
+
+
+def _steps(spec: RunSpec) -> int | None:
+    steps = (spec.config.get("train") or {}).get("steps")
+    return int(steps) if isinstance(steps, int) else None
+
+
+def _estimates(plan: Plan, store: Store | None, force: bool) -> list[PlanRow]:
+    """Estimated cost: the same variant and scene's recorded wall time, else seconds per step
+    over all finished runs times this run's steps, else unknown."""
+    records = store.runs() if store is not None else {}
+    ok = [r for r in records.values() if r.status == "ok" and r.wall_s]
+    per_step = [r.wall_s / r.config["train"]["steps"] for r in ok if _has_steps(r.config)]
+    sps = sum(per_step) / len(per_step) if per_step else None
+    rows = []
+    for spec in plan.selected:
+        rec = records.get(spec.run_id)
+        same = [r.wall_s for r in ok if r.variant == spec.variant and r.scene_key == spec.scene_key]
+        steps = _steps(spec)
+        est = rec.wall_s if rec is not None and rec.wall_s else None
+        if est is None and same:
+            est = sum(same) / len(same)
+        if est is None and sps is not None and steps is not None:
+            est = sps * steps
+        will = force or rec is None or not rec.finished_ok
+        rows.append(PlanRow(spec, rec.status if rec else None, will, est, steps))
+    return rows
+
+
+def _has_steps(cfg: dict) -> bool:
+    return isinstance((cfg.get("train") or {}).get("steps"), int) and cfg["train"]["steps"] > 0
+
+
+def _progress_bar(total: int, initial: int, enabled: bool) -> Any:
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=initial, desc="matrix", unit="run", disable=not enabled)
+
+
+def _execute(
+    plan: Plan,
+    todo: list[RunSpec],
+    out_dir: Path,
+    store: Store,
+    executor: Any,
+    bar: Any,
+    force: bool,
+) -> Counter:
+    m = plan.matrix
+    run_root = out_dir / RUNS_DIR
+    run_root.mkdir(exist_ok=True)
+    # Leftovers of a killed session (the lock says none is running); --force starts afresh.
+    remove_stale(run_root, [s.run_id for s in todo] if force else [])
+    store.record_matrix(m.name, str(m.path), m.text, m.hash)
+    git = git_state()
+    session = store.start_session(m.name, m.hash, environment())
+    done: Counter = Counter()
+    try:
+        for spec, outcome in executor.map(todo, run_root, git):
+            store.record_run(spec, outcome, m.name)
+            done[outcome.status] += 1
+            store.touch_session(session, sum(done.values()))
+            bar.update(1)
+            bad = sum(v for k, v in done.items() if k != "ok")
+            bar.set_postfix_str(f"not ok: {bad}" if bad else "", refresh=True)
+    finally:
+        store.touch_session(session, sum(done.values()))
+    return done
+
+
+def run_matrix(
+    path: str | Path,
+    out_dir: str | Path,
+    *,
+    workers: int | None = 1,
+    executor: str = "local",
+    address: str | None = None,
+    only: Iterable[str] | None = None,
+    scenes: Iterable[str] | None = None,
+    seeds: Iterable[int] | None = None,
+    sets: Iterable[str] | Mapping[str, Any] | None = None,
+    force: bool = False,
+    dry_run: bool = False,
+    report_only: bool = False,
+    trainer: Trainer | None = None,
+    progress: bool = True,
+    report: bool = True,
+) -> Summary:
+    """Validate the whole matrix, run the selected runs not yet finished, rebuild the report.
+
+    `trainer=None` is the real ReconTrainer. `workers=None` with the Ray executor keeps as many
+    runs in flight as the cluster has CPUs. Raises MatrixError (bad matrix or options),
+    LockedError (folder busy), ValueError (bad executor/workers); a run's failure is recorded.
+    """
+    t0 = time.time()
+    if workers is not None and workers < 1:
+        raise ValueError(f"--workers must be at least 1, got {workers}")
+    if trainer is None:
+        from ablations.recon_trainer import ReconTrainer
+
+        trainer = ReconTrainer()
+    plan = build_plan(path, trainer, sets=sets, only=only, scenes=scenes, seeds=seeds)
+    out_dir = Path(out_dir)
+    summary = Summary(plan.matrix.name, plan.matrix.path, out_dir, [], dry_run=dry_run)
+    if dry_run:  # reads the store if there is one, writes nothing
+        summary.plan = _dry_plan(plan, out_dir / STORE_NAME, force)
+        return summary
+    with _locked(out_dir), Store(out_dir / STORE_NAME) as store:
+        summary.plan = _estimates(plan, store, force)
+        todo = [] if report_only else [r.spec for r in summary.plan if r.will_run]
+        summary.skipped = len(plan.selected) - len(todo)
+        if todo:
+            ex = make_executor(executor, trainer, workers, address)
+            per_run_bar = progress and workers == 1
+            specs = [_prepare(s, out_dir, per_run_bar) for s in todo]
+            summary.ran = _run_all(plan, specs, out_dir, store, ex, force, progress)
+        records = store.runs([s.run_id for s in plan.selected])
+        summary.counts = dict(Counter(r.status for r in records.values()))
+        if report:
+            from ablations.report import build_report
+
+            summary.report = build_report(plan, store, out_dir)
+    summary.wall_s = time.time() - t0
+    return summary
+
+
+def _dry_plan(plan: Plan, store_path: Path, force: bool) -> list[PlanRow]:
+    if not store_path.exists():
+        return _estimates(plan, None, force)
+    with Store(store_path, readonly=True) as store:
+        return _estimates(plan, store, force)
+
+
+def _run_all(
+    plan: Plan,
+    specs: list[RunSpec],
+    out_dir: Path,
+    store: Store,
+    ex: Any,
+    force: bool,
+    progress: bool,
+) -> int:
+    bar = _progress_bar(len(plan.selected), len(plan.selected) - len(specs), progress)
+    try:
+        return sum(_execute(plan, specs, out_dir, store, ex, bar, force).values())
+    finally:
+        bar.close()
+
+
+def _prepare(spec: RunSpec, out_dir: Path, progress: bool) -> RunSpec:
+    gt = (out_dir / GT_DIR / f"{spec.scene_key}.ply").resolve()
+    return replace(spec, gt_path=gt, progress=progress)
+
+
+def _fmt_s(s: float | None) -> str:
+    if s is None:
+        return "?"
+    if s < 120:
+        return f"{s:.0f} s"
+    return f"{s / 60:.1f} min" if s < 7200 else f"{s / 3600:.1f} h"
+
+
+def format_plan(summary: Summary) -> str:
+    """The --dry-run listing: one line per selected run, then the totals."""
+    head = f"{'id':16}  {'variant':14}  {'scene':24}  {'seed':>4}  {'status':8}  {'estimate':>10}"
+    lines = [f"matrix {summary.matrix!r} ({summary.matrix_path})", head]
+    for r in summary.plan:
+        est = _fmt_s(r.est_s) if r.est_s is not None else f"{r.steps} steps" if r.steps else "?"
+        status = r.status or "-"
+        if r.will_run and r.status:
+            status += "*"
+        lines.append(
+            f"{r.spec.run_id:16}  {r.spec.variant:14}  {r.spec.scene_key:24}  "
+            f"{r.spec.seed:>4}  {status:8}  {est:>10}"
+        )
+    todo = [r for r in summary.plan if r.will_run]
+    known = [r.est_s for r in todo if r.est_s is not None]
+    total = f"~{_fmt_s(sum(known))}" if known else "unknown (no finished runs yet)"
+    if known and len(known) < len(todo):
+        total += f" for {len(known)} of them"
+    lines.append(
+        f"{len(summary.plan)} runs selected, {len(summary.plan) - len(todo)} finished, "
+        f"{len(todo)} to run (* = rerun); estimated time: {total}"
+    )
+    return "\n".join(lines)

@@ -1,0 +1,109 @@
+"""The trainer contract: the harness drives any method through this small Protocol.
+
+The harness never imports a method directly; it talks to a `Trainer` (nerfbaselines' design, see
+STYLE.md): the real adapter is `ablations.recon_trainer.ReconTrainer`, tests pass a stub. A
+trainer must be picklable (it travels to spawned worker processes and Ray workers).
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal, Protocol, runtime_checkable
+
+__all__ = ["RunSpec", "RunOutcome", "Trainer", "TrainerLoadError", "load_trainer", "STATUSES"]
+
+Status = Literal["ok", "failed", "diverged", "timeout"]
+STATUSES: tuple[str, ...] = ("ok", "failed", "diverged", "timeout")
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run of the matrix: a variant's overrides on one scene with one seed."""
+
+    run_id: str  # hash of the resolved config + scene + scene overrides + seed
+    variant: str  # variant id in the matrix (e.g. "NG+P")
+    label: str  # the variant's display label
+    scene: str  # scene name for the trainer
+    scene_key: str  # unique, file-name-safe key of (scene, scene overrides)
+    scene_overrides: dict[str, Any]
+    seed: int
+    overrides: dict[str, Any]  # base + variant + --set overrides (dotted keys), without the seed
+    config: dict[str, Any]  # the fully resolved config (trainer.resolve) — provenance
+    timeout_s: float | None = None
+    gt_path: Path | None = None  # where the trainer may save the ground-truth mesh (once)
+    progress: bool = False  # show the trainer's own progress bar
+
+
+@dataclass(frozen=True)
+class RunOutcome:
+    """What one run produced. The trainer fills status/reason/metrics/paths; the executor the rest.
+
+    `mesh` and `log` are file names relative to the run folder (None when absent).
+    """
+
+    status: Status
+    reason: str = ""
+    metrics: dict[str, Any] = field(default_factory=dict)  # metrics.json contents, with "cost"
+    mesh: str | None = None
+    log: str | None = None
+    env: dict[str, Any] = field(default_factory=dict)
+    started: float | None = None  # unix time
+    finished: float | None = None
+    wall_s: float | None = None  # wall time of the whole run (data + train + extract + eval)
+    run_dir: str | None = None  # relative to the output folder, e.g. "runs/<id>"
+
+
+@runtime_checkable
+class Trainer(Protocol):
+    """What the harness needs from a reconstruction method."""
+
+    def known_scenes(self) -> list[str]:
+        """Names of the scenes this trainer can load."""
+        ...
+
+    def validate_config(self, overrides: dict[str, Any]) -> None:
+        """Raise ValueError (e.g. ConfigError) naming the bad key when `overrides` do not apply."""
+        ...
+
+    def validate_scene(self, scene: str, overrides: dict[str, Any]) -> None:
+        """Raise ValueError naming the bad key when the scene overrides do not apply."""
+        ...
+
+    def resolve(self, overrides: dict[str, Any]) -> dict[str, Any]:
+        """The fully resolved config as a plain dict (hashed into the run id)."""
+        ...
+
+    def run(self, spec: RunSpec, out_dir: Path) -> RunOutcome:
+        """Train and evaluate one run, writing its files into `out_dir`.
+
+        Returns status ok / failed / diverged; may raise (the executor records "failed"). May
+        write the ground-truth mesh to `spec.gt_path` when that file does not exist yet.
+        """
+        ...
+
+
+class TrainerLoadError(ValueError):
+    """A --trainer spec that does not name an importable trainer."""
+
+
+def load_trainer(spec: str) -> Trainer:
+    """Load a trainer from "module:attr" (a class or factory called without arguments, or an
+    instance). For tests and plugins; the default is the real ReconTrainer."""
+    module_name, sep, attr = spec.partition(":")
+    if not sep or not module_name or not attr:
+        raise TrainerLoadError(f"--trainer {spec!r}: expected the form module:attr")
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as e:
+        raise TrainerLoadError(f"--trainer {spec!r}: cannot import {module_name!r} ({e})") from e
+    if not hasattr(module, attr):
+        raise TrainerLoadError(f"--trainer {spec!r}: module {module_name!r} has no {attr!r}")
+    obj = getattr(module, attr)
+    # A class object also "has" the Protocol's methods, so test for a class/function first.
+    trainer = obj() if isinstance(obj, type) or inspect.isfunction(obj) else obj
+    if not isinstance(trainer, Trainer):
+        raise TrainerLoadError(f"--trainer {spec!r}: {attr!r} does not implement the Trainer API")
+    return trainer

@@ -1,0 +1,254 @@
+"""Matrix files: expansion, narrowing, run ids, and validation errors that name the YAML path."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from test_ablations_stub import StubTrainer
+
+from ablations.cli import main
+from ablations.matrix import MatrixError, bundled_matrices, resolve_matrix_path
+from ablations.plan import build_plan
+
+MATRIX = """\
+name: tiny
+description: three variants on two scenes
+base: {train.steps: 50}
+variants:
+  - {id: NG+P, label: full, overrides: {}}
+  - {id: NG, overrides: {schedule.progressive: false}}
+  - {id: AG, overrides: {grad.mode: analytic, schedule.progressive: false}}
+reference: NG+P
+scenes:
+  - sphere
+  - {name: bowl, overrides: {image.width: 32}}
+seeds: [0, 1]
+metrics: [chamfer, f1]
+"""
+STUB = "test_ablations_stub:StubTrainer"
+
+
+def write(tmp_path: Path, text: str, name: str = "m.yaml") -> Path:
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def test_expansion_is_variants_times_scenes_times_seeds(tmp_path):
+    plan = build_plan(write(tmp_path, MATRIX), StubTrainer())
+    assert len(plan.runs) == 3 * 2 * 2 == len(plan.selected)
+    assert len({r.run_id for r in plan.runs}) == 12
+    assert [r.variant for r in plan.runs[:6]] == ["NG+P", "NG+P", "NG", "NG", "AG", "AG"]
+    assert {r.scene for r in plan.runs[:6]} == {"sphere"}  # scene-major order
+    assert plan.runs[0].overrides == {"train.steps": 50}
+    assert plan.runs[0].config["train"]["steps"] == 50 and plan.runs[1].config["seed"] == 1
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "count"),
+    [
+        ({"only": ["AG"]}, 4),
+        ({"only": ["AG", "NG"]}, 8),
+        ({"scenes": ["bowl"]}, 6),
+        ({"seeds": [1]}, 6),
+        ({"only": ["NG+P"], "scenes": ["sphere"], "seeds": [0]}, 1),
+    ],
+)
+def test_narrowing_selects_a_subset_but_keeps_the_whole_matrix(tmp_path, kwargs, count):
+    plan = build_plan(write(tmp_path, MATRIX), StubTrainer(), **kwargs)
+    assert len(plan.selected) == count
+    assert len(plan.runs) == 12
+
+
+def test_run_ids_are_stable_and_depend_on_config_scene_and_seed(tmp_path):
+    a = build_plan(write(tmp_path, MATRIX), StubTrainer())
+    b = build_plan(write(tmp_path, MATRIX), StubTrainer())
+    assert [r.run_id for r in a.runs] == [r.run_id for r in b.runs]
+    c = build_plan(write(tmp_path, MATRIX), StubTrainer(), sets=["train.steps=51"])
+    assert not {r.run_id for r in a.runs} & {r.run_id for r in c.runs}
+    assert c.runs[0].overrides == {"train.steps": "51"}
+    assert c.runs[0].config["train"]["steps"] == 51
+
+
+def test_scene_keys_and_labels(tmp_path):
+    plan = build_plan(write(tmp_path, MATRIX), StubTrainer())
+    sphere, bowl = plan.matrix.scenes
+    assert sphere.key == "sphere" and sphere.label == "sphere"
+    assert bowl.key.startswith("bowl-") and len(bowl.key) == len("bowl-") + 8
+    assert bowl.label == "bowl" and bowl.overrides == {"image.width": 32}
+
+
+def test_nested_overrides_flatten_to_dotted_keys(tmp_path):
+    text = MATRIX.replace("{schedule.progressive: false}", "{schedule: {progressive: false}}")
+    plan = build_plan(write(tmp_path, text), StubTrainer())
+    assert plan.matrix.variant("NG").overrides == {"schedule.progressive": False}
+
+
+def test_defaults_for_reference_tables_and_charts(tmp_path):
+    plan = build_plan(write(tmp_path, MATRIX.replace("reference: NG+P\n", "")), StubTrainer())
+    m = plan.matrix
+    assert m.reference == "NG+P"
+    assert [(t.name, t.kind, t.delta) for t in m.tables] == [
+        ("main", "metrics", ("chamfer",)),
+        ("cost", "cost", ()),
+    ]
+    assert m.charts.metric == "chamfer" and m.charts.plots == ("time", "params", "seeds", "curves")
+    assert m.timeout_s is None and m.pictures.size == 256
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "message"),
+    [
+        ("variants:", "variant:", "variant: unknown key 'variant'. Did you mean 'variants'?"),
+        (
+            "{grad.mode: analytic,",
+            "{grad.moed: analytic,",
+            "variants[2].overrides: unknown config key 'grad.moed'. Did you mean 'grad.mode'",
+        ),
+        ("  - sphere", "  - sphre", "scenes[0]: unknown scene 'sphre'. Did you mean 'sphere'?"),
+        (
+            "{image.width: 32}",
+            "{image.widht: 32}",
+            "scenes[1].overrides: unknown config key 'image.widht'. Did you mean 'image.width'",
+        ),
+        (
+            "[chamfer, f1]",
+            "[chamfer, f11]",
+            "metrics[1]: unknown metric 'f11'. Did you mean 'f1'?",
+        ),
+        ("{id: NG,", "{id: NG+P,", "variants[1].id: duplicate id 'NG+P' (also variants[0])"),
+        ("reference: NG+P", "reference: NGP", "reference: no variant has the id 'NGP'."),
+        (
+            "{train.steps: 50}",
+            "{train.steps: fifty}",
+            "base: train.steps: expected an integer, got 'fifty'",
+        ),
+        ("{train.steps: 50}", "{seed: 3}", "base: 'seed' comes from the matrix's `seeds` list"),
+        (
+            "{schedule.progressive: false}}",
+            "{}}",
+            "variants[1]: 'NG' resolves to the same config as 'NG+P'",
+        ),
+        ("seeds: [0, 1]", "seeds: [0, zero]", "seeds: expected a non-empty list of integers"),
+        ("seeds: [0, 1]", "seeds: [1, 1]", "seeds: duplicate seeds in [1, 1]"),
+        ("seeds: [0, 1]\n", "", "seeds: missing (required)"),
+        ("name: tiny", "name: my matrix", "name: 'my matrix' must be a word"),
+        ("metrics:", "timeout_s: -1\nmetrics:", "timeout_s: expected a positive number"),
+        (
+            "metrics: [chamfer, f1]",
+            "metrics: [chamfer, f1]\ntables: [{name: t, metrics: [f1], delta: [psnr]}]",
+            "tables[0].delta: ['psnr']: expected a list of this table's metrics ('f1',)",
+        ),
+        (
+            "metrics: [chamfer, f1]",
+            "metrics: [chamfer, f1]\ncharts: {plots: [time, pie]}",
+            "charts.plots[1]: unknown plot 'pie'",
+        ),
+        ("base: {train.steps: 50}", "base: [1, 2]", "base: expected a mapping, got list"),
+        ("name: tiny", "name: [tiny", "not valid YAML"),
+    ],
+)
+def test_validation_errors_name_the_yaml_path_and_file(tmp_path, old, new, message):
+    assert old in MATRIX
+    path = write(tmp_path, MATRIX.replace(old, new), "bad.yaml")
+    with pytest.raises(MatrixError) as info:
+        build_plan(path, StubTrainer())
+    text = str(info.value)
+    assert message in text
+    assert all(line.startswith(f"{path}: ") for line in text.splitlines())
+
+
+def test_every_problem_is_reported_at_once(tmp_path):
+    text = MATRIX.replace("grad.mode:", "grad.moed:").replace("- sphere", "- sphre")
+    with pytest.raises(MatrixError) as info:
+        build_plan(write(tmp_path, text), StubTrainer())
+    assert len(info.value.problems) == 2
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"only": ["XG"]}, "--only: no variant 'XG' in the matrix."),
+        ({"scenes": ["bowls"]}, "--scenes: no scene 'bowls' in the matrix. Did you mean 'bowl'"),
+        ({"seeds": [7]}, "--seeds: 7 is not in the matrix's seeds [0, 1]"),
+        ({"sets": ["grad.mdoe=analytic"]}, "--set: unknown config key 'grad.mdoe'"),
+        ({"sets": ["seed=1"]}, "--set: 'seed' comes from the matrix's `seeds`"),
+        ({"sets": ["grad.mode"]}, "--set: override 'grad.mode' needs the form key=value"),
+        ({"sets": ["grad.mode=analytic"]}, "'AG' resolves to the same config as 'NG' after --set"),
+    ],
+)
+def test_bad_options_are_errors(tmp_path, kwargs, message):
+    with pytest.raises(MatrixError, match=None) as info:
+        build_plan(write(tmp_path, MATRIX), StubTrainer(), **kwargs)
+    assert message in str(info.value)
+
+
+def test_bundled_matrices_resolve_by_bare_name():
+    assert bundled_matrices() == ["paper", "quick", "smoke"]
+    assert resolve_matrix_path("paper") == resolve_matrix_path("paper.yaml")
+    assert resolve_matrix_path("paper").parent.name == "matrices"
+    with pytest.raises(MatrixError, match="bundled matrices: paper, quick, smoke"):
+        resolve_matrix_path("papr")
+
+
+def test_paper_matrix_has_the_pinned_variants():
+    plan = build_plan("paper", StubTrainer())
+    m = plan.matrix
+    assert {v.id: v.overrides for v in m.variants} == {
+        "NG+P": {},
+        "NG": {"schedule.progressive": False},
+        "AG+P": {"grad.mode": "analytic"},
+        "AG": {"grad.mode": "analytic", "schedule.progressive": False},
+        "NG+P-curv": {"loss.curvature_weight": 0},
+        "NG+P-warmup": {"schedule.curvature_warmup": 0},
+    }
+    assert [s.name for s in m.scenes] == ["csg-object", "thin-rods", "bowl", "textureless-planes"]
+    assert m.seeds == (0, 1, 2) and m.reference == "NG+P"
+    assert len(plan.runs) == 6 * 4 * 3
+
+
+@pytest.mark.parametrize(("name", "runs"), [("quick", 6), ("smoke", 2)])
+def test_small_bundled_matrices(name, runs):
+    plan = build_plan(name, StubTrainer())
+    assert len(plan.runs) == runs
+    assert plan.runs[0].overrides["train.steps"] <= 300
+
+
+def test_cli_bad_matrix_exits_2_with_the_path_and_no_traceback(tmp_path, capsys):
+    path = write(tmp_path, MATRIX.replace("grad.mode:", "grad.moed:"), "bad.yaml")
+    assert main(["--matrix", str(path), "--trainer", STUB, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert f"ablate: error: {path}: variants[2].overrides: unknown config key 'grad.moed'" in err
+    assert "Traceback" not in err
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--matrix", "nope"], "nope: no such matrix file; bundled matrices: paper, quick, smoke"),
+        (["--matrix", "smoke", "--trainer", "nosuchmodule:X"], "cannot import 'nosuchmodule'"),
+        (
+            ["--matrix", "smoke", "--trainer", "test_ablations_stub"],
+            "expected the form module:attr",
+        ),
+        (["--matrix", "smoke", "--trainer", "test_ablations_stub:SCENES"], "does not implement"),
+        (["--matrix", "smoke", "--trainer", STUB, "--workers", "0"], "at least 1"),
+    ],
+)
+def test_cli_user_errors_exit_2(tmp_path, capsys, args, message):
+    assert main([*args, "--out", str(tmp_path / "o"), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+
+
+def test_dry_run_prints_the_plan_and_writes_nothing(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["--matrix", str(write(tmp_path, MATRIX)), "--trainer", STUB,
+                 "--out", str(out), "--dry-run", "--only", "AG"]) == 0  # fmt: skip
+    text = capsys.readouterr().out
+    lines = [ln for ln in text.splitlines() if " AG " in ln]
+    assert len(lines) == 4 and all("50 steps" in ln for ln in lines)
+    assert "4 runs selected, 0 finished, 4 to run" in text
+    assert not out.exists()

@@ -1,0 +1,144 @@
+"""The report: files, --report-only rebuilding identical files from the store alone, the page in
+headless Chromium (every table and image loads), and the normal-shaded pictures."""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+from test_ablations_stub import StubTrainer
+
+from ablations import run_matrix
+from ablations.matrix import PictureSpec
+from ablations.report.pictures import camera_rays, frame_camera, render_normals, scene_picture
+
+MATRIX = """\
+name: rep
+description: a stub report
+variants:
+  - {id: NG+P, label: NG+P (full), overrides: {}}
+  - {id: AG, overrides: {grad.mode: analytic, schedule.progressive: false}}
+  - {id: FAIL, overrides: {stub.fail: true}}
+reference: NG+P
+scenes: [sphere, {name: bowl, overrides: {image.width: 32}}]
+seeds: [0, 1]
+metrics: [chamfer, f1, psnr]
+pictures: {size: 64}
+"""
+REPORT_DIRS = ("tables", "charts", "pictures")
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    root = tmp_path_factory.mktemp("report")
+    (root / "m.yaml").write_text(MATRIX)
+    summary = run_matrix(root / "m.yaml", root / "out", trainer=StubTrainer(), progress=False)
+    return root, summary
+
+
+def _report_files(out: Path) -> dict[str, bytes]:
+    files = [p for d in REPORT_DIRS for p in (out / d).rglob("*") if p.is_file()]
+    files += [out / "index.md", out / "index.html"]
+    return {str(p.relative_to(out)): p.read_bytes() for p in files}
+
+
+def test_report_files(report):
+    root, summary = report
+    out = root / "out"
+    assert summary.report == out / "index.html" and summary.counts == {"ok": 8, "failed": 4}
+    names = set(_report_files(out))
+    for t in ("main", "cost"):
+        assert {f"tables/{t}.md", f"tables/{t}.tex", f"tables/{t}.csv"} <= names
+    bowl = summary.plan[-1].spec.scene_key
+    charts = {"time", "params", "seeds", "curves-sphere", f"curves-{bowl}"}
+    assert {f"charts/{c}.{ext}" for c in charts for ext in ("png", "svg")} <= names
+    assert {"pictures/sphere.png", f"pictures/{bowl}.png"} <= names
+    assert (out / "gt" / "sphere.ply").is_file()
+    md = (out / "index.md").read_text()
+    assert "| FAIL | — | — | — | — | 4/4 |" in md  # failures counted, not averaged
+    assert re.search(r"- matrix: rep \(m\.yaml, sha256 [0-9a-f]{16}\)", md)
+    assert "- runs: 12 planned; recorded: ok 8, failed 4; not run: 0" in md
+    assert re.search(r"- git revision: ([0-9a-f]{40}|unknown)", md)
+    assert "![Training curves: sphere](charts/curves-sphere.png)" in md
+
+
+def test_report_only_rebuilds_the_same_files_from_the_store(report, tmp_path, monkeypatch):
+    root, _ = report
+    out = tmp_path / "out"
+    shutil.copytree(root / "out", out)
+    before = _report_files(out)
+    for d in REPORT_DIRS:
+        shutil.rmtree(out / d)
+    (out / "index.md").unlink()
+    (out / "index.html").unlink()
+    calls = tmp_path / "calls.log"
+    monkeypatch.setenv("SURFBENCH_STUB_CALLS", str(calls))
+    s = run_matrix(root / "m.yaml", out, trainer=StubTrainer(), progress=False, report_only=True)
+    assert s.ran == 0 and not calls.exists()
+    assert _report_files(out) == before
+
+
+CHROMIUM = "/usr/bin/chromium"
+
+
+def test_index_html_loads_every_table_and_image_in_chromium(report, tmp_path):
+    if shutil.which(CHROMIUM) is None:
+        pytest.skip(f"{CHROMIUM} is not installed")
+    root, _ = report
+    page = root / "out" / "index.html"
+    flags = [
+        "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+        "--disable-background-networking", "--disable-component-update", "--disable-sync",
+        f"--user-data-dir={tmp_path / 'profile'}", "--virtual-time-budget=10000", "--dump-dom",
+    ]  # fmt: skip
+    dom = subprocess.run(
+        [CHROMIUM, *flags, page.as_uri()], capture_output=True, text=True, timeout=120
+    ).stdout
+    n_img = len(re.findall(r"<img ", page.read_text()))
+    assert n_img == 7  # time, params, seeds, 2 curves, 2 pictures
+    assert f'data-images-loaded="{n_img}/{n_img}"' in dom
+    # 2 tables x (all scenes + 2 scenes) + the runs table, all parsed into the DOM
+    assert dom.count("<table") == 7 and dom.count("<tbody>") == 7
+    assert "0.0103 ± 0.0004" in dom
+
+
+def test_normal_map_of_a_sphere_faces_the_camera():
+    mesh = trimesh.creation.icosphere(subdivisions=4, radius=1.0)
+    spec = PictureSpec(32, (0.0, -1.0, 0.0), (0.0, 0.0, 1.0))
+    cam = frame_camera(mesh.bounds[0], mesh.bounds[1], spec)
+    assert np.allclose(cam.forward, [0, 1, 0]) and np.allclose(cam.up, [0, 0, 1])
+    img = render_normals(mesh.vertices, mesh.faces, cam)
+    assert img.shape == (32, 32, 3)
+    # the centre sees the pole facing the camera: n_cam = (0, 0, 1) -> colour (0.5, 0.5, 1)
+    assert np.allclose(img[15:17, 15:17], [0.5, 0.5, 1.0], atol=0.06)
+    assert np.allclose(img[0, 0], 1.0)  # background
+    # the top of the image sees normals pointing up: green above one half
+    assert img[9, 16, 1] > 0.75 and img[22, 16, 1] < 0.25
+
+
+def test_camera_rays_are_unit_and_an_empty_mesh_is_background():
+    spec = PictureSpec(16, (1.0, 0.0, 0.0), (1.0, 0.0, 0.0))  # up parallel: a fallback up
+    cam = frame_camera(np.zeros(3), np.ones(3), spec)
+    origins, dirs = camera_rays(cam)
+    assert origins.shape == dirs.shape == (16, 16, 3)
+    assert np.allclose(np.linalg.norm(dirs, axis=-1), 1.0)
+    assert abs(float(cam.up @ cam.forward)) < 1e-9
+    empty = render_normals(np.zeros((0, 3)), np.zeros((0, 3), dtype=int), cam)
+    assert np.all(empty == 1.0)
+
+
+def test_scene_picture_without_any_mesh_writes_nothing(tmp_path):
+    spec = PictureSpec(16, (1.0, -1.0, 1.0), (0.0, 0.0, 1.0))
+    out = tmp_path / "p.png"
+    assert not scene_picture([("A", None), ("B", tmp_path / "missing.ply")], None, spec, out)
+    assert not out.exists()
+    bad = tmp_path / "bad.ply"
+    bad.write_text("not a mesh")
+    mesh = tmp_path / "m.ply"
+    trimesh.creation.box().export(mesh)
+    assert scene_picture([("A", bad), ("B", mesh)], None, spec, out) and out.stat().st_size > 0

@@ -1,0 +1,188 @@
+"""The runner with the stub trainer: resume, --force, failures, divergence, timeouts, workers,
+the lock, and the SQLite store."""
+
+from __future__ import annotations
+
+import json
+from collections import Counter
+from pathlib import Path
+
+import pytest
+from test_ablations_stub import StubTrainer
+
+from ablations import LockedError, run_matrix
+from ablations.cli import main
+from ablations.executors import execute_run, partial_dir
+from ablations.plan import build_plan
+from ablations.runner import _locked
+from ablations.store import Store
+from ablations.trainer import RunOutcome
+
+MATRIX = """\
+name: r
+variants:
+  - {id: NG+P, overrides: {}}
+  - {id: AG, overrides: {grad.mode: analytic}}
+  - {id: FAIL, overrides: {stub.fail: true}}
+  - {id: DIV, overrides: {stub.diverge: true}}
+reference: NG+P
+scenes: [sphere]
+seeds: [0, 1]
+metrics: [chamfer]
+"""
+
+
+@pytest.fixture()
+def calls(tmp_path, monkeypatch):
+    """The stub logs "start/done <id>" here (spawned workers inherit the environment)."""
+    path = tmp_path / "calls.log"
+    monkeypatch.setenv("SURFBENCH_STUB_CALLS", str(path))
+
+    def read() -> Counter:
+        if not path.exists():
+            return Counter()
+        return Counter(ln for ln in path.read_text().splitlines() if ln.startswith("start"))
+
+    return read
+
+
+def run(tmp_path: Path, text: str = MATRIX, **kw):
+    tmp_path.mkdir(parents=True, exist_ok=True)
+    m = tmp_path / "m.yaml"
+    m.write_text(text)
+    kw.setdefault("report", False)
+    return run_matrix(m, tmp_path / "out", trainer=StubTrainer(), progress=False, **kw)
+
+
+def test_failures_and_divergence_are_recorded_and_the_rest_finishes(tmp_path, calls):
+    s = run(tmp_path)
+    assert s.ran == 8 and s.counts == {"ok": 4, "failed": 2, "diverged": 2}
+    with Store(tmp_path / "out" / "results.sqlite") as store:
+        rows = store.runs()
+        assert store.integrity_ok()
+    failed = [r for r in rows.values() if r.status == "failed"]
+    assert {r.reason for r in failed} == {"RuntimeError: stub failure on FAIL"}
+    tb = tmp_path / "out" / failed[0].run_dir / "traceback.txt"
+    assert "raise RuntimeError" in tb.read_text()
+    ok = next(r for r in rows.values() if r.status == "ok")
+    assert ok.metrics["chamfer"] == pytest.approx(0.01 * (1 + 0.05 * ok.seed))
+    assert ok.cost["train_s"] == 1.0 and "cost" not in ok.metrics
+    assert ok.env["git_rev"] and ok.env["python"] and ok.env["device"] == "cpu"
+    assert ok.mesh == "mesh.ply" and ok.log == "log.jsonl" and ok.wall_s > 0
+    folder = tmp_path / "out" / ok.run_dir
+    assert json.loads((folder / "run.json").read_text())["outcome"]["status"] == "ok"
+    assert not list((tmp_path / "out" / "runs").glob(".partial-*"))
+
+
+def test_rerun_skips_finished_retries_failed_and_force_reruns_all(tmp_path, calls):
+    run(tmp_path)
+    assert sum(calls().values()) == 8
+    s = run(tmp_path)
+    # ok and diverged are finished; the two failed runs are retried (and fail again)
+    assert (s.ran, s.skipped) == (2, 6) and sum(calls().values()) == 10
+    s = run(tmp_path, force=True)
+    assert (s.ran, s.skipped) == (8, 0) and sum(calls().values()) == 18
+    with Store(tmp_path / "out" / "results.sqlite") as store:
+        attempts = Counter(r.attempts for r in store.runs().values())
+    assert attempts == {2: 6, 3: 2}
+
+
+def test_narrowed_rerun_runs_only_the_selection(tmp_path, calls):
+    s = run(tmp_path, only=["AG"], seeds=[1])
+    assert s.ran == 1 and s.counts == {"ok": 1}
+    s = run(tmp_path, only=["AG", "NG+P"])
+    assert (s.ran, s.skipped) == (3, 1)
+
+
+def test_timeout_kills_the_worker_and_the_next_runs_finish(tmp_path, calls):
+    text = MATRIX.replace("{stub.fail: true}", "{stub.sleep_s: 60}").replace(
+        "scenes:", "timeout_s: 1.5\nscenes:"
+    )
+    text = text.replace("  - {id: DIV, overrides: {stub.diverge: true}}\n", "")
+    s = run(tmp_path, text, only=["FAIL", "NG+P"])
+    assert s.counts == {"timeout": 2, "ok": 2}
+    with Store(tmp_path / "out" / "results.sqlite") as store:
+        rows = [r for r in store.runs().values() if r.status == "timeout"]
+    assert all("timed out after 1.5 s" in r.reason for r in rows)
+    assert all(1.5 <= r.wall_s < 30 for r in rows)
+
+
+def test_two_workers_give_the_same_results(tmp_path, calls):
+    one = run(tmp_path / "a")
+    two = run(tmp_path / "b", workers=2)
+    assert one.counts == two.counts
+    with (
+        Store(tmp_path / "a/out/results.sqlite") as a,
+        Store(tmp_path / "b/out/results.sqlite") as b,
+    ):
+        ra, rb = a.runs(), b.runs()
+    assert ra.keys() == rb.keys()
+    assert all(ra[k].metrics == rb[k].metrics and ra[k].status == rb[k].status for k in ra)
+
+
+def test_a_second_writer_is_refused(tmp_path):
+    with _locked(tmp_path / "out"):
+        with pytest.raises(LockedError, match="another `ablate` is writing"):
+            run(tmp_path)
+
+
+def test_execute_run_commits_the_folder_and_reuses_a_partial_one(tmp_path):
+    plan = build_plan("smoke", StubTrainer())
+    spec = plan.runs[0]
+    root = tmp_path / "runs"
+    stale = partial_dir(root, spec.run_id)
+    stale.mkdir(parents=True)
+    (stale / "checkpoint.pt").write_text("from a killed attempt")
+    out = execute_run(StubTrainer(), spec, root, {"git_rev": "x"})
+    assert out.status == "ok" and out.run_dir == f"runs/{spec.run_id}"
+    assert out.env["git_rev"] == "x"
+    assert (root / spec.run_id / "checkpoint.pt").exists()  # the attempt started in it
+    assert not stale.exists()
+    again = execute_run(StubTrainer(), spec, root, {})  # replaces the committed folder
+    assert again.status == "ok" and not (root / spec.run_id / "checkpoint.pt").exists()
+
+
+class _BadStatus(StubTrainer):
+    def run(self, spec, out_dir):
+        return RunOutcome("weird")  # type: ignore[arg-type]
+
+
+def test_an_unknown_status_from_a_trainer_is_a_failure(tmp_path):
+    spec = build_plan("smoke", StubTrainer()).runs[0]
+    out = execute_run(_BadStatus(), spec, tmp_path, {})
+    assert out.status == "failed" and "weird" in out.reason
+
+
+def test_store_upserts_and_filters(tmp_path):
+    spec = build_plan("smoke", StubTrainer()).runs[0]
+    with Store(tmp_path / "s.sqlite") as store:
+        assert store.get(spec.run_id) is None and store.runs() == {}
+        store.record_run(spec, RunOutcome("failed", "boom"), "smoke")
+        store.record_run(spec, RunOutcome("ok", "", {"chamfer": 1.0, "cost": {"x": 2}}), "smoke")
+        rec = store.get(spec.run_id)
+        assert (rec.status, rec.attempts, rec.metrics, rec.cost) == (
+            "ok",
+            2,
+            {"chamfer": 1.0},
+            {"x": 2},
+        )
+        assert rec.finished_ok and list(store.runs(["nope"])) == []
+        sid = store.start_session("smoke", "h", {})
+        store.touch_session(sid, 1)
+        assert store.total_wall_s("smoke") >= 0 and store.total_wall_s("other") == 0
+    with Store(tmp_path / "s.sqlite", readonly=True) as ro:
+        assert ro.get(spec.run_id).status == "ok"
+
+
+def test_cli_prints_where_the_report_is(tmp_path, capsys, calls):
+    m = tmp_path / "m.yaml"
+    m.write_text(MATRIX)
+    args = ["--matrix", str(m), "--trainer", "test_ablations_stub:StubTrainer", "--no-progress"]
+    assert main([*args, "--out", str(tmp_path / "o"), "--only", "NG+P"]) == 0
+    out = capsys.readouterr().out
+    assert "ran 2, skipped 0" in out and f"report: {tmp_path / 'o' / 'index.html'}" in out
+    assert main([*args, "--out", str(tmp_path / "o"), "--dry-run"]) == 0
+    plan = capsys.readouterr().out
+    assert plan.count(" ok ") == 2 and "8 runs selected, 2 finished, 6 to run" in plan
+    # estimates now come from the finished runs' seconds per step, not the bare step count
+    assert " steps" not in plan and "estimated time: ~" in plan
