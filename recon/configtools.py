@@ -145,7 +145,9 @@ def _set(cfg: Any, parts: list[str], value: Any, full_key: str) -> Any:
     head = parts[0]
     if head not in names:
         prefix = full_key[: len(full_key) - len(".".join(parts))]
-        choices = [prefix + k for k in all_keys(type(cfg))] + [prefix + n for n in names]
+        choices = dict.fromkeys(
+            [prefix + k for k in all_keys(type(cfg))] + [prefix + n for n in names]
+        )
         raise ConfigError(f"unknown config key {full_key!r}.{_did_you_mean(full_key, choices)}")
     tp = typing.get_type_hints(type(cfg))[head]
     if len(parts) == 1:

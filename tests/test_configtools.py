@@ -42,8 +42,11 @@ def test_apply_overrides_parses_strings_and_types():
 
 
 def test_unknown_key_gets_did_you_mean():
-    with pytest.raises(ConfigError, match=r"unknown config key 'sdf\.gradiant'.*sdf\.gradient"):
+    with pytest.raises(
+        ConfigError, match=r"unknown config key 'sdf\.gradiant'.*sdf\.gradient"
+    ) as e:
         apply_overrides(Outer(), ["sdf.gradiant=analytic"])
+    assert str(e.value).count("'sdf.gradient'") == 1  # each suggestion once
 
 
 @pytest.mark.parametrize(
