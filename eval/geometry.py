@@ -136,9 +136,15 @@ def _normal_consistency(sets: protocols.Prepared, idx_acc, idx_comp) -> float | 
     parts = (sets.acc_src, sets.acc_tgt, sets.comp_src, sets.comp_tgt)
     if any(ps.normals is None for ps in parts):
         return None
-    nc_acc = np.abs(np.einsum("ij,ij->i", sets.acc_src.normals, sets.acc_tgt.normals[idx_acc]))
-    nc_comp = np.abs(np.einsum("ij,ij->i", sets.comp_src.normals, sets.comp_tgt.normals[idx_comp]))
-    return 0.5 * (float(nc_acc.mean()) + float(nc_comp.mean()))
+
+    def side(src: np.ndarray, tgt: np.ndarray, idx: np.ndarray) -> float:
+        # a point beyond the clamp distance (idx −1) has no matched normal: it scores 0
+        dots = np.abs(np.einsum("ij,ij->i", src, tgt[np.maximum(idx, 0)]))
+        return float(np.where(idx >= 0, dots, 0.0).mean())
+
+    nc_acc = side(sets.acc_src.normals, sets.acc_tgt.normals, idx_acc)
+    nc_comp = side(sets.comp_src.normals, sets.comp_tgt.normals, idx_comp)
+    return 0.5 * (nc_acc + nc_comp)
 
 
 def _record(protocol: str, params: dict, taus: Sequence[float], **metrics: Any) -> dict:
@@ -158,7 +164,7 @@ def failed_record(reason: str, protocol: str, params: dict, taus: Sequence[float
     )  # fmt: skip
 
 
-def _distances(sets: protocols.Prepared):
+def _distances(sets: protocols.Prepared, clamp: float | None = None):
     """Both directions, each point set put in Morton order once (pred and GT appear twice)."""
     orders: dict[int, np.ndarray] = {}
 
@@ -168,11 +174,11 @@ def _distances(sets: protocols.Prepared):
         return orders[id(points)]
 
     pairs = ((sets.acc_src, sets.acc_tgt), (sets.comp_src, sets.comp_tgt))
-    return [nn_query(s.points, t.points, order(s.points), order(t.points)) for s, t in pairs]
+    return [nn_query(s.points, t.points, order(s.points), order(t.points), clamp) for s, t in pairs]
 
 
 def _metrics(sets: protocols.Prepared, res: protocols.Resolved, percentiles: bool) -> dict:
-    (d_acc, idx_acc), (d_comp, idx_comp) = _distances(sets)
+    (d_acc, idx_acc), (d_comp, idx_comp) = _distances(sets, res.knobs.get("clamp_dist"))
     acc, comp = _cut_mean(d_acc, sets.max_dist), _cut_mean(d_comp, sets.max_dist)
     if math.isinf(acc) or math.isinf(comp):
         side = "prediction" if math.isinf(acc) else "ground-truth"

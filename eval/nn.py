@@ -51,9 +51,14 @@ def nn_query(
     b: np.ndarray,
     order_a: np.ndarray | None = None,
     order_b: np.ndarray | None = None,
+    clamp: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """For every point of a [N, 3], the distance to and index of its nearest neighbour in b [M, 3]:
     d_i = min_j ‖a_i − b_j‖₂, idx_i = argmin_j. Pass `morton_order` permutations to reuse them.
+
+    With `clamp`, d_i = min(d_i, clamp) and idx_i = −1 where the true distance is ≥ clamp: the
+    tree then prunes every branch beyond the bound, which keeps queries from far-away points
+    (e.g. inside a collapsed surface) from visiting the whole target set.
 
     >>> nn_query(np.zeros((1, 3)), np.array([[0.0, 0, 3], [0, 4, 0]]))
     (array([3.]), array([0]))
@@ -66,11 +71,15 @@ def nn_query(
         return np.zeros(0), np.zeros(0, dtype=np.int64)
     oa = morton_order(a) if order_a is None else order_a
     ob = morton_order(b) if order_b is None else order_b
+    bound = np.inf if clamp is None else float(clamp)
     d_sorted, i_sorted = cKDTree(b[ob], leafsize=32, balanced_tree=False).query(
-        a[oa], k=1, workers=-1
+        a[oa], k=1, workers=-1, distance_upper_bound=bound
     )
+    far = ~np.isfinite(d_sorted)  # only possible with a finite bound
+    d_sorted[far] = bound
+    i_sorted = np.where(far, -1, i_sorted)
     d = np.empty(len(a))
     idx = np.empty(len(a), dtype=np.int64)
     d[oa] = d_sorted
-    idx[oa] = ob[i_sorted]
+    idx[oa] = np.where(i_sorted >= 0, ob[np.maximum(i_sorted, 0)], -1)
     return d, idx

@@ -45,7 +45,16 @@ class ProtocolSpec:
 
 PROTOCOLS: dict[str, ProtocolSpec] = {
     "synthetic": ProtocolSpec(
-        "synthetic", "surfbench DESIGN.md", SYNTHETIC_TAUS, "uniform", "mean"
+        "synthetic",
+        "surfbench DESIGN.md",
+        SYNTHETIC_TAUS,
+        "uniform",
+        "mean",
+        # clamp_dist: distances are exact up to this bound and recorded as the bound beyond it.
+        # An exact NN query from points far inside a surface (a collapsed early reconstruction)
+        # must visit nearly every target point: 200k vs 200k took 277 s here, 0.45 s with the
+        # bound. 0.1 scene units is 5x the largest τ, so every F1 and p% figure below it is exact.
+        {"clamp_dist": 0.1},
     ),
     "dtu": ProtocolSpec(
         "dtu",
@@ -129,7 +138,7 @@ def _check_knobs(spec: ProtocolSpec, kwargs: dict[str, Any]) -> dict[str, Any]:
         known = ", ".join(spec.knobs) or "none"
         raise ValueError(f"protocol {spec.name!r} has no parameter {key!r}{hint} (known: {known})")
     knobs = {**spec.knobs, **kwargs}
-    for key in ("spacing", "thin", "patch", "voxel", "max_dist"):
+    for key in ("spacing", "thin", "patch", "voxel", "max_dist", "clamp_dist"):
         value = knobs.get(key)
         if value is None or key not in spec.knobs:
             continue

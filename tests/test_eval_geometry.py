@@ -147,8 +147,8 @@ def test_record_has_exactly_the_metrics_json_keys():
 def test_exact_offset_grids_strictly_below_tau():
     # Every nearest neighbour is straight below/above: all distances are exactly 0.25.
     pred, gt = grid(0.25), grid(0.0)
-    at = evaluate_points(pred, gt, taus=[0.25])
-    above = evaluate_points(pred, gt, taus=[0.25 + 1e-9])
+    at = evaluate_points(pred, gt, taus=[0.25], clamp_dist=None)
+    above = evaluate_points(pred, gt, taus=[0.25 + 1e-9], clamp_dist=None)
     assert at["acc"] == at["comp"] == at["chamfer"] == 0.25
     assert (at["precision"], at["recall"], at["f1"]) == (0.0, 0.0, 0.0)
     assert (above["precision"], above["recall"], above["f1"]) == (1.0, 1.0, 1.0)
@@ -173,8 +173,8 @@ def test_scaling_both_inputs_scales_distances():
     rng = np.random.default_rng(2)
     a, b = rng.random((400, 3)), rng.random((300, 3))
     s = 3.0
-    base = evaluate_points(a, b, taus=[0.05])
-    scaled = evaluate_points(s * a, s * b, taus=[s * 0.05])
+    base = evaluate_points(a, b, taus=[0.05], clamp_dist=0.5)
+    scaled = evaluate_points(s * a, s * b, taus=[s * 0.05], clamp_dist=s * 0.5)
     for key in ("acc", "comp", "chamfer", "acc50", "acc95", "comp50", "overall95"):
         assert scaled[key] == pytest.approx(s * base[key], rel=1e-12)
     assert scaled["f1"] == base["f1"]
@@ -183,12 +183,17 @@ def test_scaling_both_inputs_scales_distances():
 def test_scaled_meshes_give_scaled_distances():
     s = 7.0
     mesh, gt = trimesh.creation.icosphere(subdivisions=2), trimesh.creation.box()
-    base = evaluate_mesh(mesh, gt, n_points=5000, seed=3)
+    base = evaluate_mesh(mesh, gt, n_points=5000, seed=3, clamp_dist=None)
     big_mesh, big_gt = mesh.copy(), gt.copy()
     big_mesh.apply_scale(s)
     big_gt.apply_scale(s)
     scaled = evaluate_mesh(
-        big_mesh, big_gt, n_points=5000, seed=3, taus=[s * t for t in (0.01, 0.005, 0.02)]
+        big_mesh,
+        big_gt,
+        n_points=5000,
+        seed=3,
+        taus=[s * t for t in (0.01, 0.005, 0.02)],
+        clamp_dist=None,
     )
     for key in ("acc", "comp", "chamfer", "acc50", "comp95"):
         assert scaled[key] == pytest.approx(s * base[key], rel=1e-9)
@@ -287,7 +292,7 @@ def test_bad_prediction_points_are_failed_records():
 
 
 def test_single_prediction_point():
-    rec = evaluate_points(np.array([[0.0, 0.0, 0.5]]), grid(0.0), taus=[1.0])
+    rec = evaluate_points(np.array([[0.0, 0.0, 0.5]]), grid(0.0), taus=[1.0], clamp_dist=None)
     assert rec["status"] == "ok"
     assert rec["acc"] == rec["acc50"] == rec["acc95"] == 0.5
     assert rec["precision"] == 1.0
@@ -341,3 +346,27 @@ def test_gt_as_points_with_normals_and_as_file(tmp_path):
     from_file = evaluate_mesh(square(z=0.01), path, n_points=20_000, taus=[0.02])
     # 20k samples per unit area: lateral gaps ρ with E[ρ²] = 1/(π·2e4) add E[ρ²]/2d ≈ 0.0008
     assert from_file["acc"] == pytest.approx(0.0108, abs=0.0005)
+
+
+def test_clamp_bounds_far_distances_exactly():
+    # hand-made: b has points at distance 1 and 3 from the origin query
+    a = np.zeros((2, 3))
+    a[1] = [0.0, 0.0, 10.0]
+    b = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 13.0]])
+    d, idx = nn_query(a, b)
+    assert np.allclose(d, [1.0, 3.0]) and list(idx) == [0, 1]
+    d, idx = nn_query(a, b, clamp=2.0)
+    assert np.allclose(d, [1.0, 2.0]) and list(idx) == [0, -1]
+
+
+def test_synthetic_protocol_records_and_applies_clamp():
+    rng = np.random.default_rng(0)
+    gt = rng.normal(size=(2000, 3))
+    gt /= np.linalg.norm(gt, axis=1, keepdims=True)
+    pred = gt * 0.5  # every prediction point 0.5 away: beyond the 0.1 clamp
+    rec = evaluate_points(pred, gt)
+    assert rec["protocol_params"]["clamp_dist"] == 0.1
+    assert rec["acc"] == pytest.approx(0.1) and rec["comp"] == pytest.approx(0.1)
+    assert rec["f1"] == 0.0
+    exact = evaluate_points(pred, gt, clamp_dist=10.0)
+    assert exact["acc"] == pytest.approx(0.5, abs=0.02)
