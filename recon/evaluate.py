@@ -1,0 +1,122 @@
+"""After training: render held-out views, and collect the metrics of DESIGN.md for metrics.json."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import torch
+
+from recon.fields import Frame
+from recon.model import SurfaceModel
+from recon.rays import view_rays
+from recon.sampling import SDFGrid
+from recon.schedule import StepState
+from synthetic.dataset import Dataset
+
+__all__ = [
+    "GEOMETRY_KEYS",
+    "render_view",
+    "render_views",
+    "empty_metrics",
+    "image_figures",
+    "geometry_figures",
+]
+
+# DESIGN.md "Files and entry points": the flat keys of metrics.json besides psnr/ssim/cost.
+GEOMETRY_KEYS = (
+    "acc",
+    "comp",
+    "chamfer",
+    "precision",
+    "recall",
+    "f1",
+    "tau",
+    "f1_at",
+    "acc50",
+    "acc95",
+    "comp50",
+    "comp95",
+    "overall50",
+    "overall95",
+    "normal_consistency",
+)
+
+
+def render_view(
+    model: SurfaceModel,
+    dataset: Dataset,
+    view: int,
+    frame: Frame,
+    state: StepState,
+    grid: SDFGrid | None,
+    chunk: int = 4096,
+) -> np.ndarray:
+    """One full-resolution image [H, W, 3] rendered in chunks of rays (deterministic samples)."""
+    device = model.log_inv_s.device
+    rays = view_rays(dataset, view, frame, device)
+    out = torch.empty(len(rays), 3, device=device)
+    analytic = model.cfg.grad.mode == "analytic"
+    for s in range(0, len(rays), chunk):
+        sl = slice(s, s + chunk)
+        # analytic normals need autograd even here; create_graph=False keeps it cheap
+        with torch.set_grad_enabled(analytic):
+            r = model.render(
+                rays.origins[sl],
+                rays.dirs[sl],
+                rays.near[sl],
+                rays.far[sl],
+                state,
+                grid,
+                None,
+                None,
+                False,
+                create_graph=False,
+            )
+        out[sl] = r.rgb.detach()
+    h, w = dataset.hw
+    return out.reshape(h, w, 3).clamp(0, 1).cpu().numpy()
+
+
+def render_views(
+    model: SurfaceModel,
+    dataset: Dataset,
+    views: list[int],
+    frame: Frame,
+    state: StepState,
+    grid: SDFGrid | None,
+    chunk: int = 4096,
+) -> np.ndarray:
+    """Renders of several views [V, H, W, 3]."""
+    h, w = dataset.hw
+    if not views:
+        return np.zeros((0, h, w, 3), np.float32)
+    return np.stack([render_view(model, dataset, v, frame, state, grid, chunk) for v in views])
+
+
+def empty_metrics() -> dict[str, Any]:
+    """metrics.json with every metric key present and None (a run without that measurement)."""
+    out: dict[str, Any] = {k: None for k in GEOMETRY_KEYS}
+    out.update(psnr=None, ssim=None, protocol=None)
+    return out
+
+
+def geometry_figures(mesh: Any, dataset: Dataset, n_points: int | None = None) -> dict[str, Any]:
+    """eval.geometry.evaluate_mesh against the dataset's ground truth ({} when it has none)."""
+    gt = dataset.gt_mesh if dataset.gt_mesh is not None else dataset.gt_points
+    if gt is None:
+        return {}
+    from eval.geometry import evaluate_mesh
+
+    return dict(evaluate_mesh(mesh, gt, protocol="synthetic", n_points=n_points))
+
+
+def image_figures(preds: np.ndarray, dataset: Dataset, views: list[int]) -> dict[str, Any]:
+    """PSNR / SSIM of held-out renders (eval.image.image_metrics); {} without test views."""
+    if len(views) == 0:
+        return {}
+    from eval.image import image_metrics
+
+    gts = np.asarray(dataset.images)[views]
+    m = image_metrics(preds, gts)
+    return {"psnr": float(m["psnr"]), "ssim": float(m["ssim"])}

@@ -1,0 +1,147 @@
+"""The neural fields: hash-grid SDF MLP, colour MLP (IDR mode), background, and the world frame.
+
+Frames: the dataset's bbox (padded, made cubic) maps to the MLP frame [-1, 1]^3, where the SDF
+lives and the sphere initialisation is defined; the hash encoding sees (x + 1) / 2 in [0, 1]^3.
+Distances in the MLP frame are world distances / `Frame.scale`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import Tensor, nn
+
+from recon.config import BackgroundConfig, ColorConfig, EncodingConfig, SDFConfig
+from recon.encoding import HashGrid
+
+__all__ = ["Frame", "SDFNetwork", "ColorNetwork", "Background", "geometric_init"]
+
+
+@dataclass(frozen=True)
+class Frame:
+    """World <-> MLP frame: x_mlp = (x_world - center) / scale."""
+
+    center: tuple[float, float, float]
+    scale: float
+
+    @classmethod
+    def from_bbox(cls, bbox: np.ndarray, padding: float = 0.0) -> Frame:
+        """The cube around `bbox` [2, 3], its half-edge enlarged by the relative `padding`."""
+        bbox = np.asarray(bbox, dtype=np.float64)
+        if bbox.shape != (2, 3) or not np.all(bbox[1] > bbox[0]):
+            raise ValueError(f"bbox must be [2, 3] with max > min per axis, got {bbox.tolist()}")
+        center = 0.5 * (bbox[0] + bbox[1])
+        half = 0.5 * float(np.max(bbox[1] - bbox[0])) * (1.0 + padding)
+        return cls(tuple(float(c) for c in center), half)
+
+    def to_mlp(self, x: Tensor) -> Tensor:
+        return (x - x.new_tensor(self.center)) / self.scale
+
+    def to_world(self, x: Tensor) -> Tensor:
+        return x * self.scale + x.new_tensor(self.center)
+
+
+def geometric_init(layers: list[nn.Linear], radius: float, n_pos: int = 3) -> None:
+    """SAL / IDR geometric initialisation: the MLP starts as f(x) ~ |x| - radius.
+
+    Hidden layers: W ~ N(0, sqrt(2) / sqrt(out)), b = 0; the first layer's columns beyond the
+    first n_pos (the hash features) start at 0, so the initial SDF ignores them (Neuralangelo);
+    last layer: W ~ N(sqrt(pi) / sqrt(in), 1e-4), b = -radius.
+    """
+    for i, lin in enumerate(layers):
+        if i == len(layers) - 1:
+            nn.init.normal_(
+                lin.weight, mean=math.sqrt(math.pi) / math.sqrt(lin.in_features), std=1e-4
+            )
+            nn.init.constant_(lin.bias, -radius)
+            continue
+        nn.init.normal_(lin.weight, 0.0, math.sqrt(2.0) / math.sqrt(lin.out_features))
+        nn.init.zeros_(lin.bias)
+        if i == 0:
+            with torch.no_grad():
+                lin.weight[:, n_pos:] = 0.0
+
+
+class SDFNetwork(nn.Module):
+    """f(x) and a geometry feature: MLP([x, gamma((x + 1) / 2)]) with softplus activations.
+
+    forward(x [N, 3] MLP frame, active_levels) -> [N, 1 + feature_dim] (column 0 is the SDF).
+    """
+
+    def __init__(self, enc: EncodingConfig, cfg: SDFConfig) -> None:
+        super().__init__()
+        self.encoding = HashGrid(
+            enc.levels,
+            enc.features,
+            enc.log2_table_size,
+            enc.base_resolution,
+            enc.finest_resolution,
+            enc.impl,
+        )
+        dims = [3 + self.encoding.output_dim] + [cfg.hidden] * cfg.layers + [1 + cfg.feature_dim]
+        self.layers = nn.ModuleList(nn.Linear(a, b) for a, b in zip(dims[:-1], dims[1:]))
+        self.act = nn.Softplus(beta=cfg.softplus_beta)
+        geometric_init(list(self.layers), cfg.init_radius)
+        self.feature_dim = cfg.feature_dim
+
+    def forward(self, x: Tensor, active_levels: int | None = None) -> Tensor:
+        h = torch.cat([x, self.encoding((x + 1.0) * 0.5, active_levels)], dim=-1)
+        for lin in self.layers[:-1]:
+            h = self.act(lin(h))
+        return self.layers[-1](h)
+
+    def sdf(self, x: Tensor, active_levels: int | None = None) -> Tensor:
+        """The SDF alone. [N, 3] -> [N]"""
+        return self.forward(x, active_levels)[:, 0]
+
+
+class ColorNetwork(nn.Module):
+    """IDR-mode radiance: c = sigmoid(MLP([x, n, d, feature(, gamma_c(x))])), n the unit normal,
+    d the ray direction; gamma_c an optional appearance hash grid, separate from the SDF's, so
+    that texture detail need not pass through (and perturb) the geometry features."""
+
+    def __init__(self, feature_dim: int, cfg: ColorConfig, base_resolution: int = 16) -> None:
+        super().__init__()
+        self.grid: HashGrid | None = None
+        extra = 0
+        if cfg.grid_levels > 0:
+            self.grid = HashGrid(
+                cfg.grid_levels, 2, cfg.grid_log2_table_size, base_resolution,
+                max(cfg.grid_finest_resolution, base_resolution),
+            )  # fmt: skip
+            extra = self.grid.output_dim
+        self.view_dependent = cfg.view_dependent
+        dims = [6 + 3 * cfg.view_dependent + feature_dim + extra] + [cfg.hidden] * cfg.layers + [3]
+        layers: list[nn.Module] = []
+        for i, (a, b) in enumerate(zip(dims[:-1], dims[1:])):
+            layers.append(nn.Linear(a, b))
+            if i < len(dims) - 2:
+                layers.append(nn.ReLU())
+        self.mlp = nn.Sequential(*layers)
+
+    def forward(self, x: Tensor, normals: Tensor, dirs: Tensor, feature: Tensor) -> Tensor:
+        parts = [x, normals, dirs, feature] if self.view_dependent else [x, normals, feature]
+        if self.grid is not None:
+            shape = x.shape[:-1]
+            parts.append(self.grid((x.reshape(-1, 3) + 1.0) * 0.5).reshape(*shape, -1))
+        return torch.sigmoid(self.mlp(torch.cat(parts, dim=-1)))
+
+
+class Background(nn.Module):
+    """The colour a ray sees when it leaves the box: one learned colour, or an MLP of direction."""
+
+    def __init__(self, cfg: BackgroundConfig) -> None:
+        super().__init__()
+        self.kind = cfg.kind
+        if cfg.kind == "constant":
+            self.logit = nn.Parameter(torch.zeros(3))
+        else:
+            self.mlp = nn.Sequential(nn.Linear(3, cfg.hidden), nn.ReLU(), nn.Linear(cfg.hidden, 3))
+
+    def forward(self, dirs: Tensor) -> Tensor:  # [R, 3] -> [R, 3]
+        if self.kind == "constant":
+            return torch.sigmoid(self.logit).expand(dirs.shape[0], 3)
+        return torch.sigmoid(self.mlp(dirs))

@@ -1,0 +1,150 @@
+"""The surface model: fields + learnable sharpness, and rendering of a batch of rays.
+
+`SurfaceModel.render` places samples (recon/sampling.py), evaluates the SDF with its gradient and
+Laplacian at the section midpoints and at extra points (recon/gradients.py), turns them into
+opacities and composites colours (recon/rendering.py). All geometry is in the MLP frame.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import torch
+from torch import Tensor, nn
+
+from recon.config import Config
+from recon.fields import Background, ColorNetwork, SDFNetwork
+from recon.gradients import sdf_grad_and_laplacian
+from recon.rendering import composite, neus_alphas, volsdf_alphas, weights_from_alphas
+from recon.sampling import SDFGrid, grid_samples, neus_samples, sections
+from recon.schedule import StepState
+
+__all__ = ["SurfaceModel", "RenderOut", "count_params"]
+
+
+class RenderOut(NamedTuple):
+    rgb: Tensor  # [R, 3]
+    opacity: Tensor  # [R] sum of the weights
+    depth: Tensor  # [R] expected distance (MLP frame)
+    grad: Tensor  # [P, 3] SDF gradients at the ray samples, then the extra points
+    laplacian: Tensor | None  # [P]
+    weights: Tensor  # [R, S]
+
+
+def count_params(module: nn.Module) -> int:
+    """Number of trainable parameter values."""
+    return sum(p.numel() for p in module.parameters() if p.requires_grad)
+
+
+class SurfaceModel(nn.Module):
+    """SDF network, colour network, background and log(inv_s) of one reconstruction."""
+
+    def __init__(self, cfg: Config) -> None:
+        super().__init__()
+        self.cfg = cfg
+        self.sdf_net = SDFNetwork(cfg.encoding, cfg.sdf)
+        self.color_net = ColorNetwork(cfg.sdf.feature_dim, cfg.color, cfg.encoding.base_resolution)
+        self.background = Background(cfg.background)
+        self.log_inv_s = nn.Parameter(torch.tensor(math.log(cfg.render.init_inv_s)))
+
+    def inv_s(self) -> Tensor:
+        return torch.exp(self.log_inv_s).clamp(1e-3, 1e6)
+
+    def sdf(self, x: Tensor, active_levels: int | None = None) -> Tensor:
+        return self.sdf_net.sdf(x, active_levels)
+
+    def place_samples(
+        self,
+        origins: Tensor,  # [R, 3]
+        dirs: Tensor,  # [R, 3]
+        near: Tensor,  # [R]
+        far: Tensor,  # [R]
+        state: StepState,
+        grid: SDFGrid | None,
+        generator: torch.Generator | None,
+    ) -> Tensor:
+        """Sorted sample distances [R, S] from the configured sampler (no gradient)."""
+        sc = self.cfg.sampling
+        with torch.no_grad():
+            if sc.mode == "grid":
+                if grid is None:
+                    raise ValueError("sampling.mode=grid needs an SDFGrid (see SDFGrid.refresh)")
+                inv_s = min(float(self.inv_s()), sc.grid_max_inv_s)
+                return grid_samples(
+                    grid,
+                    origins,
+                    dirs,
+                    near,
+                    far,
+                    sc.uniform_samples,
+                    sc.importance_samples,
+                    sc.march_steps,
+                    inv_s,
+                    generator,
+                )
+
+            def fn(x: Tensor) -> Tensor:
+                return self.sdf(x, state.active_levels)
+
+            t = neus_samples(
+                fn,
+                origins,
+                dirs,
+                near,
+                far,
+                sc.coarse_samples,
+                sc.importance_samples,
+                sc.upsample_rounds,
+                generator,
+            )
+            return t
+
+    def render(
+        self,
+        origins: Tensor,  # [R, 3]
+        dirs: Tensor,  # [R, 3]
+        near: Tensor,  # [R]
+        far: Tensor,  # [R]
+        state: StepState,
+        grid: SDFGrid | None = None,
+        generator: torch.Generator | None = None,
+        extra_points: Tensor | None = None,  # [E, 3] e.g. uniform points for the eikonal loss
+        need_laplacian: bool = False,
+        create_graph: bool = True,
+    ) -> RenderOut:
+        """Volume-render rays: C(r) = sum_i T_i alpha_i c_i + T_end * background."""
+        r = origins.shape[0]
+        t = self.place_samples(origins, dirs, near, far, state, grid, generator)  # [R, S]
+        mids, deltas = sections(t, far)
+        pts = (origins[:, None] + dirs[:, None] * mids[..., None]).reshape(-1, 3)  # [R*S, 3]
+        n_ray = pts.shape[0]
+        if extra_points is not None:
+            pts = torch.cat([pts, extra_points])
+        gc = self.cfg.grad
+        # eps is in encoding units ([0, 1]^3); the MLP frame [-1, 1]^3 is twice as large
+        eps = 2.0 * state.eps
+
+        def fn(x: Tensor) -> Tensor:
+            return self.sdf_net(x, state.active_levels)
+
+        g = sdf_grad_and_laplacian(fn, pts, gc.mode, gc.taps, eps, need_laplacian, create_graph)
+        sdf = g.sdf[:n_ray].reshape(r, -1)
+        grad = g.grad[:n_ray].reshape(r, -1, 3)
+        d = dirs[:, None].expand_as(grad)
+        normals = grad / grad.norm(dim=-1, keepdim=True).clamp_min(1e-6)
+        rgb = self.color_net(
+            pts[:n_ray].reshape(r, -1, 3),
+            normals,
+            d,
+            g.feature[:n_ray].reshape(r, grad.shape[1], -1),
+        )
+        if self.cfg.render.density == "neus":
+            cos = (d * grad).sum(-1)
+            alphas = neus_alphas(sdf, cos, deltas, self.inv_s(), state.cos_anneal)
+        else:
+            alphas = volsdf_alphas(sdf, deltas, self.inv_s())
+        weights, trans_end = weights_from_alphas(alphas)
+        color = composite(weights, rgb, trans_end, self.background(dirs))
+        depth = (weights * mids).sum(-1)
+        return RenderOut(color, weights.sum(-1), depth, g.grad, g.laplacian, weights)

@@ -1,0 +1,380 @@
+"""`train(cfg, dataset, out_dir)`: the one training loop, then extraction and evaluation.
+
+Writes into out_dir: checkpoint.pt (every k steps and at the end; a killed run resumes from it when
+train() is called again with the same config), log.jsonl (one object per log step), config.yaml,
+mesh.ply (world units) and metrics.json (DESIGN.md keys). A non-finite loss or an SDF without a
+zero crossing in the box ends the run with status "diverged": train() returns, it never raises
+for that.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import resource
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import torch
+import yaml
+from tqdm import tqdm
+
+from recon import evaluate
+from recon.checkpoint import load_checkpoint, save_checkpoint
+from recon.config import Config
+from recon.configtools import config_hash, to_dict
+from recon.extract import extract_mesh
+from recon.fields import Frame
+from recon.losses import curvature_loss, eikonal_loss, mask_loss, psnr, rgb_loss
+from recon.model import SurfaceModel, count_params
+from recon.rays import RayBank, RayBatch
+from recon.sampling import SDFGrid
+from recon.schedule import StepState, step_state
+from synthetic.dataset import Dataset
+
+__all__ = ["TrainResult", "train", "resolve_device", "make_optimizer", "run_hash"]
+
+
+@dataclass(frozen=True)
+class TrainResult:
+    status: Literal["ok", "diverged", "failed"]
+    reason: str
+    metrics: dict
+    mesh_path: Path | None
+    log_path: Path
+
+
+class Diverged(RuntimeError):
+    """Raised inside the loop, caught by train(): the run ends with status 'diverged'."""
+
+
+def resolve_device(name: str) -> torch.device:
+    """'auto' = CUDA when present, else CPU; 'cuda' without CUDA is a user error."""
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name == "cuda" and not torch.cuda.is_available():
+        raise ValueError("device=cuda but torch.cuda.is_available() is False; use device=cpu")
+    return torch.device(name)
+
+
+def run_hash(cfg: Config, dataset: Dataset) -> str:
+    """The hash a checkpoint is tied to: the resolved config and the dataset's identity."""
+    return config_hash(cfg, dataset.name, list(dataset.hw), list(dataset.train_ids))
+
+
+def make_optimizer(model: SurfaceModel, cfg: Config) -> torch.optim.AdamW:
+    """AdamW with separate groups (hash tables / MLPs / sharpness); each keeps its base lr."""
+    oc = cfg.optim
+    tables = ("sdf_net.encoding.table", "color_net.grid.table")
+    named = dict(model.named_parameters())
+    table = [p for n, p in named.items() if n in tables]
+    mlps = [p for n, p in named.items() if n not in tables and n != "log_inv_s"]
+    groups = [
+        {"params": table, "lr": oc.lr_encoding, "weight_decay": oc.weight_decay_encoding},
+        {"params": mlps, "lr": oc.lr_mlp, "weight_decay": oc.weight_decay},
+        {"params": [model.log_inv_s], "lr": cfg.render.inv_s_lr, "weight_decay": 0.0},
+    ]
+    for g in groups:
+        g["base_lr"] = g["lr"]
+    return torch.optim.AdamW(groups, betas=(0.9, 0.99), eps=1e-15)
+
+
+@dataclass
+class _Run:
+    """Everything that changes while training (and goes into the checkpoint)."""
+
+    model: SurfaceModel
+    opt: torch.optim.AdamW
+    gen: torch.Generator
+    grid: SDFGrid | None
+    step: int = 0
+    train_s: float = 0.0
+
+
+def _losses(cfg: Config, run: _Run, batch: RayBatch, state: StepState) -> dict[str, torch.Tensor]:
+    """Render the batch (plus uniform box points) and return every loss term and the total."""
+    lc = cfg.loss
+    dev = batch.origins.device
+    box = torch.rand(lc.box_points, 3, generator=run.gen, device=dev) * 2.0 - 1.0
+    need_lap = cfg.grad.mode == "numerical" or state.curvature_weight > 0
+    out = run.model.render(
+        batch.origins,
+        batch.dirs,
+        batch.near,
+        batch.far,
+        state,
+        run.grid,
+        run.gen,
+        extra_points=box,
+        need_laplacian=need_lap,
+    )
+    terms = {
+        "rgb": rgb_loss(out.rgb, batch.rgb, lc.rgb),
+        "eikonal": eikonal_loss(out.grad),
+        "curvature": curvature_loss(out.laplacian) if need_lap else out.rgb.new_zeros(()),
+    }
+    total = terms["rgb"] + lc.eikonal_weight * terms["eikonal"]
+    total = total + state.curvature_weight * terms["curvature"]
+    if lc.mask_weight > 0 and batch.mask is not None:
+        terms["mask"] = mask_loss(out.opacity, batch.mask)
+        total = total + lc.mask_weight * terms["mask"]
+    terms["total"] = total
+    terms["_psnr"] = torch.tensor(psnr(out.rgb.detach(), batch.rgb))
+    return terms
+
+
+def _refresh_grid(cfg: Config, run: _Run, state: StepState, step: int, force: bool) -> None:
+    if run.grid is None:
+        return
+    if force or step % cfg.sampling.grid_every == 0:
+        model = run.model
+        run.grid.refresh(lambda x: model.sdf(x, state.active_levels))
+
+
+def _check_surface(cfg: Config, run: _Run, state: StepState, step: int) -> None:
+    """Diverged when the SDF has no sign change on a coarse grid in the box (or is not finite)."""
+    if step % cfg.train.surface_check_every != 0:
+        return
+    probe = SDFGrid(24, run.model.log_inv_s.device)
+    model = run.model
+    probe.refresh(lambda x: model.sdf(x, state.active_levels))
+    if not torch.isfinite(probe.values).all():
+        raise Diverged(f"the SDF became non-finite at step {step}")
+    if not probe.has_surface():
+        v = probe.values
+        raise Diverged(
+            f"the SDF lost its surface at step {step}: no sign change on a 24^3 grid in the box "
+            f"(range {float(v.min()):.3g}..{float(v.max()):.3g})"
+        )
+
+
+def _step(cfg: Config, run: _Run, bank: RayBank, step: int) -> dict[str, float]:
+    """One optimisation step at `step`; returns the loss terms as floats."""
+    state = step_state(cfg, step)
+    for g in run.opt.param_groups:
+        g["lr"] = g["base_lr"] * state.lr_scale
+    _refresh_grid(cfg, run, state, step, force=False)
+    _check_surface(cfg, run, state, step)
+    batch = bank.sample(cfg.train.rays_per_batch, run.gen)
+    terms = _losses(cfg, run, batch, state)
+    total = terms["total"]
+    if not torch.isfinite(total):
+        parts = ", ".join(f"{k}={float(v.detach()):.4g}" for k, v in terms.items() if k != "_psnr")
+        raise Diverged(f"non-finite loss at step {step} ({parts})")
+    run.opt.zero_grad(set_to_none=True)
+    total.backward()
+    if cfg.optim.grad_clip is not None:
+        torch.nn.utils.clip_grad_norm_(run.model.parameters(), cfg.optim.grad_clip)
+    run.opt.step()
+    return {k: float(v.detach()) for k, v in terms.items()}
+
+
+def _log_record(
+    step: int, terms: dict[str, float], state: StepState, run: _Run, rays_per_s: float
+) -> dict[str, Any]:
+    rec: dict[str, Any] = {"step": step}
+    rec["losses"] = {k: v for k, v in terms.items() if not k.startswith("_")}
+    rec["psnr"] = terms["_psnr"]
+    rec.update(
+        active_levels=state.active_levels,
+        eps=state.eps,
+        eps_cells=state.eps_cells,
+        curvature_weight=state.curvature_weight,
+        lr_scale=state.lr_scale,
+        stage=state.stage,
+        cos_anneal=state.cos_anneal,
+        inv_s=float(run.model.inv_s().detach()),
+        rays_per_s=rays_per_s,
+        train_s=run.train_s,
+    )
+    return rec
+
+
+def _checkpoint(path: Path, run: _Run, h: str) -> None:
+    save_checkpoint(
+        path,
+        {
+            "config_hash": h,
+            "step": run.step,
+            "train_s": run.train_s,
+            "model": run.model.state_dict(),
+            "opt": run.opt.state_dict(),
+            "gen": run.gen.get_state(),
+            "torch_rng": torch.get_rng_state(),
+            "grid": None if run.grid is None else run.grid.values.cpu(),
+        },
+    )
+
+
+def _restore(run: _Run, ck: dict[str, Any], log_path: Path) -> None:
+    run.model.load_state_dict(ck["model"])
+    run.opt.load_state_dict(ck["opt"])
+    run.gen.set_state(ck["gen"])
+    torch.set_rng_state(ck["torch_rng"])
+    if run.grid is not None and ck["grid"] is not None:
+        run.grid.values = ck["grid"].to(run.grid.values.device)
+    run.step, run.train_s = int(ck["step"]), float(ck["train_s"])
+    # drop log lines written after the checkpoint by the run that was killed
+    if log_path.exists():
+        keep = [
+            ln
+            for ln in log_path.read_text().splitlines()
+            if ln.strip() and json.loads(ln)["step"] < run.step
+        ]
+        log_path.write_text("".join(ln + "\n" for ln in keep))
+
+
+def _loop(cfg: Config, run: _Run, bank: RayBank, out: Path, h: str, progress: bool) -> str:
+    """Train from run.step to cfg.train.steps; returns the reason it stopped ('' = all steps)."""
+    tc = cfg.train
+    log_path = out / "log.jsonl"
+    bar = tqdm(
+        total=tc.steps, initial=run.step, disable=not progress, desc="train", dynamic_ncols=True
+    )
+    reason = ""
+    with open(log_path, "a") as log, bar:
+        while run.step < tc.steps:
+            if tc.time_limit_s is not None and run.train_s >= tc.time_limit_s:
+                reason = f"time limit {tc.time_limit_s:g} s reached at step {run.step}"
+                break
+            t0 = time.perf_counter()
+            terms = _step(cfg, run, bank, run.step)
+            dt = time.perf_counter() - t0
+            run.train_s += dt
+            step, run.step = run.step, run.step + 1
+            rays_per_s = tc.rays_per_batch / max(dt, 1e-9)
+            bar.update(1)
+            bar.set_postfix(
+                loss=f"{terms['total']:.4f}",
+                psnr=f"{terms['_psnr']:.2f}",
+                rays_s=f"{rays_per_s:.0f}",
+                refresh=False,
+            )
+            if step % tc.log_every == 0 or run.step == tc.steps:
+                rec = _log_record(step, terms, step_state(cfg, step), run, rays_per_s)
+                log.write(json.dumps(rec) + "\n")
+                log.flush()
+            if run.step % tc.checkpoint_every == 0:
+                _checkpoint(out / "checkpoint.pt", run, h)
+    return reason
+
+
+def _peak_mem_mb(device: torch.device) -> float:
+    """Peak memory: torch.cuda.max_memory_allocated on CUDA, ru_maxrss (KiB on Linux) on CPU."""
+    if device.type == "cuda":
+        return torch.cuda.max_memory_allocated(device) / 2**20
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def _setup(cfg: Config, dataset: Dataset, device: torch.device) -> tuple[_Run, RayBank, Frame]:
+    torch.manual_seed(cfg.seed)
+    frame = Frame.from_bbox(dataset.bbox, cfg.sdf.bbox_padding)
+    bank = RayBank.from_dataset(dataset, list(dataset.train_ids), frame, device)
+    model = SurfaceModel(cfg).to(device)
+    gen = torch.Generator(device=device)
+    gen.manual_seed(cfg.seed)
+    grid = SDFGrid(cfg.sampling.grid_resolution, device) if cfg.sampling.mode == "grid" else None
+    return _Run(model, make_optimizer(model, cfg), gen, grid), bank, frame
+
+
+def _finish(
+    cfg: Config, dataset: Dataset, run: _Run, frame: Frame, out: Path, device: torch.device
+) -> tuple[dict[str, Any], Path]:
+    """Extract the mesh, evaluate geometry and held-out images; returns metrics and mesh path."""
+    state = step_state(cfg, max(run.step - 1, 0))
+    model = run.model
+    model.eval()
+    t0 = time.perf_counter()
+    mesh = extract_mesh(
+        lambda x: model.sdf(x, state.active_levels),
+        frame,
+        cfg.extract.resolution,
+        cfg.extract.largest_component,
+        cfg.extract.chunk,
+        str(device),
+    )
+    extract_s = time.perf_counter() - t0
+    mesh_path = out / "mesh.ply"
+    mesh.export(mesh_path)
+    metrics = evaluate.empty_metrics()
+    metrics.update(evaluate.geometry_figures(mesh, dataset, cfg.eval.geometry_points))
+    geo_status, geo_reason = metrics.pop("status", "ok"), metrics.pop("reason", "")
+    t0 = time.perf_counter()
+    views = list(dataset.test_ids) if cfg.eval.render_test_views else []
+    if views:
+        _refresh_grid(cfg, run, state, 0, force=True)
+        preds = evaluate.render_views(
+            model, dataset, views, frame, state, run.grid, cfg.eval.chunk_rays
+        )
+        metrics.update(evaluate.image_figures(preds, dataset, views))
+    metrics["_extract_s"], metrics["_eval_s"] = extract_s, time.perf_counter() - t0
+    metrics["_geo"] = (geo_status, geo_reason)
+    return metrics, mesh_path
+
+
+def _cost(
+    cfg: Config, run: _Run, device: torch.device, extract_s: float | None, eval_s: float | None
+) -> dict[str, Any]:
+    return {
+        "train_s": run.train_s,
+        "extract_s": extract_s,
+        "eval_s": eval_s,
+        "steps": run.step,
+        "steps_per_s": run.step / run.train_s if run.train_s > 0 else None,
+        "params": count_params(run.model),
+        "peak_mem_mb": _peak_mem_mb(device),
+        "device": str(device),
+    }
+
+
+def train(cfg: Config, dataset: Dataset, out_dir: str | Path, progress: bool = True) -> TrainResult:
+    """Train, checkpoint, extract and evaluate one reconstruction into out_dir (see module doc).
+
+    Raises ValueError (user error) for a dataset that fails validation, a checkpoint of another
+    config in out_dir, or device=cuda without CUDA; a diverging run returns status 'diverged'.
+    """
+    dataset.validate()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    device = resolve_device(cfg.device)
+    h = run_hash(cfg, dataset)
+    run, bank, frame = _setup(cfg, dataset, device)
+    log_path = out / "log.jsonl"
+    ck = load_checkpoint(out / "checkpoint.pt", h)
+    if ck is not None:
+        _restore(run, ck, log_path)
+    else:
+        log_path.write_text("")
+    (out / "config.yaml").write_text(yaml.safe_dump(to_dict(cfg), sort_keys=False))
+    status, reason = "ok", ""
+    try:
+        reason = _loop(cfg, run, bank, out, h, progress)
+    except Diverged as e:
+        status, reason = "diverged", str(e)
+    metrics, mesh_path = evaluate.empty_metrics(), None
+    extract_s = eval_s = None
+    if status == "ok":
+        _checkpoint(out / "checkpoint.pt", run, h)
+        try:
+            metrics, mesh_path = _finish(cfg, dataset, run, frame, out, device)
+            extract_s, eval_s = metrics.pop("_extract_s"), metrics.pop("_eval_s")
+            geo_status, geo_reason = metrics.pop("_geo")
+            if geo_status != "ok":
+                status, reason = "failed", f"geometry evaluation: {geo_reason}"
+        except ValueError as e:  # no zero crossing / non-finite SDF at extraction
+            status, reason = "diverged", f"mesh extraction failed: {e}"
+    metrics.update(status=status, reason=reason, cost=_cost(cfg, run, device, extract_s, eval_s))
+    metrics = _finite_or_none(metrics)
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=1, sort_keys=True))
+    return TrainResult(status, reason, metrics, mesh_path, log_path)
+
+
+def _finite_or_none(d: Any) -> Any:
+    """JSON has no NaN / inf: they become None (recursively)."""
+    if isinstance(d, dict):
+        return {k: _finite_or_none(v) for k, v in d.items()}
+    if isinstance(d, float) and not math.isfinite(d):
+        return None
+    return d

@@ -1,0 +1,178 @@
+from __future__ import annotations
+
+import json
+
+import pytest
+import torch
+import trimesh
+
+import recon.train as rt
+import synthetic
+from recon.checkpoint import CheckpointMismatch
+from recon.config import make_config
+from recon.train import TrainResult, train
+
+METRIC_KEYS = {
+    "acc", "comp", "chamfer", "precision", "recall", "f1", "tau", "f1_at", "acc50", "acc95",
+    "comp50", "comp95", "overall50", "overall95", "normal_consistency", "psnr", "ssim",
+    "protocol", "status", "reason", "cost",
+}  # fmt: skip
+COST_KEYS = {"train_s", "extract_s", "steps", "steps_per_s", "params", "peak_mem_mb", "device"}
+LOG_KEYS = {"step", "losses", "psnr", "active_levels", "eps", "eps_cells", "curvature_weight",
+            "lr_scale", "stage", "inv_s"}  # fmt: skip
+
+TINY = {
+    "device": "cpu",
+    "encoding.levels": 4,
+    "encoding.log2_table_size": 12,
+    "encoding.finest_resolution": 128,  # b = 2: resolutions 16, 32, 64, 128
+    "schedule.start_levels": 2,
+    "schedule.level_every": 2,
+    "schedule.curvature_warmup": 4,
+    "schedule.lr_warmup": 2,
+    "sdf.init_radius": 0.7,
+    "sampling.grid_resolution": 16,
+    "sampling.grid_every": 2,
+    "sampling.uniform_samples": 4,
+    "sampling.importance_samples": 8,
+    "sampling.march_steps": 32,
+    "loss.box_points": 32,
+    "train.steps": 6,
+    "train.rays_per_batch": 64,
+    "train.log_every": 2,
+    "train.checkpoint_every": 3,
+    "train.surface_check_every": 2,
+    "extract.resolution": 32,
+    "eval.geometry_points": 5000,
+    "eval.chunk_rays": 256,
+}
+
+
+@pytest.fixture(scope="module")
+def tiny_sphere():
+    scene = synthetic.load_scene(
+        "sphere",
+        {"image.width": 24, "image.height": 24, "cameras.views": 12, "cameras.test_views": 2,
+         "gt.mesh_resolution": 64},
+    )  # fmt: skip
+    return synthetic.render(scene)
+
+
+def _log(path):
+    return [json.loads(line) for line in path.read_text().splitlines()]
+
+
+def test_plumbing_files_and_keys(tiny_sphere, tmp_path):
+    res = train(make_config(TINY), tiny_sphere, tmp_path, progress=False)
+    assert isinstance(res, TrainResult) and res.status == "ok" and res.reason == ""
+    for name in ("mesh.ply", "metrics.json", "config.yaml", "log.jsonl", "checkpoint.pt"):
+        assert (tmp_path / name).is_file(), name
+    m = json.loads((tmp_path / "metrics.json").read_text())
+    assert METRIC_KEYS <= set(m) and COST_KEYS <= set(m["cost"])
+    assert m["status"] == "ok" and m["protocol"] == "synthetic" and m["cost"]["steps"] == 6
+    assert m["cost"]["device"] == "cpu" and m["cost"]["params"] > 0
+    assert m["chamfer"] > 0 and 0 <= m["f1"] <= 1 and m["psnr"] > 0
+    log = _log(tmp_path / "log.jsonl")
+    assert [r["step"] for r in log] == [0, 2, 4, 5]
+    assert (
+        LOG_KEYS <= set(log[0]) and log[0]["active_levels"] == 2 and log[-1]["active_levels"] == 4
+    )
+    assert log[1]["eps"] == pytest.approx(1.0 / 64)  # step 2: 3 levels active, finest res 64
+    mesh = trimesh.load(res.mesh_path)
+    assert len(mesh.faces) > 0
+    cfg_back = make_config(
+        {f"{k}.{kk}": vv for k, v in __import__("yaml").safe_load(
+            (tmp_path / "config.yaml").read_text()).items() if isinstance(v, dict)
+         for kk, vv in v.items()}
+    )  # fmt: skip
+    assert cfg_back.train.steps == 6
+
+
+def test_nan_loss_ends_the_run_as_diverged(tiny_sphere, tmp_path, monkeypatch):
+    calls = {"n": 0}
+    real = rt.rgb_loss
+
+    def flaky(pred, target, kind="l1"):
+        calls["n"] += 1
+        out = real(pred, target, kind)
+        return out * float("nan") if calls["n"] == 3 else out
+
+    monkeypatch.setattr(rt, "rgb_loss", flaky)
+    res = train(make_config(TINY), tiny_sphere, tmp_path, progress=False)
+    assert res.status == "diverged" and "non-finite loss at step 2" in res.reason
+    assert res.mesh_path is None
+    m = json.loads((tmp_path / "metrics.json").read_text())
+    assert m["status"] == "diverged" and m["chamfer"] is None and m["cost"]["steps"] == 2
+
+
+def test_lost_surface_is_diverged(tiny_sphere, tmp_path):
+    # a sphere of radius 3 contains the whole box: the SDF is negative everywhere in it
+    res = train(make_config({**TINY, "sdf.init_radius": 3.0}), tiny_sphere, tmp_path, False)
+    assert res.status == "diverged" and "lost its surface at step 0" in res.reason
+
+
+def test_resume_continues_at_the_saved_step(tiny_sphere, tmp_path, monkeypatch):
+    cfg = make_config(TINY)
+    full = train(cfg, tiny_sphere, tmp_path / "full", progress=False)
+    real_step = rt._step
+
+    def killed_at_4(cfg_, run, bank, step):
+        if step == 4:
+            raise KeyboardInterrupt
+        return real_step(cfg_, run, bank, step)
+
+    monkeypatch.setattr(rt, "_step", killed_at_4)
+    with pytest.raises(KeyboardInterrupt):
+        train(cfg, tiny_sphere, tmp_path / "cut", progress=False)
+    assert torch.load(tmp_path / "cut" / "checkpoint.pt", weights_only=False)["step"] == 3
+    monkeypatch.setattr(rt, "_step", real_step)
+    resumed = []
+    monkeypatch.setattr(rt, "_step", lambda c, r, b, s: resumed.append(s) or real_step(c, r, b, s))
+    again = train(cfg, tiny_sphere, tmp_path / "cut", progress=False)
+    assert resumed == [3, 4, 5] and again.status == "ok"
+    log_full, log_cut = _log(full.log_path), _log(again.log_path)
+    assert [r["step"] for r in log_cut] == [0, 2, 4, 5]
+    assert [r["losses"] for r in log_cut] == [r["losses"] for r in log_full]  # same numbers
+
+
+def test_same_seed_same_result_and_other_seed_differs(tiny_sphere, tmp_path):
+    cfg = make_config({**TINY, "train.steps": 3, "eval.render_test_views": False})
+    a = _log(train(cfg, tiny_sphere, tmp_path / "a", progress=False).log_path)
+    b = _log(train(cfg, tiny_sphere, tmp_path / "b", progress=False).log_path)
+    c = _log(train(make_config({**TINY, "train.steps": 3, "seed": 1,
+                                "eval.render_test_views": False}),
+                   tiny_sphere, tmp_path / "c", progress=False).log_path)  # fmt: skip
+    assert [r["losses"] for r in a] == [r["losses"] for r in b]
+    assert [r["losses"] for r in a] != [r["losses"] for r in c]
+
+
+def test_checkpoint_of_another_config_is_refused(tiny_sphere, tmp_path):
+    train(make_config({**TINY, "train.steps": 3}), tiny_sphere, tmp_path, progress=False)
+    with pytest.raises(CheckpointMismatch, match="another config"):
+        train(make_config({**TINY, "train.steps": 3, "seed": 5}), tiny_sphere, tmp_path, False)
+
+
+@pytest.mark.slow
+def test_sphere_training_lowers_the_loss_and_closes_the_mesh(tmp_path):
+    scene = synthetic.load_scene(
+        "sphere", {"image.width": 64, "image.height": 64, "cameras.views": 24,
+                   "cameras.test_views": 2, "gt.mesh_resolution": 128},
+    )  # fmt: skip
+    ds = synthetic.render(scene)
+    cfg = make_config(
+        {
+            "device": "cpu",
+            "train.steps": 400,
+            "schedule.level_every": 50,
+            "extract.resolution": 128,
+            "eval.geometry_points": 100_000,
+        }
+    )
+    res = train(cfg, ds, tmp_path, progress=False)
+    assert res.status == "ok"
+    log = _log(res.log_path)
+    first, last = log[0]["losses"]["rgb"], log[-1]["losses"]["rgb"]
+    assert last < 0.5 * first
+    mesh = trimesh.load(res.mesh_path)
+    assert mesh.is_watertight
+    assert res.metrics["chamfer"] < 0.02
