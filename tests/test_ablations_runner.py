@@ -96,15 +96,15 @@ def test_narrowed_rerun_runs_only_the_selection(tmp_path, calls):
 
 def test_timeout_kills_the_worker_and_the_next_runs_finish(tmp_path, calls):
     text = MATRIX.replace("{stub.fail: true}", "{stub.sleep_s: 60}").replace(
-        "scenes:", "timeout_s: 1.5\nscenes:"
-    )
+        "scenes:", "timeout_s: 8\nscenes:"
+    )  # 8 s: the clock includes the worker's start (spawn + imports), slow on a loaded machine
     text = text.replace("  - {id: DIV, overrides: {stub.diverge: true}}\n", "")
     s = run(tmp_path, text, only=["FAIL", "NG+P"])
     assert s.counts == {"timeout": 2, "ok": 2}
     with Store(tmp_path / "out" / "results.sqlite") as store:
         rows = [r for r in store.runs().values() if r.status == "timeout"]
-    assert all("timed out after 1.5 s" in r.reason for r in rows)
-    assert all(1.5 <= r.wall_s < 30 for r in rows)
+    assert all("timed out after 8 s" in r.reason for r in rows)
+    assert all(8 <= r.wall_s < 40 for r in rows)
 
 
 def test_two_workers_give_the_same_results(tmp_path, calls):
