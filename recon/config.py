@@ -153,6 +153,9 @@ class OptimConfig:
 class TrainConfig:
     steps: int = knob(1500, "number of optimisation steps")
     rays_per_batch: int = knob(512, "rays per step")
+    error_sampling: float = knob(
+        0.0, "fraction of each batch drawn in proportion to the rays' last error (0 = uniform)"
+    )
     time_limit_s: float | None = knob(None, "stop training after this wall time (None = no limit)")
     log_every: int = knob(25, "write log.jsonl every k steps")
     checkpoint_every: int = knob(250, "write checkpoint.pt every k steps (and at the end)")
@@ -245,6 +248,7 @@ def _check(cfg: Config) -> None:
         (cfg.sampling.grid_resolution >= 4, "sampling.grid_resolution must be >= 4"),
         (cfg.sampling.grid_every >= 1, "sampling.grid_every must be >= 1"),
         (cfg.extract.resolution >= 8, "extract.resolution must be >= 8"),
+        (0.0 <= cfg.train.error_sampling <= 1.0, "train.error_sampling must be in [0, 1]"),
         (cfg.render.init_inv_s > 0, "render.init_inv_s must be > 0"),
     ]
     for ok, msg in rules:

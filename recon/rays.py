@@ -23,6 +23,7 @@ class RayBatch:
     far: Tensor  # [R]
     rgb: Tensor  # [R, 3]
     mask: Tensor | None  # [R] bool
+    index: Tensor | None = None  # [R] rows of the ray bank they were drawn from
 
     def __len__(self) -> int:
         return int(self.origins.shape[0])
@@ -48,9 +49,21 @@ def view_rays(
 
 @dataclass
 class RayBank:
-    """Every training ray that crosses the box (the others see only the background)."""
+    """Every training ray that crosses the box (the others see only the background).
+
+    `errors` [P] holds the last photometric error seen on each ray (1 until first drawn), for
+    error-guided sampling: a fraction of every batch is drawn with probability proportional to
+    it, so that the few pixels that carry thin parts, holes and concavities are revisited within
+    a short budget instead of about once (Neuralangelo, Sec. 5, names better pixel sampling as the
+    open problem of its uniform sampling).
+    """
 
     rays: RayBatch
+    errors: Tensor | None = None  # [P]
+
+    def __post_init__(self) -> None:
+        if self.errors is None:
+            self.errors = torch.ones(len(self.rays), device=self.rays.origins.device)
 
     @classmethod
     def from_dataset(
@@ -75,9 +88,18 @@ class RayBank:
     def __len__(self) -> int:
         return len(self.rays)
 
-    def sample(self, n: int, generator: torch.Generator) -> RayBatch:
-        """n rays drawn uniformly with replacement."""
+    def sample(self, n: int, generator: torch.Generator, error_frac: float = 0.0) -> RayBatch:
+        """n rays with replacement: n * error_frac of them with probability proportional to their
+        last error, the rest uniformly."""
         r = self.rays
-        idx = torch.randint(len(r), (n,), generator=generator, device=r.origins.device)
+        n_err = int(round(n * error_frac))
+        idx = torch.randint(len(r), (n - n_err,), generator=generator, device=r.origins.device)
+        if n_err > 0:
+            by_err = torch.multinomial(self.errors, n_err, replacement=True, generator=generator)
+            idx = torch.cat([idx, by_err])
         mask = None if r.mask is None else r.mask[idx]
-        return RayBatch(r.origins[idx], r.dirs[idx], r.near[idx], r.far[idx], r.rgb[idx], mask)
+        return RayBatch(r.origins[idx], r.dirs[idx], r.near[idx], r.far[idx], r.rgb[idx], mask, idx)
+
+    def update_errors(self, index: Tensor, err: Tensor) -> None:
+        """Record the per-ray errors [R] of the rays drawn at rows `index` [R]."""
+        self.errors[index] = err.detach().to(self.errors.dtype).clamp_min(1e-4)

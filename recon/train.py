@@ -89,6 +89,7 @@ class _Run:
     opt: torch.optim.AdamW
     gen: torch.Generator
     grid: SDFGrid | None
+    bank: RayBank
     step: int = 0
     train_s: float = 0.0
 
@@ -117,9 +118,12 @@ def _losses(cfg: Config, run: _Run, batch: RayBatch, state: StepState) -> dict[s
     }
     total = terms["rgb"] + lc.eikonal_weight * terms["eikonal"]
     total = total + state.curvature_weight * terms["curvature"]
+    ray_err = (out.rgb - batch.rgb).abs().mean(-1).detach()  # [R], for error-guided sampling
     if lc.mask_weight > 0 and batch.mask is not None:
         terms["mask"] = mask_loss(out.opacity, batch.mask)
         total = total + lc.mask_weight * terms["mask"]
+        ray_err = ray_err + (out.opacity.detach() - batch.mask.float()).abs()
+    terms["_ray_err"] = ray_err
     terms["total"] = total
     terms["_psnr"] = torch.tensor(psnr(out.rgb.detach(), batch.rgb))
     return terms
@@ -150,15 +154,16 @@ def _check_surface(cfg: Config, run: _Run, state: StepState, step: int) -> None:
         )
 
 
-def _step(cfg: Config, run: _Run, bank: RayBank, step: int) -> dict[str, float]:
+def _step(cfg: Config, run: _Run, step: int) -> dict[str, float]:
     """One optimisation step at `step`; returns the loss terms as floats."""
     state = step_state(cfg, step)
     for g in run.opt.param_groups:
         g["lr"] = g["base_lr"] * state.lr_scale
     _refresh_grid(cfg, run, state, step, force=False)
     _check_surface(cfg, run, state, step)
-    batch = bank.sample(cfg.train.rays_per_batch, run.gen)
+    batch = run.bank.sample(cfg.train.rays_per_batch, run.gen, cfg.train.error_sampling)
     terms = _losses(cfg, run, batch, state)
+    run.bank.update_errors(batch.index, terms.pop("_ray_err"))
     total = terms["total"]
     if not torch.isfinite(total):
         parts = ", ".join(f"{k}={float(v.detach()):.4g}" for k, v in terms.items() if k != "_psnr")
@@ -204,6 +209,7 @@ def _checkpoint(path: Path, run: _Run, h: str) -> None:
             "gen": run.gen.get_state(),
             "torch_rng": torch.get_rng_state(),
             "grid": None if run.grid is None else run.grid.values.cpu(),
+            "ray_errors": run.bank.errors.cpu(),
         },
     )
 
@@ -215,6 +221,7 @@ def _restore(run: _Run, ck: dict[str, Any], log_path: Path) -> None:
     torch.set_rng_state(ck["torch_rng"])
     if run.grid is not None and ck["grid"] is not None:
         run.grid.values = ck["grid"].to(run.grid.values.device)
+    run.bank.errors = ck["ray_errors"].to(run.bank.errors.device)
     run.step, run.train_s = int(ck["step"]), float(ck["train_s"])
     # drop log lines written after the checkpoint by the run that was killed
     if log_path.exists():
@@ -226,7 +233,7 @@ def _restore(run: _Run, ck: dict[str, Any], log_path: Path) -> None:
         log_path.write_text("".join(ln + "\n" for ln in keep))
 
 
-def _loop(cfg: Config, run: _Run, bank: RayBank, out: Path, h: str, progress: bool) -> str:
+def _loop(cfg: Config, run: _Run, out: Path, h: str, progress: bool) -> str:
     """Train from run.step to cfg.train.steps; returns the reason it stopped ('' = all steps)."""
     tc = cfg.train
     log_path = out / "log.jsonl"
@@ -240,7 +247,7 @@ def _loop(cfg: Config, run: _Run, bank: RayBank, out: Path, h: str, progress: bo
                 reason = f"time limit {tc.time_limit_s:g} s reached at step {run.step}"
                 break
             t0 = time.perf_counter()
-            terms = _step(cfg, run, bank, run.step)
+            terms = _step(cfg, run, run.step)
             dt = time.perf_counter() - t0
             run.train_s += dt
             step, run.step = run.step, run.step + 1
@@ -268,7 +275,7 @@ def _peak_mem_mb(device: torch.device) -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
-def _setup(cfg: Config, dataset: Dataset, device: torch.device) -> tuple[_Run, RayBank, Frame]:
+def _setup(cfg: Config, dataset: Dataset, device: torch.device) -> tuple[_Run, Frame]:
     torch.manual_seed(cfg.seed)
     frame = Frame.from_bbox(dataset.bbox, cfg.sdf.bbox_padding)
     bank = RayBank.from_dataset(dataset, list(dataset.train_ids), frame, device)
@@ -276,7 +283,7 @@ def _setup(cfg: Config, dataset: Dataset, device: torch.device) -> tuple[_Run, R
     gen = torch.Generator(device=device)
     gen.manual_seed(cfg.seed)
     grid = SDFGrid(cfg.sampling.grid_resolution, device) if cfg.sampling.mode == "grid" else None
-    return _Run(model, make_optimizer(model, cfg), gen, grid), bank, frame
+    return _Run(model, make_optimizer(model, cfg), gen, grid, bank), frame
 
 
 def _finish(
@@ -340,7 +347,7 @@ def train(cfg: Config, dataset: Dataset, out_dir: str | Path, progress: bool = T
     out.mkdir(parents=True, exist_ok=True)
     device = resolve_device(cfg.device)
     h = run_hash(cfg, dataset)
-    run, bank, frame = _setup(cfg, dataset, device)
+    run, frame = _setup(cfg, dataset, device)
     log_path = out / "log.jsonl"
     ck = load_checkpoint(out / "checkpoint.pt", h)
     if ck is not None:
@@ -350,7 +357,7 @@ def train(cfg: Config, dataset: Dataset, out_dir: str | Path, progress: bool = T
     (out / "config.yaml").write_text(yaml.safe_dump(to_dict(cfg), sort_keys=False))
     status, reason = "ok", ""
     try:
-        reason = _loop(cfg, run, bank, out, h, progress)
+        reason = _loop(cfg, run, out, h, progress)
     except Diverged as e:
         status, reason = "diverged", str(e)
     metrics, mesh_path = evaluate.empty_metrics(), None

@@ -116,10 +116,10 @@ def test_resume_continues_at_the_saved_step(tiny_sphere, tmp_path, monkeypatch):
     full = train(cfg, tiny_sphere, tmp_path / "full", progress=False)
     real_step = rt._step
 
-    def killed_at_4(cfg_, run, bank, step):
+    def killed_at_4(cfg_, run, step):
         if step == 4:
             raise KeyboardInterrupt
-        return real_step(cfg_, run, bank, step)
+        return real_step(cfg_, run, step)
 
     monkeypatch.setattr(rt, "_step", killed_at_4)
     with pytest.raises(KeyboardInterrupt):
@@ -127,7 +127,7 @@ def test_resume_continues_at_the_saved_step(tiny_sphere, tmp_path, monkeypatch):
     assert torch.load(tmp_path / "cut" / "checkpoint.pt", weights_only=False)["step"] == 3
     monkeypatch.setattr(rt, "_step", real_step)
     resumed = []
-    monkeypatch.setattr(rt, "_step", lambda c, r, b, s: resumed.append(s) or real_step(c, r, b, s))
+    monkeypatch.setattr(rt, "_step", lambda c, r, s: resumed.append(s) or real_step(c, r, s))
     again = train(cfg, tiny_sphere, tmp_path / "cut", progress=False)
     assert resumed == [3, 4, 5] and again.status == "ok"
     log_full, log_cut = _log(full.log_path), _log(again.log_path)
