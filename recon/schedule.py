@@ -15,6 +15,7 @@ import math
 from dataclasses import dataclass
 
 from recon.config import Config
+from recon.encoding import grid_resolutions
 
 __all__ = ["StepState", "step_state", "level_resolutions", "lr_scale", "cos_anneal"]
 
@@ -35,13 +36,10 @@ class StepState:
 def level_resolutions(levels: int, base: int, finest: int) -> list[int]:
     """res_l = floor(base * b^l), b = exp((ln finest - ln base) / (levels - 1)) (Instant-NGP).
 
-    >>> level_resolutions(3, 16, 64)
-    [16, 32, 64]
+    Taken from recon.encoding.grid_resolutions, the one place that floors them exactly, so that
+    eps always matches HashGrid.cell_size. Example: level_resolutions(3, 16, 64) == [16, 32, 64].
     """
-    if levels == 1:
-        return [int(base)]
-    b = math.exp((math.log(finest) - math.log(base)) / (levels - 1))
-    return [int(math.floor(base * b**level + 1e-6)) for level in range(levels)]
+    return grid_resolutions(levels, base, finest)
 
 
 def active_levels(cfg: Config, step: int) -> int:
