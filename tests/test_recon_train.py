@@ -176,3 +176,20 @@ def test_sphere_training_lowers_the_loss_and_closes_the_mesh(tmp_path):
     mesh = trimesh.load(res.mesh_path)
     assert mesh.is_watertight
     assert res.metrics["chamfer"] < 0.02
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        {"grad.mode": "analytic"},
+        {"grad.mode": "analytic", "schedule.progressive": False},
+        {"grad.taps": 6, "render.density": "volsdf"},
+        {"sampling.mode": "neus", "sampling.coarse_samples": 8, "background.kind": "constant"},
+        {"train.error_sampling": 0.5, "color.grid_levels": 0, "loss.mask_weight": 0.0},
+    ],
+)
+def test_every_mode_trains(tiny_sphere, tmp_path, overrides):
+    cfg = make_config({**TINY, "train.steps": 2, "eval.render_test_views": False, **overrides})
+    res = train(cfg, tiny_sphere, tmp_path, progress=False)
+    assert res.status == "ok", res.reason
+    assert [r["step"] for r in _log(res.log_path)] == [0, 1]
