@@ -1,13 +1,16 @@
 """`python -m bench recon_quality`: NG+P, NG, AG+P and AG side by side on one scene, same budget.
 
 Renders the scene once (default: the bundled csg-object, 128x128, 48 training views), trains each
-variant with the default config plus its DESIGN.md overrides (the same step budget, and the same
-time limit when --time-limit is given), and reports per variant the geometry and image figures and
-the cost (train_s, extract_s, steps/s, params), plus ratios against NG+P measured in this process.
-The 1-minute load average before and after each run is recorded: the CPU may be shared.
+variant with the default config plus its DESIGN.md overrides, and reports per variant the geometry
+and image figures and the cost (train_s, extract_s, steps/s, params), plus ratios against NG+P
+measured in this process. Budget: by default every variant gets the training time NG+P took (its
+first in the list) as train.time_limit_s, on top of the same step schedule, so a slower variant
+(AG: double backward) stops early; --same-steps runs every schedule to the end instead, and
+--time-limit S gives every variant S seconds. The 1-minute load average before and after each run
+is recorded: the CPU may be shared with other work.
 
     python -m bench recon_quality [--scene csg-object] [--variants NG+P NG AG+P AG]
-        [--out DIR] [--time-limit S] [--set key=value ...] [--scene-set key=value ...]
+        [--out DIR] [--same-steps | --time-limit S] [--set key=value ...] [--scene-set k=v ...]
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--variants", nargs="+", default=["NG+P", "NG", "AG+P", "AG"])
     p.add_argument("--out", default=None, help="keep the runs here (default: a temporary dir)")
     p.add_argument("--time-limit", type=float, default=None, help="train.time_limit_s for all")
+    p.add_argument("--same-steps", action="store_true", help="no time limit: full schedules")
     p.add_argument("--set", action="append", default=[], help="config override for all variants")
     p.add_argument("--scene-set", action="append", default=[], help="scene override")
     return p
@@ -66,13 +70,18 @@ def run(argv: list[str]) -> dict[str, Any]:
     if args.time_limit is not None:
         common["train.time_limit_s"] = args.time_limit
     out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="recon_quality_"))
-    rows = {}
+    rows: dict[str, Any] = {}
     for v in args.variants:
-        rows[v] = _one(v, {**VARIANTS[v], **common}, dataset, out)
+        budget = dict(common)
+        if rows and not args.same_steps and args.time_limit is None:
+            budget["train.time_limit_s"] = next(iter(rows.values()))["train_s"]
+        rows[v] = _one(v, {**VARIANTS[v], **budget}, dataset, out)
         print(v, {k: rows[v][k] for k in ("chamfer", "f1", "psnr", "train_s", "status")},
               flush=True)  # fmt: skip
+    mode = "same-steps" if args.same_steps else "time-limit" if args.time_limit else "same-time"
     figures: dict[str, Any] = {"scene": args.scene, "render_s": render_s, "out": str(out),
-                               "cpu_count": os.cpu_count(), "variants": rows}  # fmt: skip
+                               "cpu_count": os.cpu_count(), "budget": mode,
+                               "variants": rows}  # fmt: skip
     ref = rows.get("NG+P")
     if ref is not None:
         for v, r in rows.items():

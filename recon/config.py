@@ -59,8 +59,10 @@ class ColorConfig:
     hidden: int = knob(64, "width of the colour MLP's hidden layers")
     layers: int = knob(2, "number of hidden layers of the colour MLP")
     view_dependent: bool = knob(True, "feed the view direction to the colour MLP (IDR mode)")
+    # a departure from Neuralangelo (one grid for both): with our small SDF MLP the texture leaks
+    # into the geometry without it (docs/recon.md, measured)
     grid_levels: int = knob(
-        0, "levels of a separate appearance hash grid fed to the colour MLP (0 = none)"
+        8, "levels of a separate appearance hash grid fed to the colour MLP (0 = none)"
     )
     grid_log2_table_size: int = knob(15, "log2 table size of the appearance hash grid")
     grid_finest_resolution: int = knob(256, "finest resolution of the appearance hash grid")
@@ -176,6 +178,8 @@ class EvalConfig:
     geometry_points: int | None = knob(
         None, "points sampled per surface for the geometry metrics (None = the protocol's)"
     )
+    parts: bool = knob(True, "per-part geometry metrics of synthetic scenes (metrics.json 'parts')")
+    parts_points: int = knob(200_000, "points sampled per surface for the per-part metrics")
 
 
 @dataclass(frozen=True)

@@ -21,6 +21,7 @@ __all__ = [
     "empty_metrics",
     "image_figures",
     "geometry_figures",
+    "part_figures",
 ]
 
 # DESIGN.md "Files and entry points": the flat keys of metrics.json besides psnr/ssim/cost.
@@ -97,7 +98,7 @@ def render_views(
 def empty_metrics() -> dict[str, Any]:
     """metrics.json with every metric key present and None (a run without that measurement)."""
     out: dict[str, Any] = {k: None for k in GEOMETRY_KEYS}
-    out.update(psnr=None, ssim=None, protocol=None)
+    out.update(psnr=None, ssim=None, protocol=None, parts=None)
     return out
 
 
@@ -109,6 +110,20 @@ def geometry_figures(mesh: Any, dataset: Dataset, n_points: int | None = None) -
     from eval.geometry import evaluate_mesh
 
     return dict(evaluate_mesh(mesh, gt, protocol="synthetic", n_points=n_points))
+
+
+def part_figures(mesh: Any, dataset: Dataset, n_points: int) -> dict[str, Any] | None:
+    """Per-part comp / acc / F1 at 0.01 and each part's share of the error (eval.parts), for a
+    dataset rendered from a synthetic scene; None for imported data or a failed mesh."""
+    if dataset.scene is None:
+        return None
+    from eval.parts import evaluate_parts
+
+    rec = evaluate_parts(mesh, dataset.scene, n_points=n_points)
+    if rec["status"] != "ok":
+        return None
+    keep = ("comp", "acc", "f1", "share_comp", "share_acc")
+    return {name: {k: part[k] for k in keep} for name, part in rec["parts"].items()}
 
 
 def image_figures(preds: np.ndarray, dataset: Dataset, views: list[int]) -> dict[str, Any]:

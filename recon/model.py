@@ -8,6 +8,7 @@ opacities and composites colours (recon/rendering.py). All geometry is in the ML
 from __future__ import annotations
 
 import math
+from functools import partial
 from typing import NamedTuple
 
 import torch
@@ -67,38 +68,16 @@ class SurfaceModel(nn.Module):
         """Sorted sample distances [R, S] from the configured sampler (no gradient)."""
         sc = self.cfg.sampling
         with torch.no_grad():
-            if sc.mode == "grid":
-                if grid is None:
-                    raise ValueError("sampling.mode=grid needs an SDFGrid (see SDFGrid.refresh)")
-                inv_s = min(float(self.inv_s()), sc.grid_max_inv_s)
-                return grid_samples(
-                    grid,
-                    origins,
-                    dirs,
-                    near,
-                    far,
-                    sc.uniform_samples,
-                    sc.importance_samples,
-                    sc.march_steps,
-                    inv_s,
-                    generator,
-                )
-
-            def fn(x: Tensor) -> Tensor:
-                return self.sdf(x, state.active_levels)
-
-            t = neus_samples(
-                fn,
-                origins,
-                dirs,
-                near,
-                far,
-                sc.coarse_samples,
-                sc.importance_samples,
-                sc.upsample_rounds,
-                generator,
-            )
-            return t
+            if sc.mode == "neus":
+                fn = partial(self.sdf, active_levels=state.active_levels)
+                n = (sc.coarse_samples, sc.importance_samples, sc.upsample_rounds)
+                return neus_samples(fn, origins, dirs, near, far, *n, generator)
+            if grid is None:
+                raise ValueError("sampling.mode=grid needs an SDFGrid (see SDFGrid.refresh)")
+            # the pdf is only as sharp as the network (inv_s) and the cached grid allow
+            inv_s = min(float(self.inv_s()), sc.grid_max_inv_s)
+            n = (sc.uniform_samples, sc.importance_samples, sc.march_steps)
+            return grid_samples(grid, origins, dirs, near, far, *n, inv_s, generator)
 
     def render(
         self,

@@ -308,6 +308,8 @@ def _finish(
     metrics = evaluate.empty_metrics()
     metrics.update(evaluate.geometry_figures(mesh, dataset, cfg.eval.geometry_points))
     geo_status, geo_reason = metrics.pop("status", "ok"), metrics.pop("reason", "")
+    if cfg.eval.parts and geo_status == "ok":
+        metrics["parts"] = evaluate.part_figures(mesh, dataset, cfg.eval.parts_points)
     t0 = time.perf_counter()
     views = list(dataset.test_ids) if cfg.eval.render_test_views else []
     if views:

@@ -40,6 +40,9 @@ class Dataset:
     gt_points: np.ndarray | None = None  # [M, 3] points sampled on the exact surface
     gt_sdf: Callable[[torch.Tensor], torch.Tensor] | None = None  # [P, 3] -> [P], exact SDF
     meta: dict[str, Any] = field(default_factory=dict)  # provenance: scene, resolution, seed, ...
+    scene: Any = (
+        None  # the synthetic.Scene it was rendered from (per-part metrics); None if imported
+    )
 
     @property
     def num_views(self) -> int:

@@ -192,6 +192,7 @@ def render(
         gt_points=gt_points,
         gt_sdf=scene.sdf,
         meta=meta,
+        scene=scene,
         **views,
     )
     ds.validate()

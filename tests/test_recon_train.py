@@ -15,7 +15,7 @@ from recon.train import TrainResult, train
 METRIC_KEYS = {
     "acc", "comp", "chamfer", "precision", "recall", "f1", "tau", "f1_at", "acc50", "acc95",
     "comp50", "comp95", "overall50", "overall95", "normal_consistency", "psnr", "ssim",
-    "protocol", "status", "reason", "cost",
+    "protocol", "status", "reason", "cost", "parts",
 }  # fmt: skip
 COST_KEYS = {"train_s", "extract_s", "steps", "steps_per_s", "params", "peak_mem_mb", "device"}
 LOG_KEYS = {"step", "losses", "psnr", "active_levels", "eps", "eps_cells", "curvature_weight",
@@ -44,6 +44,7 @@ TINY = {
     "train.surface_check_every": 2,
     "extract.resolution": 32,
     "eval.geometry_points": 5000,
+    "eval.parts_points": 5000,
     "eval.chunk_rays": 256,
 }
 
@@ -80,6 +81,10 @@ def test_plumbing_files_and_keys(tiny_sphere, tmp_path):
     assert log[1]["eps"] == pytest.approx(1.0 / 64)  # step 2: 3 levels active, finest res 64
     mesh = trimesh.load(res.mesh_path)
     assert len(mesh.faces) > 0
+    # the sanity sphere is one part, which carries all of the error
+    assert set(m["parts"]) == {"objects[0]:sphere"}
+    part = m["parts"]["objects[0]:sphere"]
+    assert part["share_comp"] == pytest.approx(1.0) and part["comp"] > 0 and 0 <= part["f1"] <= 1
     cfg_back = make_config(
         {f"{k}.{kk}": vv for k, v in __import__("yaml").safe_load(
             (tmp_path / "config.yaml").read_text()).items() if isinstance(v, dict)
@@ -193,3 +198,19 @@ def test_every_mode_trains(tiny_sphere, tmp_path, overrides):
     res = train(cfg, tiny_sphere, tmp_path, progress=False)
     assert res.status == "ok", res.reason
     assert [r["step"] for r in _log(res.log_path)] == [0, 1]
+
+
+def test_part_figures_only_for_synthetic_scenes(tiny_sphere):
+    import dataclasses
+
+    from recon.evaluate import part_figures
+
+    mesh = tiny_sphere.gt_mesh
+    parts = part_figures(mesh, tiny_sphere, 5000)
+    assert set(parts) == {"objects[0]:sphere"}
+    shrunk = mesh.copy().apply_scale(0.95)  # radius 0.8 -> 0.76: every point 0.04 off
+    worse = part_figures(shrunk, tiny_sphere, 5000)["objects[0]:sphere"]
+    assert worse["comp"] == pytest.approx(0.04, abs=0.01)
+    assert worse["comp"] > parts["objects[0]:sphere"]["comp"] + 0.02
+    imported = dataclasses.replace(tiny_sphere, scene=None)  # as from --data (idr, nerf, colmap)
+    assert part_figures(mesh, imported, 5000) is None

@@ -9,6 +9,8 @@ base:
   sampling.march_steps: 32
   sampling.grid_resolution: 32
   extract.resolution: 32
+  eval.geometry_points: 20000  # the protocol's 10^6 points took most of this matrix's time
+  eval.parts_points: 20000
 variants:
   - {id: NG+P, label: NG+P, overrides: {}}
   - {id: AG, label: AG, overrides: {grad.mode: analytic, schedule.progressive: false}}
