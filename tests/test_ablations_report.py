@@ -65,6 +65,9 @@ def test_report_files(report):
     assert "- runs: 12 planned; recorded: ok 8, failed 4; not run: 0" in md
     assert re.search(r"- git revision: ([0-9a-f]{40}|unknown)", md)
     assert "![Training curves: sphere](charts/curves-sphere.png)" in md
+    parts = (out / "tables" / "parts.md").read_text()
+    assert "### sphere: completeness per part (mean GT → prediction distance)" in parts
+    assert "| objects[0]:sphere ↓ | fail |" in parts and (out / "tables" / "parts.csv").is_file()
 
 
 def test_report_only_rebuilds_the_same_files_from_the_store(report, tmp_path, monkeypatch):
@@ -102,8 +105,8 @@ def test_index_html_loads_every_table_and_image_in_chromium(report, tmp_path):
     n_img = len(re.findall(r"<img ", page.read_text()))
     assert n_img == 7  # time, params, seeds, 2 curves, 2 pictures
     assert f'data-images-loaded="{n_img}/{n_img}"' in dom
-    # 2 tables x (all scenes + 2 scenes) + the runs table, all parsed into the DOM
-    assert dom.count("<table") == 7 and dom.count("<tbody>") == 7
+    # 2 tables x (all scenes + 2 scenes) + parts (2 scenes x comp, F1) + the runs table
+    assert dom.count("<table") == 11 and dom.count("<tbody>") == 11
     assert "0.0103 ± 0.0004" in dom
 
 

@@ -174,6 +174,9 @@ def _metrics(cfg: StubConfig, chamfer: float) -> dict[str, Any]:
         "acc": chamfer * 0.9, "comp": chamfer * 1.1, "chamfer": chamfer, "f1": 1.0 - 10 * chamfer,
         "normal_consistency": 1.0 - 5 * chamfer, "psnr": 30.0 - 100 * chamfer, "ssim": 0.9,
         "tau": 0.01, "protocol": "synthetic", "status": "ok", "reason": "", "cost": cost,
+        "parts": {"objects[0]:sphere": {"comp": chamfer * 1.1, "acc": chamfer * 0.9,
+                                        "f1": 1.0 - 10 * chamfer, "share_comp": 1.0,
+                                        "share_acc": 1.0}},
     }  # fmt: skip
 
 

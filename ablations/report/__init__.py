@@ -9,6 +9,7 @@ from pathlib import Path
 from ablations.matrix import TableSpec
 from ablations.plan import Plan
 from ablations.report.html import Page, TablePage, to_index_html, to_index_markdown
+from ablations.report.parts import part_blocks, parts_csv
 from ablations.report.tables import Result, build_blocks, to_csv, to_latex, to_markdown
 from ablations.store import RunRecord, Store
 from ablations.trainer import RunSpec
@@ -51,6 +52,18 @@ def _tables(plan: Plan, results: list[Result], out_dir: Path) -> list[TablePage]
         _write(out_dir / files[1], to_latex(blocks, f"{plan.matrix.name}: {spec.name}"))
         _write(out_dir / files[2], to_csv(blocks))
         pages.append(TablePage(spec.name, note, tuple(blocks), md, files))
+    blocks = part_blocks(results, plan.matrix)
+    if blocks:  # synthetic scenes: which part carries the error
+        note = (
+            "Rows: variants; columns: the scene's parts (every CSG leaf primitive, named by its "
+            "YAML path), mean ± std over seeds of runs with status ok. Best in bold."
+        )
+        md = to_markdown(blocks, "Table: parts", note)
+        files = tuple(f"tables/parts.{ext}" for ext in ("md", "tex", "csv"))
+        _write(out_dir / files[0], md)
+        _write(out_dir / files[1], to_latex(blocks, f"{plan.matrix.name}: parts"))
+        _write(out_dir / files[2], parts_csv(blocks))
+        pages.append(TablePage("parts", note, tuple(blocks), md, files))
     return pages
 
 
