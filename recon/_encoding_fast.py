@@ -29,7 +29,7 @@ from torch import Tensor
 
 from recon.encoding import HASH_PRIMES, LevelSpec
 
-__all__ = ["fast_encode", "index_dtype"]
+__all__ = ["fast_encode", "encode_jet", "index_dtype"]
 
 Specs = tuple[LevelSpec, ...]
 
@@ -148,3 +148,52 @@ def fast_encode(x: Tensor, table: Tensor, specs: list[LevelSpec]) -> Tensor:
     else:
         out = _FusedGrid.apply(xt, table, tuple(specs))  # [F, L, N]
     return out.permute(2, 1, 0).reshape(n, len(specs) * f)  # column l·F + f
+
+
+def _group_jet(xt: Tensor, specs: Specs, dtype: torch.dtype) -> tuple[Tensor, Tensor, Tensor]:
+    """Rows [G, 8, N], weights [G, 8, N] and their x-derivatives [3, G, 8, N] of one group.
+
+    With w = w_a(β_x) w_b(β_y) w_c(β_z) and β = x · res − i0 (i0 locally constant),
+    ∂w/∂x = res · w_a'(β_x) w_b(β_y) w_c(β_z), w_0' = −1, w_1' = +1 (and likewise for y, z).
+    """
+    rows, w = _group_corners(xt, specs, dtype)
+    k = _consts(specs, dtype, xt.device)
+    g, n = len(specs), xt.shape[1]
+    xl = xt * k["res"]  # [G, 3, N]
+    i0 = torch.minimum(torch.floor(xl), k["res_m1"])
+    wa = k["one_zero"] + k["sign"] * (xl - i0)[:, None]  # [G, 2, 3, N]
+    da = (k["sign"] * k["res"][:, None]).expand(g, 2, 3, n)  # [G, 2, 3, N]: ±res
+    ax, ay, az = wa[:, :, None, None, 0], wa[:, None, :, None, 1], wa[:, None, None, :, 2]
+    dx, dy, dz = da[:, :, None, None, 0], da[:, None, :, None, 1], da[:, None, None, :, 2]
+    dw = torch.stack([dx * ay * az, ax * dy * az, ax * ay * dz]).view(3, g, 8, n)
+    return rows, w, dw
+
+
+def encode_jet(x: Tensor, table: Tensor, specs: list[LevelSpec]) -> tuple[Tensor, Tensor]:
+    """γ(x) [N, L·F] and its Jacobian ∂γ/∂x_a as [3, N, L·F], differentiable w.r.t. the table.
+
+    Exact within each cell (the trilinear weights are multilinear, so ∂²γ/∂x_a² = 0 there; the
+    forward-mode analytic gradients of recon/fields.py rely on it). Outside [0, 1]^3 x is clamped,
+    so the Jacobian is 0 there, as autograd gives for clamp.
+    """
+    n, f = x.shape[0], table.shape[0]
+    if not specs:
+        return x.new_zeros(n, 0), x.new_zeros(3, n, 0)
+    xc = x.detach().clamp(0.0, 1.0)
+    xt = xc.t().contiguous()  # [3, N]
+    inside = ((x >= 0.0) & (x <= 1.0)).t().to(x.dtype)  # [3, N]
+    dtype = index_dtype(tuple(specs))
+    groups = [tuple(s for s in specs if s.dense), tuple(s for s in specs if not s.dense)]
+    jets = [_group_jet(xt, grp, dtype) for grp in groups if grp]
+    rows = torch.cat([j[0] for j in jets]) if len(jets) > 1 else jets[0][0]  # [L, 8, N]
+    w = torch.cat([j[1] for j in jets]) if len(jets) > 1 else jets[0][1]
+    dw = torch.cat([j[2] for j in jets], dim=1) if len(jets) > 1 else jets[0][2]  # [3, L, 8, N]
+    dw = dw * inside[:, None, None, :]
+    feats = table.index_select(1, rows.view(-1)).view(f, *rows.shape)  # [F, L, 8, N]
+    val = (feats * w).sum(dim=2)  # [F, L, N]
+    jac = (feats[None] * dw[:, None]).sum(dim=3)  # [3, F, L, N]
+    levels = len(specs)
+    return (
+        val.permute(2, 1, 0).reshape(n, levels * f),
+        jac.permute(0, 3, 2, 1).reshape(3, n, levels * f),
+    )

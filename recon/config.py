@@ -113,6 +113,11 @@ class GradConfig:
     # an int checked in _check, not Literal[4, 6]: configtools parses "6" only for int fields
     taps: int = knob(4, "numerical taps: 4 (tetrahedron) or 6 (central, per axis)")
     eps_cells: float = knob(1.0, "finite-difference step in cells of the finest active level")
+    analytic_impl: Literal["forward", "autograd"] = knob(
+        "forward",
+        "analytic mode: forward-mode jets (exact, about 4 forward passes) or autograd double "
+        "backward (the reference twin, several times slower)",
+    )
 
 
 @dataclass(frozen=True)

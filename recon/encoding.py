@@ -246,6 +246,17 @@ class HashGrid(torch.nn.Module):
         # Inactive levels: constant zeros, so their table rows get no gradient at all.
         return torch.nn.functional.pad(feats, (0, (self.levels - n_active) * self.features))
 
+    def jet(self, x: Tensor, active_levels: int | None = None) -> tuple[Tensor, Tensor]:
+        """γ(x) [N, levels · F] and ∂γ/∂x_a [3, N, levels · F] (exact: trilinear weights), for
+        analytic gradients without double backward; inactive levels are zero in both."""
+        from recon._encoding_fast import encode_jet
+
+        n_active = self.levels if active_levels is None else active_levels
+        _check_int("active_levels", n_active, 0, self.levels)
+        val, jac = encode_jet(x, self.table, self.specs[:n_active])
+        pad = (0, (self.levels - n_active) * self.features)
+        return torch.nn.functional.pad(val, pad), torch.nn.functional.pad(jac, pad)
+
     def extra_repr(self) -> str:
         dense = sum(s.dense for s in self.specs)
         return (

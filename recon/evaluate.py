@@ -57,10 +57,11 @@ def render_view(
     device = model.log_inv_s.device
     rays = view_rays(dataset, view, frame, device)
     out = torch.empty(len(rays), 3, device=device)
-    analytic = model.cfg.grad.mode == "analytic"
+    gc = model.cfg.grad
+    analytic = gc.mode == "analytic" and gc.analytic_impl == "autograd"
     for s in range(0, len(rays), chunk):
         sl = slice(s, s + chunk)
-        # analytic normals need autograd even here; create_graph=False keeps it cheap
+        # autograd-analytic normals need grad even here (forward jets do not); no graph kept
         with torch.set_grad_enabled(analytic):
             r = model.render(
                 rays.origins[sl],

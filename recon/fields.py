@@ -93,6 +93,45 @@ class SDFNetwork(nn.Module):
             h = self.act(lin(h))
         return self.layers[-1](h)
 
+    def jet(
+        self, x: Tensor, active_levels: int | None = None, need_laplacian: bool = True
+    ) -> tuple[Tensor, Tensor, Tensor | None]:
+        """forward(x), ∇f [N, 3] and Δf [N] (or None) by forward-mode differentiation: exact
+        analytic derivatives, equal to autograd's double backward (parity test), at about the
+        cost of four forward passes, and differentiable by plain first-order backward.
+
+        Per input axis a, the tangent t_a = ∂u/∂x_a and the second derivative s_a = ∂²u/∂x_a²
+        are pushed through the layers: for u = [x, γ], t_a = [e_a, ∂γ/∂x_a] (the encoding's
+        Jacobian, the chain factor 1/2 of (x + 1) / 2 included) and s_a = 0 (trilinear weights
+        are linear along each axis); for z = W u + b then σ: t ← σ'(z) ⊙ W t,
+        s ← σ''(z) ⊙ (W t)² + σ'(z) ⊙ W s, with softplus σ' = sigmoid(βz), σ'' = β σ'(1 − σ').
+        ∇f = (W_out t_a)_0, Δf = Σ_a (W_out s_a)_0 (the trace of the Hessian).
+        """
+        gamma, jac = self.encoding.jet((x + 1.0) * 0.5, active_levels)  # [N, E], [3, N, E]
+        eye = torch.eye(3, dtype=x.dtype, device=x.device)[:, None].expand(3, x.shape[0], 3)
+        h = torch.cat([x, gamma], dim=-1)  # [N, D]
+        t = torch.cat([eye, 0.5 * jac], dim=-1)  # [3, N, D]
+        s = None
+        beta = self.act.beta
+        for lin in self.layers[:-1]:
+            z = lin(h)  # [N, H]
+            wt = t @ lin.weight.t()  # [3, N, H]
+            # softplus' and softplus'', with torch's linear branch above the threshold
+            linear = beta * z > self.act.threshold
+            d1 = torch.where(linear, 1.0, torch.sigmoid(beta * z))
+            if need_laplacian:
+                d2 = torch.where(linear, 0.0, beta * d1 * (1.0 - d1))
+                ws = 0.0 if s is None else s @ lin.weight.t()
+                s = d2 * wt.square() + d1 * ws
+            h, t = self.act(z), d1 * wt
+        last = self.layers[-1]
+        out = last(h)
+        grad = (t @ last.weight[0]).t()  # [N, 3]
+        lap = None
+        if need_laplacian:
+            lap = (s @ last.weight[0]).sum(0) if s is not None else x.new_zeros(x.shape[0])
+        return out, grad, lap
+
     def sdf(self, x: Tensor, active_levels: int | None = None) -> Tensor:
         """The SDF alone. [N, 3] -> [N]"""
         return self.forward(x, active_levels)[:, 0]

@@ -16,7 +16,7 @@ from torch import Tensor, nn
 
 from recon.config import Config
 from recon.fields import Background, ColorNetwork, SDFNetwork
-from recon.gradients import sdf_grad_and_laplacian
+from recon.gradients import GradOut, sdf_grad_and_laplacian
 from recon.rendering import composite, neus_alphas, volsdf_alphas, weights_from_alphas
 from recon.sampling import SDFGrid, grid_samples, neus_samples, sections
 from recon.schedule import StepState
@@ -107,7 +107,11 @@ class SurfaceModel(nn.Module):
         def fn(x: Tensor) -> Tensor:
             return self.sdf_net(x, state.active_levels)
 
-        g = sdf_grad_and_laplacian(fn, pts, gc.mode, gc.taps, eps, need_laplacian, create_graph)
+        if gc.mode == "analytic" and gc.analytic_impl == "forward":
+            out, grad_, lap = self.sdf_net.jet(pts, state.active_levels, need_laplacian)
+            g = GradOut(out[:, 0], grad_, lap, out[:, 1:])
+        else:
+            g = sdf_grad_and_laplacian(fn, pts, gc.mode, gc.taps, eps, need_laplacian, create_graph)
         sdf = g.sdf[:n_ray].reshape(r, -1)
         grad = g.grad[:n_ray].reshape(r, -1, 3)
         d = dirs[:, None].expand_as(grad)
