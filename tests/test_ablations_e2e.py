@@ -1,8 +1,8 @@
 """End to end with the real trainer: the bundled smoke matrix (2 variants, a 16×16 sphere)
 through synthetic -> recon -> eval -> store -> report, on CPU.
 
-Slow tier: measured 469 s on the shared 2-core machine, most of it in the geometry evaluation
-(eval.geometry samples 10⁶ points per mesh in the synthetic protocol); run with -m slow.
+Fast tier: 13.6 s on the 2-core machine once smoke.yaml scored 2e4 points per surface instead of
+the protocol's 10^6 (it took 310 s before, most of it in the geometry evaluation).
 """
 
 from __future__ import annotations
@@ -23,7 +23,6 @@ def _missing() -> list[str]:
     return [m for m in NEEDED if importlib.util.find_spec(m) is None]
 
 
-@pytest.mark.slow
 def test_smoke_matrix_end_to_end(tmp_path):
     missing = _missing()  # decided at test time: passes once recon and synthetic have landed
     if missing:

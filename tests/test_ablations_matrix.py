@@ -208,7 +208,7 @@ def test_paper_matrix_has_the_pinned_variants():
     assert len(plan.runs) == 6 * 4 * 3
 
 
-@pytest.mark.parametrize(("name", "runs"), [("quick", 6), ("smoke", 2)])
+@pytest.mark.parametrize(("name", "runs"), [("quick", 8), ("smoke", 2)])
 def test_small_bundled_matrices(name, runs):
     plan = build_plan(name, StubTrainer())
     assert len(plan.runs) == runs

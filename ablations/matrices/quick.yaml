@@ -3,7 +3,8 @@
 # not the papers' numbers.
 name: quick
 description: >-
-  NG+P against NG and NG+P without curvature on one small scene, tiny budget (a first look).
+  NG+P against NG, AG+P and NG+P without curvature on one small scene, tiny budget (a first
+  look).
 base:
   train.steps: 200
   train.rays_per_batch: 256
@@ -11,9 +12,7 @@ base:
 variants:
   - {id: NG+P, label: NG+P (Neuralangelo), overrides: {}}
   - {id: NG, label: NG (no coarse-to-fine), overrides: {schedule.progressive: false}}
-  # AG / AG+P are left to paper.yaml: with the analytic Laplacian (double backward) an AG run of
-  # this matrix had done 150 of its 200 steps after 8 min, where NG+P runs trained in 12-77 s
-  # (shared 2-core CPU) -- too slow for a first look of a few minutes.
+  - {id: AG+P, label: AG+P (analytic gradients), overrides: {grad.mode: analytic}}
   - {id: NG+P-curv, label: NG+P without curvature, overrides: {loss.curvature_weight: 0}}
 reference: NG+P
 scenes:
