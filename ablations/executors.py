@@ -32,6 +32,7 @@ __all__ = [
     "execute_run",
     "partial_dir",
     "remove_stale",
+    "threads_per_worker",
     "LocalExecutor",
     "RayExecutor",
     "make_executor",
@@ -134,8 +135,29 @@ def _die_with_parent(parent_pid: int) -> None:
         os._exit(1)
 
 
-def _worker_main(conn: Connection, trainer: Trainer, env: dict, parent_pid: int) -> None:
+def threads_per_worker(workers: int, cpus: int | None = None) -> int:
+    """CPU threads each of `workers` parallel runs gets: the cores split evenly, at least one.
+
+    Without the split every worker's torch takes all cores, and two workers on two cores spend
+    their time contending (measured: two 1-thread runs side by side give ~1.9x the throughput
+    of one 2-thread run; bench/grad_step.py)."""
+    return max(1, (cpus or os.cpu_count() or 1) // max(1, workers))
+
+
+def _set_threads(n: int) -> None:
+    try:
+        import torch
+    except ImportError:  # a trainer without torch has nothing to split
+        return
+    torch.set_num_threads(n)
+
+
+def _worker_main(
+    conn: Connection, trainer: Trainer, env: dict, parent_pid: int, threads: int
+) -> None:
     _die_with_parent(parent_pid)
+    _set_threads(threads)
+    env = {**env, "threads": threads}
     while True:
         try:
             msg = conn.recv()
@@ -152,10 +174,12 @@ def _worker_main(conn: Connection, trainer: Trainer, env: dict, parent_pid: int)
 
 
 class _Worker:
-    def __init__(self, ctx: Any, trainer: Trainer, env: dict):
+    def __init__(self, ctx: Any, trainer: Trainer, env: dict, threads: int):
         self.conn, child = ctx.Pipe(duplex=True)
         self.proc = ctx.Process(
-            target=_worker_main, args=(child, trainer, env, os.getpid()), name="ablate-worker"
+            target=_worker_main,
+            args=(child, trainer, env, os.getpid(), threads),
+            name="ablate-worker",
         )
         self.proc.start()
         child.close()  # so that the worker's death reads as EOF here
@@ -185,13 +209,14 @@ class LocalExecutor:
 
     def map(self, specs: Sequence[RunSpec], run_root: Path, env: dict) -> Iterator[Result]:
         ctx = mp.get_context("spawn")
+        threads = threads_per_worker(self.workers)
         pending = deque(specs)
         idle: list[_Worker] = []
         busy: dict[Connection, _Worker] = {}
         try:
             while pending or busy:
                 while pending and len(busy) < self.workers:
-                    w = idle.pop() if idle else _Worker(ctx, self.trainer, env)
+                    w = idle.pop() if idle else _Worker(ctx, self.trainer, env, threads)
                     spec = pending.popleft()
                     w.conn.send((spec, run_root))
                     w.task = (spec, time.time())

@@ -12,7 +12,7 @@ from test_ablations_stub import StubTrainer
 
 from ablations import LockedError, run_matrix
 from ablations.cli import main
-from ablations.executors import execute_run, partial_dir
+from ablations.executors import execute_run, partial_dir, threads_per_worker
 from ablations.plan import build_plan
 from ablations.runner import _locked
 from ablations.store import Store
@@ -64,7 +64,7 @@ def test_failures_and_divergence_are_recorded_and_the_rest_finishes(tmp_path, ca
     assert {r.reason for r in failed} == {"RuntimeError: stub failure on FAIL"}
     tb = tmp_path / "out" / failed[0].run_dir / "traceback.txt"
     assert "raise RuntimeError" in tb.read_text()
-    ok = next(r for r in rows.values() if r.status == "ok")
+    ok = next(r for r in rows.values() if r.status == "ok" and r.variant == "NG+P")
     assert ok.metrics["chamfer"] == pytest.approx(0.01 * (1 + 0.05 * ok.seed))
     assert ok.cost["train_s"] == 1.0 and "cost" not in ok.metrics
     assert ok.env["git_rev"] and ok.env["python"] and ok.env["device"] == "cpu"
@@ -118,6 +118,17 @@ def test_two_workers_give_the_same_results(tmp_path, calls):
         ra, rb = a.runs(), b.runs()
     assert ra.keys() == rb.keys()
     assert all(ra[k].metrics == rb[k].metrics and ra[k].status == rb[k].status for k in ra)
+    # each worker gets its share of the cores (recorded with the run)
+    assert {r.env["threads"] for r in ra.values()} == {threads_per_worker(1)}
+    assert {r.env["threads"] for r in rb.values()} == {threads_per_worker(2)}
+
+
+def test_threads_per_worker_splits_the_cores_evenly():
+    assert threads_per_worker(1, cpus=2) == 2
+    assert threads_per_worker(2, cpus=2) == 1
+    assert threads_per_worker(3, cpus=2) == 1  # never zero
+    assert threads_per_worker(2, cpus=16) == 8
+    assert threads_per_worker(3, cpus=16) == 5
 
 
 def test_a_second_writer_is_refused(tmp_path):

@@ -61,6 +61,12 @@ class ExtractCfg:
 
 
 @dataclass(frozen=True)
+class EvalCfg:
+    geometry_points: int = knob(1_000_000, "points per surface for the geometry metrics")
+    parts_points: int = knob(200_000, "points per surface for the per-part metrics")
+
+
+@dataclass(frozen=True)
 class BehaviourCfg:
     fail: bool = knob(False, "raise inside run()")
     diverge: bool = knob(False, "return status diverged")
@@ -76,6 +82,7 @@ class StubConfig:
     train: TrainCfg = knob(TrainCfg(), "training")
     sampling: SamplingCfg = knob(SamplingCfg(), "samples along rays")
     extract: ExtractCfg = knob(ExtractCfg(), "extraction")
+    eval: EvalCfg = knob(EvalCfg(), "evaluation")
     stub: BehaviourCfg = knob(BehaviourCfg(), "stub behaviour")
 
 
