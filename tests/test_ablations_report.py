@@ -15,7 +15,14 @@ from test_ablations_stub import StubTrainer
 
 from ablations import run_matrix
 from ablations.matrix import PictureSpec
-from ablations.report.pictures import camera_rays, frame_camera, render_normals, scene_picture
+from ablations.report.pictures import (
+    camera_rays,
+    frame_camera,
+    preview_mesh,
+    preview_path,
+    render_normals,
+    scene_picture,
+)
 
 MATRIX = """\
 name: rep
@@ -79,6 +86,13 @@ def test_report_only_rebuilds_the_same_files_from_the_store(report, tmp_path, mo
         shutil.rmtree(out / d)
     (out / "index.md").unlink()
     (out / "index.html").unlink()
+    # as in a fresh checkout of a committed report: the full meshes are gone, the previews stay
+    meshes = [p for p in out.rglob("*.ply") if not p.name.endswith(".preview.ply")]
+    assert len(meshes) == 8 + 2  # 8 ok runs, 2 GT meshes
+    previews = sorted(p.relative_to(out) for p in out.rglob("*.preview.ply"))
+    assert len(previews) == 2 * 2 + 2  # seed 0 of each ok variant per scene, and each GT
+    for p in meshes:
+        p.unlink()
     calls = tmp_path / "calls.log"
     monkeypatch.setenv("SURFBENCH_STUB_CALLS", str(calls))
     s = run_matrix(root / "m.yaml", out, trainer=StubTrainer(), progress=False, report_only=True)
@@ -145,3 +159,24 @@ def test_scene_picture_without_any_mesh_writes_nothing(tmp_path):
     mesh = tmp_path / "m.ply"
     trimesh.creation.box().export(mesh)
     assert scene_picture([("A", bad), ("B", mesh)], None, spec, out) and out.stat().st_size > 0
+
+
+def test_preview_is_a_decimated_copy_written_once(tmp_path):
+    sphere = trimesh.creation.icosphere(subdivisions=5, radius=0.5)  # 20480 faces
+    full = tmp_path / "mesh.ply"
+    sphere.export(full)
+    prev = preview_mesh(full, max_faces=2000)
+    assert prev == preview_path(full) == tmp_path / "mesh.preview.ply"
+    small = trimesh.load(prev, process=False)
+    assert 1000 < len(small.faces) <= 2000
+    r = np.linalg.norm(small.vertices, axis=1)
+    assert np.abs(r - 0.5).max() < 0.01  # decimation keeps the surface
+    stamp = prev.stat().st_mtime_ns
+    full.unlink()  # a fresh checkout: only the preview is there
+    assert preview_mesh(full, max_faces=2000) == prev and prev.stat().st_mtime_ns == stamp
+    tiny = tmp_path / "tiny.ply"
+    trimesh.creation.box().export(tiny)
+    assert len(trimesh.load(preview_mesh(tiny), process=False).faces) == 12  # copied as it is
+    assert preview_mesh(tmp_path / "missing.ply") is None and preview_mesh(None) is None
+    (tmp_path / "bad.ply").write_text("not a mesh")
+    assert preview_mesh(tmp_path / "bad.ply") is None

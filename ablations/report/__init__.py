@@ -74,8 +74,15 @@ def _file(out_dir: Path, rec: RunRecord | None, name: str | None) -> Path | None
     return p if p.is_file() else None
 
 
+def _mesh(out_dir: Path, rec: RunRecord) -> Path | None:
+    """The run's mesh path (it may be gone, leaving its preview), or None if it has none."""
+    if rec.run_dir is None or rec.mesh is None:
+        return None
+    return out_dir / rec.run_dir / rec.mesh
+
+
 def _pictures(plan: Plan, records: dict[str, RunRecord], out_dir: Path) -> list[tuple[str, str]]:
-    from ablations.report.pictures import scene_picture
+    from ablations.report.pictures import preview_mesh, scene_picture
 
     out = []
     for s in plan.matrix.scenes:
@@ -84,11 +91,11 @@ def _pictures(plan: Plan, records: dict[str, RunRecord], out_dir: Path) -> list[
             runs = [r for r in plan.runs if r.variant == v.id and r.scene_key == s.key]
             oks = [records[r.run_id] for r in runs if r.run_id in records]
             oks = sorted((r for r in oks if r.status == "ok"), key=lambda r: r.seed)
-            mesh = _file(out_dir, oks[0], oks[0].mesh) if oks else None
-            panels.append((f"{v.id} (seed {oks[0].seed})" if oks else v.id, mesh))
-        gt = out_dir / GT_DIR / f"{s.key}.ply"
+            mesh = _mesh(out_dir, oks[0]) if oks else None
+            panels.append((f"{v.id} (seed {oks[0].seed})" if oks else v.id, preview_mesh(mesh)))
+        gt = preview_mesh(out_dir / GT_DIR / f"{s.key}.ply")
         rel = f"pictures/{s.key}.png"
-        if scene_picture(panels, gt if gt.is_file() else None, plan.matrix.pictures, out_dir / rel):
+        if scene_picture(panels, gt, plan.matrix.pictures, out_dir / rel):
             out.append((s.label, rel))
     return out
 

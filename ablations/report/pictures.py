@@ -5,6 +5,11 @@ the hit triangle's normal, turned towards the camera and expressed in camera axe
 (the usual normal map: c = ½ + ½ (n·right, n·up, −n·forward)); the background is white. The
 camera looks at the ground-truth mesh's bounding box (else the union of the meshes') from
 `pictures.direction`, so every panel of a scene shares it, as in the papers' figures.
+
+Panels are drawn from each mesh's decimated preview (`<stem>.preview.ply`, at most
+PREVIEW_FACES triangles, written beside the mesh the first time). A committed report keeps the
+previews but not the full meshes (tens of MB each), so `--report-only` in a fresh checkout
+redraws the same pictures.
 """
 
 from __future__ import annotations
@@ -17,7 +22,18 @@ import numpy as np
 
 from ablations.matrix import PictureSpec
 
-__all__ = ["Camera", "frame_camera", "camera_rays", "render_normals", "load_mesh", "scene_picture"]
+__all__ = [
+    "Camera",
+    "frame_camera",
+    "camera_rays",
+    "render_normals",
+    "load_mesh",
+    "preview_path",
+    "preview_mesh",
+    "scene_picture",
+]
+
+PREVIEW_FACES = 40_000  # plenty for a panel of a few hundred pixels; ~0.7 MB as binary PLY
 
 
 @dataclass(frozen=True)
@@ -100,6 +116,42 @@ def load_mesh(path: Path | None) -> tuple[np.ndarray, np.ndarray] | None:
     except Exception:  # a corrupt file is a missing panel, not a crashed report
         return None
     return np.asarray(mesh.vertices, dtype=np.float64), np.asarray(mesh.faces, dtype=np.int64)
+
+
+def preview_path(mesh: Path) -> Path:
+    """Where the preview of `mesh` lives: beside it, `<stem>.preview.ply`."""
+    mesh = Path(mesh)
+    return mesh.with_name(f"{mesh.stem}.preview.ply")
+
+
+def preview_mesh(mesh: Path | None, max_faces: int = PREVIEW_FACES) -> Path | None:
+    """The preview of `mesh`, written (quadric decimation) if the mesh is there and it is not.
+
+    Returns None when neither exists or the mesh cannot be read; a mesh that is already small
+    is copied as it is."""
+    if mesh is None:
+        return None
+    prev = preview_path(mesh)
+    if prev.is_file():
+        return prev
+    loaded = load_mesh(mesh)
+    if loaded is None:
+        return None
+    import trimesh
+
+    v, f = loaded
+    if len(f) > max_faces:
+        import open3d as o3d
+
+        m = o3d.geometry.TriangleMesh(
+            o3d.utility.Vector3dVector(v), o3d.utility.Vector3iVector(f.astype(np.int32))
+        )
+        m = m.simplify_quadric_decimation(target_number_of_triangles=max_faces)
+        v, f = np.asarray(m.vertices), np.asarray(m.triangles)
+    tmp = prev.with_suffix(".tmp.ply")
+    trimesh.Trimesh(v.astype(np.float32), f, process=False).export(tmp)
+    tmp.replace(prev)  # atomic: a killed report never leaves half a preview
+    return prev
 
 
 def _bounds(
