@@ -53,7 +53,8 @@ def _default_out(matrix: str) -> Path:
 def _print_summary(s: Summary) -> None:
     counts = ", ".join(f"{k} {v}" for k, v in sorted(s.counts.items())) or "no runs recorded"
     print(
-        f"ablate: matrix {s.matrix!r}: ran {s.ran}, skipped {s.skipped} finished; "
+        f"ablate: matrix {s.matrix!r}: ran {s.ran}, skipped {s.skipped} finished"
+        f"{f', left {s.left} to run (--report-only)' if s.left else ''}; "
         f"selection: {counts} ({s.wall_s:.1f} s)"
     )
     if s.report is not None:

@@ -52,6 +52,7 @@ class Summary:
     plan: list[PlanRow]
     ran: int = 0
     skipped: int = 0
+    left: int = 0
     counts: dict[str, int] = field(default_factory=dict)  # status -> runs of the selection
     report: Path | None = None  # index.html
     wall_s: float = 0.0
@@ -179,8 +180,10 @@ def run_matrix(
         return summary
     with _locked(out_dir), Store(out_dir / STORE_NAME) as store:
         summary.plan = _estimates(plan, store, force)
-        todo = [] if report_only else [r.spec for r in summary.plan if r.will_run]
-        summary.skipped = len(plan.selected) - len(todo)
+        due = [r.spec for r in summary.plan if r.will_run]
+        todo = [] if report_only else due
+        summary.skipped = len(plan.selected) - len(due)  # finished before, not rerun
+        summary.left = len(due) - len(todo)  # due, but --report-only
         if todo:
             ex = make_executor(executor, trainer, workers, address)
             per_run_bar = progress and workers == 1

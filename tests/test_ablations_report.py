@@ -96,7 +96,7 @@ def test_report_only_rebuilds_the_same_files_from_the_store(report, tmp_path, mo
     calls = tmp_path / "calls.log"
     monkeypatch.setenv("SURFBENCH_STUB_CALLS", str(calls))
     s = run_matrix(root / "m.yaml", out, trainer=StubTrainer(), progress=False, report_only=True)
-    assert s.ran == 0 and not calls.exists()
+    assert (s.ran, s.skipped, s.left) == (0, 8, 4) and not calls.exists()  # 4 failed: due
     assert _report_files(out) == before
 
 
