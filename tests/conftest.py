@@ -3,12 +3,34 @@ from __future__ import annotations
 import pytest
 import torch
 
+SCANS = ("stanford_bunny/bun_zipper.ply", "stanford_bunny/bun_zipper_res2.ply")
+
+
+def _scans_found() -> bool:
+    from synthetic.meshsdf import resolve_data_path
+
+    try:
+        for s in SCANS:
+            resolve_data_path(s)
+    except ValueError:
+        return False
+    return True
+
 
 def pytest_collection_modifyitems(config, items):
     # `gpu` tests run only where CUDA is really there: call is_available(), don't test the function.
-    if torch.cuda.is_available():
-        return
-    skip = pytest.mark.skip(reason="needs CUDA (torch.cuda.is_available() is False)")
-    for item in items:
-        if "gpu" in item.keywords:
-            item.add_marker(skip)
+    if not torch.cuda.is_available():
+        skip = pytest.mark.skip(reason="needs CUDA (torch.cuda.is_available() is False)")
+        for item in items:
+            if "gpu" in item.keywords:
+                item.add_marker(skip)
+    # `scan` tests (and every bundled-scene case of the mesh-backed bunny) need the real scan:
+    # a checkout without ../shared/data beside it skips them with the reason, never fails them.
+    if not _scans_found():
+        from synthetic.meshsdf import data_roots
+
+        roots = ", ".join(str(r) for r in data_roots())
+        skip = pytest.mark.skip(reason=f"needs {SCANS[0]} under a data root ({roots})")
+        for item in items:
+            if "scan" in item.keywords or item.name.endswith("[bunny]"):
+                item.add_marker(skip)

@@ -88,6 +88,7 @@ def gt_cache(tmp_path_factory):
 # ---- synthetic.parts ---------------------------------------------------------------------------
 
 
+@pytest.mark.scan
 def test_part_names_depth_first_with_paths_and_types(tmp_path):
     objects = [
         {
@@ -116,6 +117,7 @@ def test_part_names_depth_first_with_paths_and_types(tmp_path):
     ]
 
 
+@pytest.mark.scan
 def test_part_names_of_bundled_scenes():
     assert part_names(synthetic.load_scene("csg-object")) == CSG_NAMES
     assert part_names(synthetic.load_scene("sphere")) == ["objects[0]:sphere"]
@@ -162,6 +164,7 @@ def test_leaf_distances_are_scaled_world_distances(tmp_path):
     assert d[0, 3] == pytest.approx(0.5 * (0.9 - 0.1), abs=1e-12)  # cylinder wall 0.9 - 0.1 away
 
 
+@pytest.mark.scan
 def test_surface_labels_of_a_mesh_leaf(tmp_path):
     objects = [
         {"type": "mesh", "path": BUNNY_SMALL, "scale": 0.5, "translate": [0.4, 0, 0],

@@ -86,6 +86,7 @@ def test_ground_truth_is_cached_and_the_cache_is_invisible(tmp_path, monkeypatch
     assert other.geometry_key() != scene.geometry_key()
 
 
+@pytest.mark.scan
 def test_mesh_scene_gt_is_the_normalised_input_mesh(tmp_path, monkeypatch):
     monkeypatch.setenv("SURFBENCH_CACHE", str(tmp_path))
     scene = synthetic.load_scene("bunny", {"gt.points": 200})

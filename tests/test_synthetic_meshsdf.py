@@ -23,6 +23,7 @@ def winding_number(q: np.ndarray, v: np.ndarray, f: np.ndarray) -> np.ndarray:
     return (2 * np.arctan2(det, den)).sum(axis=1) / (4 * np.pi)
 
 
+@pytest.mark.scan
 def test_data_path_lookup_order(tmp_path, monkeypatch):
     (tmp_path / "stanford_bunny").mkdir()
     (tmp_path / BUNNY_SMALL).write_text("ply")
@@ -45,6 +46,7 @@ def test_bad_mesh_path_in_a_scene_names_the_key(tmp_path):
         synthetic.load_scene(path)
 
 
+@pytest.mark.scan
 def test_normalisation_centres_and_fits_the_margin():
     mesh = load_normalised_mesh(str(resolve_data_path(BUNNY_SMALL)), True, 0.25)
     lo, hi = mesh.vertices.min(axis=0), mesh.vertices.max(axis=0)
@@ -53,6 +55,7 @@ def test_normalisation_centres_and_fits_the_margin():
     assert mesh.volume > 0  # faces wound outward
 
 
+@pytest.mark.scan
 def test_sign_agrees_with_the_winding_number_despite_the_holes():
     mesh = load_normalised_mesh(str(resolve_data_path(BUNNY_SMALL)), True, 0.1)
     assert not mesh.is_watertight  # the scan is open at its base
@@ -63,6 +66,7 @@ def test_sign_agrees_with_the_winding_number_despite_the_holes():
     assert (inside == inside_wn).mean() >= 0.99
 
 
+@pytest.mark.scan
 def test_distance_and_gradient_of_the_mesh_shape():
     shape = MeshShape(path=BUNNY_SMALL, margin=0.1)
     mesh = shape.mesh

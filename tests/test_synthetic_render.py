@@ -165,6 +165,7 @@ def test_cuda_render_matches_cpu():
     assert np.abs(cpu.ray_depth[both] - gpu.ray_depth[both]).max() < 1e-4
 
 
+@pytest.mark.scan
 def test_mesh_scenes_ray_cast_the_same_surface_as_sphere_tracing(monkeypatch):
     render_mod = sys.modules["synthetic.render"]  # the module (the package exports the function)
     scene = synthetic.load_scene("bunny", {**TINY, "image.width": 24, "image.height": 24})
