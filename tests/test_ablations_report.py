@@ -180,3 +180,20 @@ def test_preview_is_a_decimated_copy_written_once(tmp_path):
     assert preview_mesh(tmp_path / "missing.ply") is None and preview_mesh(None) is None
     (tmp_path / "bad.ply").write_text("not a mesh")
     assert preview_mesh(tmp_path / "bad.ply") is None
+
+
+def test_charts_of_a_partial_matrix_mark_the_empty_scenes(tmp_path, monkeypatch):
+    from ablations.matrix import parse_matrix
+    from ablations.report import charts
+    from ablations.report.tables import Result
+
+    (tmp_path / "m.yaml").write_text(MATRIX)
+    m = parse_matrix(tmp_path / "m.yaml")
+    cost = {"train_s": 2.0, "params": 10}
+    runs = [(Result("NG+P", "sphere", s, "ok", {"chamfer": 0.01 + s}, cost), None) for s in (0, 1)]
+    empty = []
+    monkeypatch.setattr(charts, "_no_runs", empty.append)
+    made = charts.make_charts(runs, m, tmp_path)
+    assert [c.stem for c in made] == ["charts/time", "charts/params", "charts/seeds"]
+    assert len(empty) == 3  # the bowl panel of each of the three charts, and nothing else
+    assert (tmp_path / "charts" / "seeds.png").is_file()

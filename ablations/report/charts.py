@@ -89,6 +89,13 @@ def _grid(n: int, w: float = 4.0, h: float = 3.2) -> tuple[Any, list[Any]]:
     return fig, flat[:n]
 
 
+def _no_runs(ax: Any) -> None:
+    """A panel of a scene with nothing to plot says so (a partial matrix), instead of empty axes."""
+    ax.text(0.5, 0.5, "no finished runs", ha="center", va="center", transform=ax.transAxes)
+    ax.set_xticks([])
+    ax.set_yticks([])
+
+
 def _colors(m: Matrix) -> dict[str, Any]:
     cmap = plt.get_cmap("tab10")
     return {v.id: cmap(i % 10) for i, v in enumerate(m.variants)}
@@ -113,14 +120,16 @@ def _tradeoff(results: Sequence[Result], m: Matrix, xname: str, out_dir: Path, s
     info = metric_info(m.charts.metric)
     sign = 1.0 if not info.higher_is_better else -1.0
     fig, axes = _grid(len(m.scenes))
-    drawn = False
+    drawn = None  # the first panel with points carries the legend
     for ax, s in zip(axes, m.scenes):
         pts = _points(results, m, s.key, xname, info.name)
         for vid, x, y, e in pts:
             ax.errorbar([x], [y], yerr=[e], fmt="o", color=_colors(m)[vid], label=vid, capsize=3)
             ax.annotate(vid, (x, y), textcoords="offset points", xytext=(4, 4), fontsize=8)
-        if pts:
-            drawn = True
+        if not pts:
+            _no_runs(ax)
+        else:
+            drawn = drawn or ax
             front = pareto_front([p[1] for p in pts], [sign * p[2] for p in pts])
             ax.step(
                 [pts[i][1] for i in front],
@@ -139,12 +148,12 @@ def _tradeoff(results: Sequence[Result], m: Matrix, xname: str, out_dir: Path, s
         ax.set_ylabel(column_title(info))
         ax.grid(alpha=0.3)
     if drawn:
-        axes[0].legend(fontsize=7)
+        drawn.legend(fontsize=7)
         fig.tight_layout()
         _save(fig, out_dir, stem)
     else:
         plt.close(fig)
-    return drawn
+    return drawn is not None
 
 
 def _seeds(results: Sequence[Result], m: Matrix, out_dir: Path, stem: str) -> bool:
@@ -160,16 +169,17 @@ def _seeds(results: Sequence[Result], m: Matrix, out_dir: Path, stem: str) -> bo
                 if r.variant == v.id and r.scene_key == s.key and r.status == "ok"
             ]
             data.append([y for y in (metric_value(r, info.name) for r in rs) if y is not None])
-        if any(data):
-            drawn = True
-            ax.boxplot([d if d else [math.nan] for d in data], widths=0.5, showfliers=False)
-            for i, (v, d) in enumerate(zip(m.variants, data), start=1):
-                offs = (
-                    [0.0]
-                    if len(d) == 1
-                    else [-0.12 + 0.24 * k / (len(d) - 1) for k in range(len(d))]
-                )
-                ax.scatter([i + o for o in offs], d, color=_colors(m)[v.id], zorder=3, s=14)
+        if not any(data):
+            _no_runs(ax)
+            ax.set_title(s.label)
+            continue
+        drawn = True
+        ax.boxplot([d if d else [math.nan] for d in data], widths=0.5, showfliers=False)
+        for i, (v, d) in enumerate(zip(m.variants, data), start=1):
+            offs = (
+                [0.0] if len(d) == 1 else [-0.12 + 0.24 * k / (len(d) - 1) for k in range(len(d))]
+            )
+            ax.scatter([i + o for o in offs], d, color=_colors(m)[v.id], zorder=3, s=14)
         ax.set_xticks(
             range(1, len(m.variants) + 1), [v.id for v in m.variants], rotation=30, fontsize=8
         )
