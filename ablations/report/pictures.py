@@ -8,7 +8,7 @@ camera looks at the ground-truth mesh's bounding box (else the union of the mesh
 
 Panels are drawn from each mesh's decimated preview (`<stem>.preview.ply`, at most
 PREVIEW_FACES triangles, written beside the mesh the first time). A committed report keeps the
-previews but not the full meshes (tens of MB each), so `--report-only` in a fresh checkout
+previews but not the full meshes (5–25 MB each), so `--report-only` in a fresh checkout
 redraws the same pictures.
 """
 
@@ -33,7 +33,7 @@ __all__ = [
     "scene_picture",
 ]
 
-PREVIEW_FACES = 40_000  # plenty for a panel of a few hundred pixels; ~0.7 MB as binary PLY
+PREVIEW_FACES = 40_000  # plenty for a panel of a few hundred pixels; 0.76 MB as binary PLY
 
 
 @dataclass(frozen=True)
