@@ -49,7 +49,9 @@ class SDFConfig:
     feature_dim: int = knob(
         15, "size of the geometry feature passed from the SDF to the colour MLP"
     )
-    init_radius: float = knob(0.5, "radius of the sphere the SDF is initialised to (MLP frame)")
+    # small: a sphere that already fills empty space (thin-rods) has to be carved away, and in
+    # 1500 steps it is not; growing a small one to the visual hull works (docs/recon.md)
+    init_radius: float = knob(0.2, "radius of the sphere the SDF is initialised to (MLP frame)")
     softplus_beta: float = knob(100.0, "beta of the softplus activations (IDR / NeuS)")
     bbox_padding: float = knob(0.05, "relative padding of the dataset bbox before normalising")
 
@@ -150,7 +152,10 @@ class LossConfig:
 @dataclass(frozen=True)
 class OptimConfig:
     lr_encoding: float = knob(1e-2, "learning rate of the hash tables")
-    lr_mlp: float = knob(2e-3, "learning rate of the MLPs and the background")
+    lr_mlp: float = knob(2e-3, "learning rate of the SDF and colour MLPs")
+    # faster than the MLPs: a slow sky model lets the colour MLP paint the sky on a shell at the
+    # box (thin-rods collapsed into one, docs/recon.md)
+    lr_background: float = knob(1e-2, "learning rate of the background model (no weight decay)")
     weight_decay: float = knob(1e-2, "AdamW weight decay of the MLPs")
     weight_decay_encoding: float = knob(0.0, "AdamW weight decay of the hash tables")
     grad_clip: float | None = knob(None, "clip the gradient norm (None = no clipping)")

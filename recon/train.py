@@ -65,15 +65,22 @@ def run_hash(cfg: Config, dataset: Dataset) -> str:
 
 
 def make_optimizer(model: SurfaceModel, cfg: Config) -> torch.optim.AdamW:
-    """AdamW with separate groups (hash tables / MLPs / sharpness); each keeps its base lr."""
+    """AdamW with separate groups (hash tables / MLPs / background / sharpness); each keeps its
+    base lr."""
     oc = cfg.optim
     tables = ("sdf_net.encoding.table", "color_net.grid.table")
     named = dict(model.named_parameters())
     table = [p for n, p in named.items() if n in tables]
-    mlps = [p for n, p in named.items() if n not in tables and n != "log_inv_s"]
+    bg = [p for n, p in named.items() if n.startswith("background.")]
+    mlps = [
+        p
+        for n, p in named.items()
+        if n not in tables and n != "log_inv_s" and not n.startswith("background.")
+    ]
     groups = [
         {"params": table, "lr": oc.lr_encoding, "weight_decay": oc.weight_decay_encoding},
         {"params": mlps, "lr": oc.lr_mlp, "weight_decay": oc.weight_decay},
+        {"params": bg, "lr": oc.lr_background, "weight_decay": 0.0},
         {"params": [model.log_inv_s], "lr": cfg.render.inv_s_lr, "weight_decay": 0.0},
     ]
     for g in groups:

@@ -41,6 +41,13 @@ def test_apply_overrides_parses_strings_and_types():
     assert Outer().sdf.levels == 16  # frozen: the default is untouched
 
 
+def test_exponent_without_a_dot_is_a_number():
+    # YAML 1.1 reads "1e-4" as a string; a float field must still take it (and a matrix's value)
+    cfg = apply_overrides(Outer(), ["sdf.eps_cells=1e-4", "opt=5E-3"])
+    assert cfg.sdf.eps_cells == 1e-4 and cfg.opt == 5e-3
+    assert apply_overrides(Outer(), {"sdf.eps_cells": "2e1"}).sdf.eps_cells == 20.0
+
+
 def test_unknown_key_gets_did_you_mean():
     with pytest.raises(
         ConfigError, match=r"unknown config key 'sdf\.gradiant'.*sdf\.gradient"

@@ -76,7 +76,7 @@ def test_model_render_shapes_and_opacity(mode, density, grad):
     torch.manual_seed(0)
     cfg = make_config(
         {**SMALL, "sampling.mode": mode, "render.density": density, "grad.mode": grad,
-         "render.init_inv_s": 200.0, "sampling.grid_resolution": 32,
+         "sdf.init_radius": 0.5, "render.init_inv_s": 200.0, "sampling.grid_resolution": 32,
          "sampling.coarse_samples": 16, "sampling.importance_samples": 16}
     )  # fmt: skip
     model = SurfaceModel(cfg)

@@ -214,3 +214,21 @@ def test_part_figures_only_for_synthetic_scenes(tiny_sphere):
     assert worse["comp"] > parts["objects[0]:sphere"]["comp"] + 0.02
     imported = dataclasses.replace(tiny_sphere, scene=None)  # as from --data (idr, nerf, colmap)
     assert part_figures(mesh, imported, 5000) is None
+
+
+def test_optimizer_groups_cover_every_parameter_once():
+    from recon.model import SurfaceModel
+
+    cfg = make_config(
+        {**TINY, "optim.lr_background": 7e-3, "optim.lr_mlp": 3e-3, "optim.weight_decay": 0.05}
+    )
+    model = SurfaceModel(cfg)
+    groups = rt.make_optimizer(model, cfg).param_groups
+    ids = [id(p) for g in groups for p in g["params"]]
+    assert sorted(ids) == sorted(id(p) for p in model.parameters())  # each one, once
+    bg = {id(p) for p in model.background.parameters()}
+    (g_bg,) = [g for g in groups if {id(p) for p in g["params"]} == bg]
+    # the sky model learns at its own rate and is not decayed towards zero (black sky)
+    assert g_bg["lr"] == g_bg["base_lr"] == 7e-3 and g_bg["weight_decay"] == 0.0
+    (g_mlp,) = [g for g in groups if g["lr"] == 3e-3]
+    assert g_mlp["weight_decay"] == 0.05 and not bg & {id(p) for p in g_mlp["params"]}
