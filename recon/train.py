@@ -71,12 +71,9 @@ def make_optimizer(model: SurfaceModel, cfg: Config) -> torch.optim.AdamW:
     tables = ("sdf_net.encoding.table", "color_net.grid.table")
     named = dict(model.named_parameters())
     table = [p for n, p in named.items() if n in tables]
-    bg = [p for n, p in named.items() if n.startswith("background.")]
-    mlps = [
-        p
-        for n, p in named.items()
-        if n not in tables and n != "log_inv_s" and not n.startswith("background.")
-    ]
+    bg = list(model.background.parameters())
+    own_group = {id(p) for p in bg} | {id(model.log_inv_s)}
+    mlps = [p for n, p in named.items() if n not in tables and id(p) not in own_group]
     groups = [
         {"params": table, "lr": oc.lr_encoding, "weight_decay": oc.weight_decay_encoding},
         {"params": mlps, "lr": oc.lr_mlp, "weight_decay": oc.weight_decay},

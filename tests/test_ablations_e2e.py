@@ -7,26 +7,14 @@ the protocol's 10^6 (it took 310 s before, most of it in the geometry evaluation
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
-
-import pytest
 
 from ablations.cli import main
 from ablations.store import Store
 
-NEEDED = ("recon.config", "recon.train", "synthetic.library", "synthetic.render")
-
-
-def _missing() -> list[str]:
-    return [m for m in NEEDED if importlib.util.find_spec(m) is None]
-
 
 def test_smoke_matrix_end_to_end(tmp_path):
-    missing = _missing()  # decided at test time: passes once recon and synthetic have landed
-    if missing:
-        pytest.skip(f"not importable yet: {', '.join(missing)}")
     out = tmp_path / "out"
     assert main(["--matrix", "smoke", "--out", str(out), "--no-progress"]) == 0
     with Store(out / "results.sqlite", readonly=True) as store:

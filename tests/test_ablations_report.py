@@ -3,6 +3,7 @@ headless Chromium (every table and image loads), and the normal-shaded pictures.
 
 from __future__ import annotations
 
+import os
 import re
 import shutil
 import subprocess
@@ -105,6 +106,9 @@ CHROMIUM = "/usr/bin/chromium"
 
 def test_index_html_loads_every_table_and_image_in_chromium(report, tmp_path):
     if shutil.which(CHROMIUM) is None:
+        # scripts/setup.sh installs it, so on CI a missing browser is a failure, not a skip
+        if os.environ.get("CI"):
+            pytest.fail(f"{CHROMIUM} is not installed (scripts/setup.sh should install it)")
         pytest.skip(f"{CHROMIUM} is not installed")
     root, _ = report
     page = root / "out" / "index.html"
