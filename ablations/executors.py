@@ -33,6 +33,7 @@ __all__ = [
     "partial_dir",
     "remove_stale",
     "threads_per_worker",
+    "usable_cpus",
     "LocalExecutor",
     "RayExecutor",
     "make_executor",
@@ -140,8 +141,17 @@ def threads_per_worker(workers: int, cpus: int | None = None) -> int:
 
     Without the split every worker's torch takes all cores, and two workers on two cores spend
     their time contending (measured: two 1-thread runs side by side give ~1.9x the throughput
-    of one 2-thread run; bench/grad_step.py)."""
-    return max(1, (cpus or os.cpu_count() or 1) // max(1, workers))
+    of one 2-thread run; bench/grad_step.py). The cores are the ones this process may run on
+    (`taskset`, a cgroup cpuset), not every core of the machine."""
+    return max(1, (cpus or usable_cpus()) // max(1, workers))
+
+
+def usable_cpus() -> int:
+    """Cores this process may run on: its affinity mask where the OS has one, else all."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # macOS and Windows have no affinity call
+        return os.cpu_count() or 1
 
 
 def _set_threads(n: int) -> None:

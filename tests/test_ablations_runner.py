@@ -4,6 +4,7 @@ the lock, and the SQLite store."""
 from __future__ import annotations
 
 import json
+import os
 from collections import Counter
 from pathlib import Path
 
@@ -121,6 +122,18 @@ def test_two_workers_give_the_same_results(tmp_path, calls):
     # each worker gets its share of the cores (recorded with the run)
     assert {r.env["threads"] for r in ra.values()} == {threads_per_worker(1)}
     assert {r.env["threads"] for r in rb.values()} == {threads_per_worker(2)}
+
+
+def test_threads_per_worker_counts_only_the_cores_of_the_affinity_mask():
+    if not hasattr(os, "sched_setaffinity"):
+        pytest.skip("no affinity call on this OS")
+    before = os.sched_getaffinity(0)
+    try:
+        os.sched_setaffinity(0, {min(before)})
+        assert threads_per_worker(1) == 1
+    finally:
+        os.sched_setaffinity(0, before)
+    assert threads_per_worker(1) == max(1, len(before))
 
 
 def test_threads_per_worker_splits_the_cores_evenly():
