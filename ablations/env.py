@@ -40,6 +40,10 @@ def _device() -> str:
     return "cpu"
 
 
+# generated outputs that live in the repository but are not code (pathspecs for `git status`)
+_NOT_CODE = (":(exclude)reports",)
+
+
 def _git(*args: str) -> str | None:
     try:
         out = subprocess.run(
@@ -52,11 +56,14 @@ def _git(*args: str) -> str | None:
 
 @functools.lru_cache(maxsize=1)
 def git_state() -> dict[str, Any]:
-    """{"git_rev": sha or "unknown", "git_dirty": bool | None} of the repository."""
+    """{"git_rev": sha or "unknown", "git_dirty": bool | None} of the repository.
+
+    Dirty means tracked files other than the generated reports differ from the revision: a
+    matrix that writes its store under `reports/` would otherwise call its own runs dirty."""
     rev = _git("rev-parse", "HEAD")
     if rev is None:
         return {"git_rev": "unknown", "git_dirty": None}
-    status = _git("status", "--porcelain", "--untracked-files=no")
+    status = _git("status", "--porcelain", "--untracked-files=no", "--", ".", *_NOT_CODE)
     return {"git_rev": rev, "git_dirty": bool(status) if status is not None else None}
 
 
