@@ -141,9 +141,12 @@ def _expand(m: Matrix, trainer: Trainer, combined: dict[str, dict]) -> list[RunS
         for v in m.variants:
             for seed in m.seeds:
                 cfg = trainer.resolve({**combined[v.id], "seed": seed})
+                identity = getattr(trainer, "identity", None)  # optional (Trainer.identity)
                 runs.append(
                     RunSpec(
-                        run_id=run_id(cfg, s.name, s.overrides, seed),
+                        run_id=run_id(
+                            identity(cfg) if identity else cfg, s.name, s.overrides, seed
+                        ),
                         variant=v.id,
                         label=v.label,
                         scene=s.name,

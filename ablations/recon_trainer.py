@@ -66,6 +66,13 @@ class ReconTrainer:
 
         return to_dict(make_config(overrides))
 
+    def identity(self, resolved: dict[str, Any]) -> dict[str, Any]:
+        """The resolved config without the knobs at their neutral value (the run id's input)."""
+        from recon.config import Config
+        from recon.configtools import from_dict, identity_dict
+
+        return identity_dict(from_dict(Config, resolved))
+
     def run(self, spec: RunSpec, out_dir: Path) -> RunOutcome:
         from recon.config import make_config
         from recon.train import train

@@ -73,7 +73,11 @@ class Trainer(Protocol):
         ...
 
     def resolve(self, overrides: dict[str, Any]) -> dict[str, Any]:
-        """The fully resolved config as a plain dict (hashed into the run id)."""
+        """The fully resolved config as a plain dict (hashed into the run id).
+
+        A trainer may also define `identity(resolved) -> dict`, the part of it the run id is
+        hashed from (recon leaves out knobs at their neutral value, recon.configtools.knob), so
+        that a new knob that changes nothing keeps the ids of finished runs."""
         ...
 
     def run(self, spec: RunSpec, out_dir: Path) -> RunOutcome:

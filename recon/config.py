@@ -68,6 +68,13 @@ class ColorConfig:
     )
     grid_log2_table_size: int = knob(15, "log2 table size of the appearance hash grid")
     grid_finest_resolution: int = knob(256, "finest resolution of the appearance hash grid")
+    # Neuralangelo's one grid gates the colour's features by coarse-to-fine too; a separate grid
+    # at full resolution from step 0 can paint detail the geometry has not formed yet
+    grid_progressive: bool = knob(
+        False,
+        "appearance-grid levels switch on with the SDF's: no finer than its finest active level",
+        neutral=False,
+    )
 
 
 @dataclass(frozen=True)

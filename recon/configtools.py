@@ -27,6 +27,7 @@ __all__ = [
     "to_dict",
     "from_dict",
     "config_hash",
+    "identity_dict",
     "field_help",
     "all_keys",
 ]
@@ -36,13 +37,24 @@ class ConfigError(ValueError):
     """A user error in a configuration: names the key, the bad value and the fix."""
 
 
-def knob(default: Any, help: str) -> Any:  # noqa: A002 - "help" reads best at call sites
-    """A dataclass field with a default and a one-line help text (shown in --help and legends)."""
+_NO_NEUTRAL = object()
+
+
+def knob(default: Any, help: str, *, neutral: Any = _NO_NEUTRAL) -> Any:  # noqa: A002
+    """A dataclass field with a default and a one-line help text (shown in --help and legends).
+
+    `neutral`: for a knob added after runs were made, the value that reproduces the behaviour
+    from before it existed. A field at its neutral value is left out of `config_hash`, so adding
+    the knob keeps the ids of earlier runs (and their checkpoints) valid; any other value, the
+    default included, changes the hash as usual."""
     if isinstance(default, (list, dict, set)):
         raise TypeError("mutable defaults are not allowed in frozen configs; use a tuple")
+    meta = {"help": help}
+    if neutral is not _NO_NEUTRAL:
+        meta["neutral"] = neutral
     if dataclasses.is_dataclass(default) and not isinstance(default, type):
-        return dataclasses.field(default_factory=lambda: default, metadata={"help": help})
-    return dataclasses.field(default=default, metadata={"help": help})
+        return dataclasses.field(default_factory=lambda: default, metadata=meta)
+    return dataclasses.field(default=default, metadata=meta)
 
 
 def field_help(cfg_cls: type) -> dict[str, str]:
@@ -226,7 +238,28 @@ def from_dict(cfg_cls: type, data: Mapping[str, Any]) -> Any:
     return apply_overrides(cfg_cls(), flat)
 
 
+def identity_dict(cfg: Any) -> dict[str, Any]:
+    """`to_dict(cfg)` without the fields at their neutral value (see `knob`): what a run's
+    identity depends on."""
+
+    def conv(v: Any) -> Any:
+        if not dataclasses.is_dataclass(v):
+            return to_dict(v) if isinstance(v, tuple) else v
+        out = {}
+        for f in dataclasses.fields(v):
+            value = getattr(v, f.name)
+            if "neutral" in f.metadata and value == f.metadata["neutral"]:
+                continue
+            out[f.name] = conv(value)
+        return out
+
+    return conv(cfg)
+
+
 def config_hash(cfg: Any, *extra: Any) -> str:
-    """A short stable hash of a resolved config (plus extra keys such as scene and seed)."""
-    payload = json.dumps([to_dict(cfg), *extra], sort_keys=True, default=str)
+    """A short stable hash of a resolved config (plus extra keys such as scene and seed).
+
+    A dataclass config is hashed by `identity_dict` (fields at their neutral value left out)."""
+    body = identity_dict(cfg) if dataclasses.is_dataclass(cfg) else to_dict(cfg)
+    payload = json.dumps([body, *extra], sort_keys=True, default=str)
     return hashlib.sha256(payload.encode()).hexdigest()[:16]

@@ -161,11 +161,26 @@ class ColorNetwork(nn.Module):
                 layers.append(nn.ReLU())
         self.mlp = nn.Sequential(*layers)
 
-    def forward(self, x: Tensor, normals: Tensor, dirs: Tensor, feature: Tensor) -> Tensor:
+    def grid_levels_upto(self, resolution: float | None) -> int | None:
+        """Appearance-grid levels whose resolution is at most `resolution` (at least one);
+        None (all levels) for None or without a grid."""
+        if self.grid is None or resolution is None:
+            return None
+        return max(1, sum(r <= resolution * (1 + 1e-6) for r in self.grid.resolutions))
+
+    def forward(
+        self,
+        x: Tensor,
+        normals: Tensor,
+        dirs: Tensor,
+        feature: Tensor,
+        grid_levels: int | None = None,  # active appearance-grid levels (None: all)
+    ) -> Tensor:
         parts = [x, normals, dirs, feature] if self.view_dependent else [x, normals, feature]
         if self.grid is not None:
             shape = x.shape[:-1]
-            parts.append(self.grid((x.reshape(-1, 3) + 1.0) * 0.5).reshape(*shape, -1))
+            enc = self.grid((x.reshape(-1, 3) + 1.0) * 0.5, grid_levels)
+            parts.append(enc.reshape(*shape, -1))
         return torch.sigmoid(self.mlp(torch.cat(parts, dim=-1)))
 
 

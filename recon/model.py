@@ -55,6 +55,13 @@ class SurfaceModel(nn.Module):
     def sdf(self, x: Tensor, active_levels: int | None = None) -> Tensor:
         return self.sdf_net.sdf(x, active_levels)
 
+    def color_grid_levels(self, active_levels: int) -> int | None:
+        """Active appearance-grid levels (None: all) for `active_levels` SDF levels."""
+        if not self.cfg.color.grid_progressive:
+            return None
+        finest = self.sdf_net.encoding.resolutions[max(active_levels, 1) - 1]
+        return self.color_net.grid_levels_upto(finest)
+
     def place_samples(
         self,
         origins: Tensor,  # [R, 3]
@@ -121,6 +128,7 @@ class SurfaceModel(nn.Module):
             normals,
             d,
             g.feature[:n_ray].reshape(r, grad.shape[1], -1),
+            self.color_grid_levels(state.active_levels),
         )
         if self.cfg.render.density == "neus":
             cos = (d * grad).sum(-1)

@@ -252,3 +252,15 @@ def test_dry_run_prints_the_plan_and_writes_nothing(tmp_path, capsys):
     assert len(lines) == 4 and all("50 steps" in ln for ln in lines)
     assert "4 runs selected, 0 finished, 4 to run" in text
     assert not out.exists()
+
+
+def test_recon_run_ids_ignore_a_knob_at_its_neutral_value():
+    from ablations.recon_trainer import ReconTrainer
+
+    trainer = ReconTrainer()
+    plain = build_plan("paper", trainer, seeds=[0])
+    neutral = build_plan("paper", trainer, seeds=[0], sets=["color.grid_progressive=false"])
+    changed = build_plan("paper", trainer, seeds=[0], sets=["color.grid_progressive=true"])
+    assert [r.run_id for r in plain.runs] == [r.run_id for r in neutral.runs]
+    assert not {r.run_id for r in plain.runs} & {r.run_id for r in changed.runs}
+    assert plain.runs[0].config["color"]["grid_progressive"] is False  # the stored config is whole

@@ -12,6 +12,7 @@ from recon.configtools import (
     config_hash,
     field_help,
     from_dict,
+    identity_dict,
     knob,
     to_dict,
 )
@@ -88,3 +89,32 @@ def test_round_trip_hash_and_help():
         "opt",
     }
     assert all(field_help(Outer).values())
+
+
+@dataclass(frozen=True)
+class InnerLater:
+    """Inner after a knob was added whose neutral value reproduces the old behaviour."""
+
+    gradient: Literal["analytic", "numerical"] = knob("numerical", "how normals are computed")
+    eps_cells: float = knob(1.0, "finite-difference step in cells")
+    levels: int = knob(16, "hash levels")
+    taper: float = knob(0.0, "a knob added later", neutral=0.0)
+
+
+@dataclass(frozen=True)
+class OuterLater:
+    sdf: InnerLater = knob(InnerLater(), "the SDF")
+    name: str = knob("x", "a name")
+    flag: bool = knob(True, "a flag")
+    res: tuple[int, ...] = knob((1, 2), "a tuple")
+    opt: float | None = knob(None, "optional")
+
+
+def test_a_knob_at_its_neutral_value_keeps_the_hash_of_the_config_before_it():
+    assert config_hash(OuterLater()) == config_hash(Outer())  # the ids of earlier runs hold
+    assert config_hash(OuterLater(), "sphere", 0) == config_hash(Outer(), "sphere", 0)
+    later = apply_overrides(OuterLater(), ["sdf.taper=0.5"])
+    assert config_hash(later) != config_hash(Outer())
+    assert identity_dict(OuterLater())["sdf"] == to_dict(Inner())
+    assert identity_dict(later)["sdf"]["taper"] == 0.5
+    assert to_dict(OuterLater())["sdf"]["taper"] == 0.0  # written configs stay complete

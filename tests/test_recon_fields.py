@@ -69,6 +69,38 @@ def test_color_network_and_background_ranges():
     torch.testing.assert_close(const, torch.full((6, 3), 0.5))
 
 
+def test_appearance_grid_levels_follow_the_sdf_levels_by_resolution():
+    # 8 SDF levels 16 -> 256; an appearance grid of 4 levels 16 -> 256 has every other one
+    cfg = make_config({"color.grid_levels": 4, "color.grid_progressive": True})
+    model = SurfaceModel(cfg)
+    sdf_res = model.sdf_net.encoding.resolutions
+    col_res = model.color_net.grid.resolutions
+    assert col_res[0] == sdf_res[0] and col_res[-1] == sdf_res[-1]
+    for active in range(1, 9):
+        expect = sum(r <= sdf_res[active - 1] + 1e-9 for r in col_res)
+        assert model.color_grid_levels(active) == max(1, expect)
+    assert model.color_grid_levels(8) == 4 and model.color_grid_levels(1) == 1
+    off = SurfaceModel(make_config({"color.grid_progressive": False}))
+    assert off.color_grid_levels(2) is None  # all levels, whatever the SDF's
+
+
+def test_progressive_appearance_grid_ignores_its_inactive_levels():
+    cfg = make_config({"color.grid_progressive": True})
+    model = SurfaceModel(cfg)
+    x, n, d, f = torch.rand(64, 3) * 2 - 1, torch.rand(64, 3), torch.rand(64, 3), torch.rand(64, 15)
+    grid = model.color_net.grid
+    active = model.color_grid_levels(4)
+    assert active == 4
+    with torch.no_grad():
+        grid.table.normal_(0, 1e-1)  # make every level matter
+    before = model.color_net(x, n, d, f, active)
+    with torch.no_grad():  # perturb only the inactive (finer) levels
+        for level in range(active, grid.levels):
+            grid.level_table(level).add_(1.0)
+    torch.testing.assert_close(model.color_net(x, n, d, f, active), before)
+    assert not torch.allclose(model.color_net(x, n, d, f, None), before)
+
+
 @pytest.mark.parametrize("mode", ["grid", "neus"])
 @pytest.mark.parametrize("density", ["neus", "volsdf"])
 @pytest.mark.parametrize("grad", ["numerical", "analytic"])
