@@ -137,11 +137,11 @@ def _narrow(
 def _expand(m: Matrix, trainer: Trainer, combined: dict[str, dict]) -> list[RunSpec]:
     """Scene-major (scene, variant, seed), so that a worker reuses its rendered scene."""
     runs = []
+    identity = getattr(trainer, "identity", None)  # optional (Trainer.identity)
     for s in m.scenes:
         for v in m.variants:
             for seed in m.seeds:
                 cfg = trainer.resolve({**combined[v.id], "seed": seed})
-                identity = getattr(trainer, "identity", None)  # optional (Trainer.identity)
                 runs.append(
                     RunSpec(
                         run_id=run_id(

@@ -209,12 +209,21 @@ def parse_override_args(items: Iterable[str]) -> dict[str, str]:
     return out
 
 
-def to_dict(cfg: Any) -> dict[str, Any]:
-    """Nested plain dict (tuples become lists) — YAML/JSON friendly."""
+def to_dict(cfg: Any, *, drop_neutral: bool = False) -> dict[str, Any]:
+    """Nested plain dict (tuples become lists) — YAML/JSON friendly. `drop_neutral` leaves out
+    the fields at their neutral value (see `knob`)."""
 
     def conv(v: Any) -> Any:
         if dataclasses.is_dataclass(v):
-            return {f.name: conv(getattr(v, f.name)) for f in dataclasses.fields(v)}
+            return {
+                f.name: conv(getattr(v, f.name))
+                for f in dataclasses.fields(v)
+                if not (
+                    drop_neutral
+                    and "neutral" in f.metadata
+                    and getattr(v, f.name) == f.metadata["neutral"]
+                )
+            }
         if isinstance(v, tuple):
             return [conv(x) for x in v]
         return v
@@ -241,19 +250,7 @@ def from_dict(cfg_cls: type, data: Mapping[str, Any]) -> Any:
 def identity_dict(cfg: Any) -> dict[str, Any]:
     """`to_dict(cfg)` without the fields at their neutral value (see `knob`): what a run's
     identity depends on."""
-
-    def conv(v: Any) -> Any:
-        if not dataclasses.is_dataclass(v):
-            return to_dict(v) if isinstance(v, tuple) else v
-        out = {}
-        for f in dataclasses.fields(v):
-            value = getattr(v, f.name)
-            if "neutral" in f.metadata and value == f.metadata["neutral"]:
-                continue
-            out[f.name] = conv(value)
-        return out
-
-    return conv(cfg)
+    return to_dict(cfg, drop_neutral=True)
 
 
 def config_hash(cfg: Any, *extra: Any) -> str:

@@ -95,7 +95,7 @@ def load_trained_sdf(run_dir: str | Path, bbox: np.ndarray) -> tuple[Callable, i
 def section_values(sdf: Callable, points: np.ndarray, n: int) -> np.ndarray:
     """SDF values [n, n] of one grid of `plane_points`."""
     values = sdf(torch.from_numpy(points))
-    return values.detach().double().reshape(n, n).numpy()
+    return values.double().reshape(n, n).numpy()
 
 
 def _plot(

@@ -124,9 +124,8 @@ def test_two_workers_give_the_same_results(tmp_path, calls):
     assert {r.env["threads"] for r in rb.values()} == {threads_per_worker(2)}
 
 
+@pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="no affinity call on this OS")
 def test_threads_per_worker_counts_only_the_cores_of_the_affinity_mask():
-    if not hasattr(os, "sched_setaffinity"):
-        pytest.skip("no affinity call on this OS")
     before = os.sched_getaffinity(0)
     try:
         os.sched_setaffinity(0, {min(before)})
