@@ -1,0 +1,193 @@
+"""The MVS prior of a whole dataset (SfM points -> lightweight PatchMatch per training view), and
+its accuracy against the exact depth of a synthetic scene.
+
+    sparse = triangulate(ds).filtered()
+    prior = mvs_prior(ds, sparse.xyz)
+    stats = prior_stats(prior, ds)       # needs ds.depth (synthetic scenes)
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+
+from recon.prior.patchmatch import MVSConfig, ViewDepth, make_views, propagate_view, select_sources
+from synthetic.dataset import Dataset
+
+__all__ = ["MVSPrior", "consistency_filter", "mvs_prior", "prior_stats"]
+
+
+@dataclass
+class MVSPrior:
+    """Per training view: z-depth, world normals and the high-confidence mask."""
+
+    views: list[int]  # dataset view ids, in the order of the arrays
+    depth: np.ndarray  # [V, H, W] float32 z-depth (world units), nan outside mask
+    normal: np.ndarray  # [V, H, W, 3] float32
+    cost: np.ndarray  # [V, H, W] float32
+    mask: np.ndarray  # [V, H, W] bool
+    accuracy: float  # world units: the agreement threshold the propagation used
+    info: dict = field(default_factory=dict)  # seeds, rounds, sources per view, seconds
+
+    def ray_depth(self, ds: Dataset) -> np.ndarray:
+        """Distance along the unit pixel rays [V, H, W] (what a volume renderer's t is)."""
+        h, w = self.depth.shape[1:]
+        v, u = np.meshgrid(np.arange(h) + 0.5, np.arange(w) + 0.5, indexing="ij")
+        pix = np.stack([u, v, np.ones_like(u)], axis=-1)  # [H, W, 3]
+        out = np.empty_like(self.depth)
+        for j, i in enumerate(self.views):
+            q = pix @ np.linalg.inv(ds.K[i]).T  # z = 1 rays
+            out[j] = self.depth[j] * np.linalg.norm(q, axis=-1)
+        return out
+
+
+def mvs_prior(
+    ds: Dataset,
+    points: np.ndarray,
+    cfg: MVSConfig | None = None,
+    views: list[int] | None = None,
+    device: str | torch.device = "cpu",
+    min_consistent: int = 0,
+) -> MVSPrior:
+    """Run the lightweight MVS on every training view (or `views`), sources among the training
+    views. `points` [P, 3]: the SfM points in world units. `min_consistent` > 0 adds
+    `consistency_filter` (off by default, as in MegaSurf)."""
+    cfg = cfg or MVSConfig()
+    train = list(ds.train_ids)
+    views = train if views is None else list(views)
+    bbox = np.asarray(ds.bbox, dtype=np.float64)
+    accuracy = cfg.accuracy * float((bbox[1] - bbox[0]).max())
+    all_views = make_views(ds.images, ds.K, ds.c2w, device)
+    centres = ds.c2w[:, :3, 3]
+    pts = torch.as_tensor(points, dtype=torch.float32, device=device).reshape(-1, 3)
+    h, w = ds.hw
+    depth = np.full((len(views), h, w), np.nan, np.float32)
+    normal = np.full((len(views), h, w, 3), np.nan, np.float32)
+    cost = np.full((len(views), h, w), np.nan, np.float32)
+    mask = np.zeros((len(views), h, w), bool)
+    info: dict = {"seeds": [], "rounds": [], "sources": [], "seconds": 0.0}
+    t0 = time.perf_counter()
+    for j, i in enumerate(views):
+        src_ids = select_sources(centres, i, train, bbox.mean(0), cfg)
+        info["sources"].append(src_ids)
+        if len(src_ids) < cfg.best_k:
+            info["seeds"].append(0)
+            info["rounds"].append(0)
+            continue
+        vd: ViewDepth = propagate_view(
+            all_views[i], [all_views[s] for s in src_ids], pts, accuracy, cfg, seed=i
+        )
+        depth[j], normal[j], cost[j], mask[j] = vd.depth, vd.normal, vd.cost, vd.mask
+        info["seeds"].append(vd.seeds)
+        info["rounds"].append(vd.rounds)
+    info["seconds"] = time.perf_counter() - t0
+    prior = MVSPrior(views, depth, normal, cost, mask, accuracy, info)
+    if min_consistent > 0:
+        consistency_filter(prior, ds, min_consistent)
+    return prior
+
+
+def _unproject(ds: Dataset, i: int, depth: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """World points [M, 3] of the masked pixels of view i at z-depth `depth` [H, W]."""
+    v, u = np.nonzero(mask)
+    pix = np.stack([u + 0.5, v + 0.5, np.ones_like(u, dtype=np.float64)], axis=-1)
+    q = pix @ np.linalg.inv(ds.K[i]).T * depth[v, u][:, None]
+    return q @ ds.c2w[i][:3, :3].T + ds.c2w[i][:3, 3]
+
+
+def consistency_filter(prior: MVSPrior, ds: Dataset, min_views: int) -> None:
+    """Keep, in place, the confident pixels whose 3D point lands, in at least `min_views` of the
+    other views of the prior, on a confident pixel with the same z-depth (within accuracy).
+
+    Not in MegaSurf (which skips depth fusion): without it the planes grow 3-4 px past the
+    silhouettes into the sky (a patch that straddles an edge matches on its textured half)."""
+    h, w = prior.depth.shape[1:]
+    index = {v: j for j, v in enumerate(prior.views)}
+    keep = np.zeros_like(prior.mask)
+    for j, i in enumerate(prior.views):
+        m = prior.mask[j]
+        if not m.any():
+            continue
+        x = _unproject(ds, i, prior.depth[j], m)
+        count = np.zeros(len(x), np.int64)
+        others = prior.info.get("sources", [[]] * len(prior.views))[j] or prior.views
+        for k in others:
+            if k == i or k not in index:
+                continue
+            kk = index[k]
+            w2c = np.linalg.inv(ds.c2w[k])
+            xc = x @ w2c[:3, :3].T + w2c[:3, 3]
+            z = xc[:, 2]
+            uvw = xc @ ds.K[k].T
+            with np.errstate(divide="ignore", invalid="ignore"):
+                u = np.floor(uvw[:, 0] / z).astype(np.int64, copy=False)
+                v = np.floor(uvw[:, 1] / z).astype(np.int64, copy=False)
+            ok = (z > 0) & (u >= 0) & (u < w) & (v >= 0) & (v < h)
+            dk = np.full(len(x), np.nan)
+            dk[ok] = np.where(prior.mask[kk][v[ok], u[ok]], prior.depth[kk][v[ok], u[ok]], np.nan)
+            count += np.abs(dk - z) < prior.accuracy
+        vv, uu = np.nonzero(m)
+        keep[j][vv, uu] = count >= min_views
+    drop = prior.mask & ~keep
+    prior.depth[drop] = np.nan
+    prior.normal[drop] = np.nan
+    prior.cost[drop] = np.nan
+    prior.mask &= keep
+    prior.info["dropped_inconsistent"] = int(drop.sum())
+
+
+def prior_stats(prior: MVSPrior, ds: Dataset, taus: tuple[float, ...] = (0.01, 0.02)) -> dict:
+    """Coverage and accuracy of the prior against the exact z-depth (synthetic scenes):
+    coverage = confident pixels / foreground pixels; abs error median and mean; the fraction
+    of confident pixels within each tau (world units); per part when ds.scene is set."""
+    if ds.depth is None:
+        raise ValueError(f"dataset {ds.name!r} has no exact depth: prior_stats needs one")
+    gt = ds.depth[prior.views]
+    fg = np.isfinite(gt)
+    m = prior.mask & fg
+    err = np.abs(prior.depth - gt)[m]
+    out = {
+        "views": len(prior.views),
+        "coverage": float(m.sum() / max(fg.sum(), 1)),
+        "outside_foreground": int((prior.mask & ~fg).sum()),
+        "abs_err_median": float(np.median(err)) if err.size else None,
+        "abs_err_mean": float(err.mean()) if err.size else None,
+        **{f"within_{t:g}": float((err < t).mean()) if err.size else None for t in taus},
+        "seconds": prior.info.get("seconds"),
+    }
+    if ds.scene is not None:
+        out["parts"] = _part_stats(prior, ds, gt, fg, taus)
+    return out
+
+
+def _part_stats(prior, ds, gt, fg, taus) -> dict:
+    from synthetic.parts import part_names, surface_labels
+
+    h, w = gt.shape[1:]
+    v, u = np.meshgrid(np.arange(h) + 0.5, np.arange(w) + 0.5, indexing="ij")
+    pix = np.stack([u, v, np.ones_like(u)], axis=-1)
+    pts, err, conf = [], [], []
+    for j, i in enumerate(prior.views):
+        f = fg[j]
+        q = pix[f] @ np.linalg.inv(ds.K[i]).T * gt[j][f][:, None]
+        pts.append(q @ ds.c2w[i][:3, :3].T + ds.c2w[i][:3, 3])
+        err.append(np.abs(prior.depth[j][f] - gt[j][f]))
+        conf.append(prior.mask[j][f])
+    pts_a, err_a, conf_a = np.concatenate(pts), np.concatenate(err), np.concatenate(conf)
+    labels = surface_labels(ds.scene, pts_a)
+    out = {}
+    for k, name in enumerate(part_names(ds.scene)):
+        sel = labels == k
+        if not sel.any():
+            continue
+        e = err_a[sel & conf_a]
+        out[name] = {
+            "pixels": int(sel.sum()),
+            "coverage": float(conf_a[sel].mean()),
+            "abs_err_median": float(np.median(e)) if e.size else None,
+            **{f"within_{t:g}": float((e < t).mean()) if e.size else None for t in taus},
+        }
+    return out

@@ -1,0 +1,203 @@
+"""MegaSurf's MVS prior (recon/prior/): plane geometry, the NCC cost and its reference twin,
+propagation from a seed, the consistency filter, SfM triangulation with known poses.
+
+The test scene is a textured plane z = 0 seen by five cameras from above: every pixel's exact
+depth is known in closed form, so the PatchMatch result is checked against it."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from recon.prior import MVSConfig, mvs_prior, prior_stats, triangulate
+from recon.prior.mvs import MVSPrior, consistency_filter
+from recon.prior.patchmatch import (
+    make_views,
+    patch_offsets,
+    plane_cost,
+    plane_cost_plain,
+    plane_depth,
+    propagate_view,
+    select_sources,
+)
+from synthetic.cameras import intrinsics, look_at
+from synthetic.dataset import Dataset, pixel_rays
+
+SIZE = 64
+
+
+def _texture(x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+    """A band-limited texture on the plane (a few sinusoids at 6-8 px periods in the images)."""
+    t = 0.5 + 0.18 * torch.sin(23.0 * x + 3.0 * y) + 0.14 * torch.sin(19.0 * y - 7.0 * x + 1.0)
+    return t + 0.1 * torch.sin(31.0 * x + 29.0 * y + 2.0)
+
+
+def _plane_dataset(n_views: int = 5) -> Dataset:
+    """Cameras on a ring at height 3 (plus one at the zenith) looking at the origin; the plane
+    z = 0 fills every image. Exact z-depth from the ray-plane intersection."""
+    eyes = [[0.0, 0.0, 3.0]] + [
+        [1.2 * math.cos(a), 1.2 * math.sin(a), 3.0]
+        for a in np.linspace(0, 2 * math.pi, n_views - 1, endpoint=False)
+    ]
+    eye = torch.tensor(eyes, dtype=torch.float64)
+    c2w = look_at(eye, torch.zeros_like(eye), up=(0.0, 1.0, 0.0))
+    K = intrinsics(SIZE, SIZE, 50.0)
+    images, depth = [], []
+    for i in range(n_views):
+        o, d = pixel_rays(K, c2w[i], SIZE, SIZE)
+        t = -o[:, 2] / d[:, 2]
+        p = o + t[:, None] * d
+        images.append(_texture(p[:, 0], p[:, 1]).reshape(SIZE, SIZE, 1).expand(-1, -1, 3))
+        z_axis = c2w[i][:3, 2]
+        depth.append((t[:, None] * d @ z_axis).reshape(SIZE, SIZE))
+    return Dataset(
+        name="plane",
+        images=torch.stack(images).float().numpy(),
+        K=np.repeat(K.numpy()[None], n_views, 0),
+        c2w=c2w.numpy(),
+        train_ids=list(range(n_views)),
+        test_ids=[],
+        bbox=np.array([[-1.0, -1.0, -0.2], [1.0, 1.0, 0.2]]),
+        depth=torch.stack(depth).float().numpy(),
+    )
+
+
+@pytest.fixture(scope="module")
+def plane() -> Dataset:
+    return _plane_dataset()
+
+
+def _cam_normal(ds: Dataset, i: int) -> torch.Tensor:
+    """The plane's normal (0, 0, 1) in camera i's frame, turned to face the camera."""
+    n = torch.tensor(ds.c2w[i][:3, :3].T @ np.array([0.0, 0.0, 1.0]), dtype=torch.float32)
+    return -n if n[2] > 0 else n
+
+
+def test_plane_depth_fronto_parallel_and_tilted():
+    q0 = torch.tensor([0.0, 0.0, 1.0])
+    q = torch.tensor([[0.3, -0.2, 1.0], [0.0, 0.5, 1.0]])
+    # a fronto-parallel plane at z = 2: every ray meets it at z-depth 2
+    d = plane_depth(q, torch.tensor(2.0), torch.tensor([0.0, 0.0, -1.0]), q0)
+    assert torch.allclose(d, torch.tensor([2.0, 2.0]))
+    # the plane y + z = 2 (normal (0, -1, -1)/sqrt2) through (0, 0, 2): t (q_y + 1) = 2
+    n = torch.tensor([0.0, -1.0, -1.0]) / math.sqrt(2.0)
+    d = plane_depth(q, torch.tensor(2.0), n, q0)
+    assert torch.allclose(d, torch.tensor([2.0 / 0.8, 2.0 / 1.5]))
+    # a ray parallel to the plane has no intersection
+    assert torch.isnan(plane_depth(torch.tensor([0.0, -1.0, 1.0]), torch.tensor(2.0), n, q0))
+
+
+def test_patch_offsets_are_dilated_and_centred():
+    off = patch_offsets(MVSConfig(patch=3, dilation=2))
+    assert sorted(map(tuple, off.tolist())) == sorted(
+        (du, dv) for du in (-2, 0, 2) for dv in (-2, 0, 2)
+    )
+
+
+def test_cost_is_lowest_at_the_exact_plane_and_matches_the_plain_twin(plane):
+    cfg = MVSConfig(best_k=2)
+    views = make_views(plane.images, plane.K, plane.c2w)
+    ref, srcs = views[0], views[1:]
+    uv = torch.tensor([[32, 32], [20, 40], [45, 25]])
+    d = torch.tensor(plane.depth[0][uv[:, 1], uv[:, 0]])
+    n = _cam_normal(plane, 0).expand(3, 3)
+    exact = plane_cost(ref, srcs, uv, d, n, cfg)
+    assert (exact < 0.05).all(), exact
+    for off in (-0.15, 0.15):  # about 2 px of parallax in the side views
+        assert (plane_cost(ref, srcs, uv, d + off, n, cfg) > exact + 0.1).all()
+    for k in range(3):
+        for dd in (0.0, 0.07):
+            plain = plane_cost_plain(
+                ref, srcs, int(uv[k, 0]), int(uv[k, 1]), float(d[k] + dd), n[k].double(), cfg
+            )
+            batched = plane_cost(ref, srcs, uv[k : k + 1], d[k : k + 1] + dd, n[k : k + 1], cfg)
+            assert batched.item() == pytest.approx(plain, abs=1e-4)
+
+
+def test_flat_patches_and_nan_hypotheses():
+    ds = _plane_dataset()
+    ds.images[:] = 0.5  # no texture at all
+    views = make_views(ds.images, ds.K, ds.c2w)
+    uv = torch.tensor([[32, 32], [10, 10]])
+    d = torch.tensor([3.0, float("nan")])
+    c = plane_cost(views[0], views[1:], uv, d, _cam_normal(ds, 0).expand(2, 3), MVSConfig())
+    assert c[0].item() == pytest.approx(1.0)  # NCC undefined: neutral cost
+    assert math.isinf(c[1].item())
+
+
+def test_select_sources_by_angle():
+    centres = np.array([[3.0, 0, 0], [0, 3.0, 0], [3.0, 0.2, 0], [3.0, 1.5, 0], [-3.0, 0, 0]])
+    cfg = MVSConfig(sources=2, min_angle_deg=1.0, max_angle_deg=60.0)
+    # view 2 is 3.8 deg away, view 3 26.6 deg, view 1 90 deg (too far), view 4 180 deg
+    assert select_sources(centres, 0, [0, 1, 2, 3, 4], np.zeros(3), cfg) == [2, 3]
+    cfg = MVSConfig(sources=2, min_angle_deg=5.0, max_angle_deg=60.0)
+    assert select_sources(centres, 0, [0, 1, 2, 3, 4], np.zeros(3), cfg) == [3]
+
+
+def test_propagation_from_one_seed_recovers_the_plane(plane):
+    cfg = MVSConfig(best_k=2, seed_max_cost=0.2)
+    views = make_views(plane.images, plane.K, plane.c2w)
+    seed = torch.tensor([[0.05, -0.03, 0.0]])  # one SfM point on the plane
+    acc = 0.02
+    vd = propagate_view(views[0], views[1:], seed, acc, cfg)
+    assert vd.seeds == 1 and vd.rounds > 3
+    inner = np.zeros_like(vd.mask)
+    inner[6:-6, 6:-6] = True  # the border's patches leave the source images
+    assert vd.mask[inner].mean() > 0.9
+    err = np.abs(vd.depth - plane.depth[0])[vd.mask]
+    assert np.median(err) < 0.25 * acc and err.max() < 3 * acc
+    # the normals are the plane's (world +z) up to the perturbation noise
+    assert np.median(vd.normal[vd.mask][:, 2]) > 0.98
+
+
+def test_a_seed_off_the_surface_is_rejected(plane):
+    views = make_views(plane.images, plane.K, plane.c2w)
+    vd = propagate_view(views[0], views[1:], torch.tensor([[0.05, -0.03, 0.4]]), 0.02, MVSConfig())
+    assert vd.seeds == 0 and not vd.mask.any()
+
+
+def test_mvs_prior_stats_and_consistency(plane):
+    seeds = np.array([[0.05, -0.03, 0.0], [-0.2, 0.1, 0.0]])
+    prior = mvs_prior(plane, seeds, MVSConfig(best_k=2), views=[0, 1, 2])
+    assert prior.info["seeds"] == [2, 2, 2]
+    stats = prior_stats(prior, plane, taus=(0.01,))
+    assert stats["coverage"] > 0.7 and stats["within_0.01"] > 0.8
+    # every pixel agrees with another view where one sees it: the filter keeps most
+    before = prior.mask.sum(axis=(1, 2))
+    consistency_filter(prior, plane, min_views=1)
+    kept = prior.mask.sum(axis=(1, 2))
+    assert (kept > 0.8 * before).all(), (kept, before)  # view 0's border: seen by no other
+    # view 2's depth pushed 0.1 deeper: its pixels lose every partner, the others keep one
+    prior.depth[2] += 0.1
+    consistency_filter(prior, plane, min_views=1)
+    after = prior.mask.sum(axis=(1, 2))
+    assert after[2] == 0 and np.isnan(prior.depth[2]).all()
+    assert (after[:2] > 0.9 * kept[:2]).all(), (after, kept)
+    assert prior.info["dropped_inconsistent"] >= kept[2]
+
+
+def test_ray_depth_is_z_depth_over_the_cosine(plane):
+    prior = MVSPrior(
+        views=[1],
+        depth=plane.depth[1:2].copy(),
+        normal=np.zeros((1, SIZE, SIZE, 3), np.float32),
+        cost=np.zeros((1, SIZE, SIZE), np.float32),
+        mask=np.ones((1, SIZE, SIZE), bool),
+        accuracy=0.01,
+    )
+    o, d = pixel_rays(torch.tensor(plane.K[1]), torch.tensor(plane.c2w[1]), SIZE, SIZE)
+    t = (-o[:, 2] / d[:, 2]).reshape(SIZE, SIZE).numpy()
+    assert np.allclose(prior.ray_depth(plane)[0], t, rtol=1e-5)
+
+
+def test_triangulated_points_lie_on_the_plane(plane):
+    sparse = triangulate(plane, upsample=2)
+    assert len(sparse) >= 20
+    good = sparse.filtered(min_track=3, max_error_px=1.0)
+    assert len(good) >= 10
+    assert np.median(np.abs(good.xyz[:, 2])) < 0.02
+    with pytest.raises(ValueError, match="two views"):
+        triangulate(plane, views=[0])
