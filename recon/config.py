@@ -27,6 +27,7 @@ __all__ = [
     "TrainConfig",
     "ExtractConfig",
     "EvalConfig",
+    "PriorConfig",
     "VARIANTS",
     "make_config",
 ]
@@ -99,8 +100,10 @@ class RenderConfig:
 
 @dataclass(frozen=True)
 class SamplingConfig:
-    mode: Literal["grid", "neus"] = knob(
-        "grid", "sampler: SDF-grid importance sampling, or NeuS hierarchical up-sampling"
+    mode: Literal["grid", "neus", "proposal"] = knob(
+        "grid",
+        "sampler: SDF-grid importance sampling, NeuS hierarchical up-sampling, or a cascade of "
+        "proposal density networks (MegaSurf; see `prior`)",
     )
     uniform_samples: int = knob(8, "stratified samples per ray over the whole box interval")
     importance_samples: int = knob(24, "importance samples per ray near the surface")
@@ -200,6 +203,41 @@ class EvalConfig:
 
 
 @dataclass(frozen=True)
+class PriorConfig:
+    """MegaSurf (DESIGN.md `MS`): the MVS prior, the proposal networks and the two stages."""
+
+    enabled: bool = knob(False, "use the MVS prior: stage 1 (L_prop + curvature), then stage 2")
+    stage1_steps: int = knob(300, "steps of stage 1 (proposal + geometry on the prior)")
+    epsilon: float = knob(
+        0.01, "buffer around the prior depth for L_prop and L_nocc, x the bbox's largest side"
+    )
+    prop_weight: float = knob(1.0, "weight of L_prop (stage 1)")
+    # MegaSurf's Eq. 7 has no eikonal term; without one the SDF's gradient norm drifts far from
+    # 1 within 100 steps here (docs/recon.md, "MegaSurf"), and stage 2 starts from a broken SDF
+    stage1_eikonal: bool = knob(True, "add the eikonal loss to stage 1 (not in MegaSurf's Eq. 7)")
+    nocc_weight: float = knob(1.0, "weight of L_nocc (stage 2; 0 = MS-nocc)")
+    interlevel_weight: float = knob(
+        1.0, "stage 2: weight of the proposal networks' interlevel loss (mip-NeRF 360)"
+    )
+    freeze_proposal: bool = knob(False, "freeze the proposal networks in stage 2 (MS-frozen)")
+    proposal_samples: tuple[int, ...] = knob(
+        (64, 32), "samples per ray of each proposal level (the first level is stratified)"
+    )
+    proposal_levels: int = knob(5, "hash levels of each proposal network")
+    proposal_finest: int = knob(128, "finest hash resolution of the proposal networks")
+    proposal_log2_table: int = knob(14, "log2 hash-table size of the proposal networks")
+    proposal_hidden: int = knob(16, "hidden width of the proposal networks' MLP")
+    lr_proposal: float = knob(1e-2, "learning rate of the proposal networks")
+    grid_samples: int = knob(
+        0,
+        "importance samples from the cached SDF grid beside the proposal's, so that the "
+        "geometry's own surface is always sampled (0 = the proposal's only, as MegaSurf)",
+    )
+    mvs_view_every: int = knob(2, "MVS reference views: every k-th training view")
+    mvs_min_consistent: int = knob(0, "consistency filter of the MVS depth (0 = off, as MegaSurf)")
+
+
+@dataclass(frozen=True)
 class Config:
     seed: int = knob(0, "random seed (initialisation, rays, samples)")
     device: Literal["auto", "cpu", "cuda"] = knob("auto", "torch device; auto = CUDA when present")
@@ -216,6 +254,7 @@ class Config:
     train: TrainConfig = knob(TrainConfig(), "training loop")
     extract: ExtractConfig = knob(ExtractConfig(), "mesh extraction")
     eval: EvalConfig = knob(EvalConfig(), "held-out evaluation")
+    prior: PriorConfig = knob(PriorConfig(), "MegaSurf's MVS prior", neutral=PriorConfig())
 
 
 # DESIGN.md "The variants": each one is exactly these overrides of the default (= NG+P).
@@ -226,6 +265,13 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "AG": {"grad.mode": "analytic", "schedule.progressive": False},
     "NG+P-curv": {"loss.curvature_weight": 0.0},
     "NG+P-warmup": {"schedule.curvature_warmup": 0},
+    "MS": {"prior.enabled": True, "sampling.mode": "proposal"},
+    "MS-frozen": {
+        "prior.enabled": True,
+        "sampling.mode": "proposal",
+        "prior.freeze_proposal": True,
+    },
+    "MS-nocc": {"prior.enabled": True, "sampling.mode": "proposal", "prior.nocc_weight": 0.0},
 }
 
 
@@ -271,6 +317,17 @@ def _check(cfg: Config) -> None:
         (cfg.extract.resolution >= 8, "extract.resolution must be >= 8"),
         (0.0 <= cfg.train.error_sampling <= 1.0, "train.error_sampling must be in [0, 1]"),
         (cfg.render.init_inv_s > 0, "render.init_inv_s must be > 0"),
+        (
+            not cfg.prior.enabled or cfg.sampling.mode == "proposal",
+            "prior.enabled needs sampling.mode=proposal (MegaSurf samples with proposal networks)",
+        ),
+        (
+            len(cfg.prior.proposal_samples) >= 1 and min(cfg.prior.proposal_samples) >= 2,
+            "prior.proposal_samples needs at least one level of >= 2 samples",
+        ),
+        (cfg.prior.stage1_steps >= 0, "prior.stage1_steps must be >= 0"),
+        (cfg.prior.epsilon > 0, "prior.epsilon must be > 0"),
+        (cfg.prior.mvs_view_every >= 1, "prior.mvs_view_every must be >= 1"),
     ]
     for ok, msg in rules:
         if not ok:

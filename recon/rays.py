@@ -24,6 +24,7 @@ class RayBatch:
     rgb: Tensor  # [R, 3]
     mask: Tensor | None  # [R] bool
     index: Tensor | None = None  # [R] rows of the ray bank they were drawn from
+    prior_t: Tensor | None = None  # [R] MVS prior distance along the ray (MLP frame), nan: none
 
     def __len__(self) -> int:
         return int(self.origins.shape[0])
@@ -67,9 +68,21 @@ class RayBank:
 
     @classmethod
     def from_dataset(
-        cls, dataset: Dataset, ids: list[int], frame: Frame, device: torch.device | str = "cpu"
+        cls,
+        dataset: Dataset,
+        ids: list[int],
+        frame: Frame,
+        device: torch.device | str = "cpu",
+        prior_ray_depth: dict[int, np.ndarray] | None = None,
     ) -> RayBank:
+        """`prior_ray_depth`: per view id, the prior's distance along the unit rays [H, W] in
+        world units (nan where the prior has none); stored in the MLP frame."""
         parts = [view_rays(dataset, v, frame, device) for v in ids]
+        if prior_ray_depth is not None:
+            nan = np.full(dataset.hw, np.nan, np.float32)
+            for v, p in zip(ids, parts):
+                d = np.asarray(prior_ray_depth.get(v, nan), np.float32).reshape(-1)
+                p.prior_t = torch.from_numpy(d / frame.scale).to(device)
         keep = [p.far > p.near for p in parts]
         cat = [
             torch.cat([getattr(p, k)[m] for p, m in zip(parts, keep)])
@@ -83,7 +96,10 @@ class RayBank:
                 f"dataset {dataset.name!r}: no training ray crosses the bbox "
                 f"{np.asarray(dataset.bbox).tolist()}; check the cameras and the bbox"
             )
-        return cls(RayBatch(*cat, mask))
+        prior_t = None
+        if prior_ray_depth is not None:
+            prior_t = torch.cat([p.prior_t[m] for p, m in zip(parts, keep)])
+        return cls(RayBatch(*cat, mask, prior_t=prior_t))
 
     def __len__(self) -> int:
         return len(self.rays)
@@ -98,7 +114,10 @@ class RayBank:
             by_err = torch.multinomial(self.errors, n_err, replacement=True, generator=generator)
             idx = torch.cat([idx, by_err])
         mask = None if r.mask is None else r.mask[idx]
-        return RayBatch(r.origins[idx], r.dirs[idx], r.near[idx], r.far[idx], r.rgb[idx], mask, idx)
+        prior_t = None if r.prior_t is None else r.prior_t[idx]
+        return RayBatch(
+            r.origins[idx], r.dirs[idx], r.near[idx], r.far[idx], r.rgb[idx], mask, idx, prior_t
+        )
 
     def update_errors(self, index: Tensor, err: Tensor) -> None:
         """Record the per-ray errors [R] of the rays drawn at rows `index` [R]."""

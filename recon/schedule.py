@@ -29,7 +29,7 @@ class StepState:
     eps_cells: float  # eps / cell size of the finest active level
     curvature_weight: float  # w_curv(step)
     lr_scale: float  # multiplier of every base learning rate
-    stage: int  # training stage (Neuralangelo has one: 1)
+    stage: int  # training stage: 1, or 2 after prior.stage1_steps when prior.enabled (MegaSurf)
     cos_anneal: float  # NeuS cos-annealing ratio in [0, 1]
 
 
@@ -85,6 +85,14 @@ def curvature_weight(cfg: Config, step: int, eps: float, eps0: float) -> float:
     return w
 
 
+def stage(cfg: Config, step: int) -> int:
+    """MegaSurf: stage 1 (proposal + geometry on the prior) for prior.stage1_steps steps, then
+    stage 2 (everything, with colour). Without the prior there is one stage: 1."""
+    if cfg.prior.enabled and step >= cfg.prior.stage1_steps:
+        return 2
+    return 1
+
+
 def step_state(cfg: Config, step: int) -> StepState:
     """All scheduled values at `step` (pure: depends on cfg and step only)."""
     enc = cfg.encoding
@@ -98,6 +106,6 @@ def step_state(cfg: Config, step: int) -> StepState:
         eps_cells=cfg.grad.eps_cells,
         curvature_weight=curvature_weight(cfg, step, eps, eps0),
         lr_scale=lr_scale(cfg, step),
-        stage=1,
+        stage=stage(cfg, step),
         cos_anneal=cos_anneal(cfg, step),
     )

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
+import numpy as np
 import torch
 import yaml
 from tqdm import tqdm
@@ -27,8 +28,18 @@ from recon.config import Config
 from recon.configtools import config_hash, to_dict
 from recon.extract import extract_mesh
 from recon.fields import Frame
-from recon.losses import curvature_loss, eikonal_loss, mask_loss, psnr, rgb_loss
+from recon.losses import (
+    curvature_loss,
+    eikonal_loss,
+    interlevel_loss,
+    mask_loss,
+    nocc_loss,
+    prop_loss,
+    psnr,
+    rgb_loss,
+)
 from recon.model import SurfaceModel, count_params
+from recon.prior import load_or_build_prior
 from recon.rays import RayBank, RayBatch
 from recon.sampling import SDFGrid
 from recon.schedule import StepState, step_state
@@ -72,7 +83,8 @@ def make_optimizer(model: SurfaceModel, cfg: Config) -> torch.optim.AdamW:
     named = dict(model.named_parameters())
     table = [p for n, p in named.items() if n in tables]
     bg = list(model.background.parameters())
-    own_group = {id(p) for p in bg} | {id(model.log_inv_s)}
+    props = list(model.proposals.parameters())
+    own_group = {id(p) for p in bg + props} | {id(model.log_inv_s)}
     mlps = [p for n, p in named.items() if n not in tables and id(p) not in own_group]
     groups = [
         {"params": table, "lr": oc.lr_encoding, "weight_decay": oc.weight_decay_encoding},
@@ -80,6 +92,8 @@ def make_optimizer(model: SurfaceModel, cfg: Config) -> torch.optim.AdamW:
         {"params": bg, "lr": oc.lr_background, "weight_decay": 0.0},
         {"params": [model.log_inv_s], "lr": cfg.render.inv_s_lr, "weight_decay": 0.0},
     ]
+    if props:  # MegaSurf's proposal networks (sampling.mode=proposal)
+        groups.append({"params": props, "lr": cfg.prior.lr_proposal, "weight_decay": 0.0})
     for g in groups:
         g["base_lr"] = g["lr"]
     return torch.optim.AdamW(groups, betas=(0.9, 0.99), eps=1e-15)
@@ -96,14 +110,22 @@ class _Run:
     bank: RayBank
     step: int = 0
     train_s: float = 0.0
+    prior_eps: float = 0.0  # MegaSurf's epsilon buffer in the MLP frame
+    prior_s: float | None = None  # seconds the MVS prior took to build (None: no prior)
 
 
 def _losses(cfg: Config, run: _Run, batch: RayBatch, state: StepState) -> dict[str, torch.Tensor]:
-    """Render the batch (plus uniform box points) and return every loss term and the total."""
-    lc = cfg.loss
+    """Render the batch (plus uniform box points) and return every loss term and the total.
+
+    MegaSurf (prior.enabled): stage 1 is L_prop (every proposal level and the geometry's
+    weights) + curvature, without colour; stage 2 is the usual loss + L_nocc, and the proposal
+    networks follow the geometry by the interlevel loss unless frozen."""
+    lc, pc = cfg.loss, cfg.prior
     dev = batch.origins.device
     box = torch.rand(lc.box_points, 3, generator=run.gen, device=dev) * 2.0 - 1.0
     need_lap = cfg.grad.mode == "numerical" or state.curvature_weight > 0
+    prior_stage = pc.enabled and state.stage == 1
+    frozen = pc.enabled and pc.freeze_proposal and state.stage == 2
     out = run.model.render(
         batch.origins,
         batch.dirs,
@@ -114,11 +136,19 @@ def _losses(cfg: Config, run: _Run, batch: RayBatch, state: StepState) -> dict[s
         run.gen,
         extra_points=box,
         need_laplacian=need_lap,
+        need_rgb=not prior_stage,
+        train_proposal=len(run.model.proposals) > 0 and not frozen,
     )
+    curv = curvature_loss(out.laplacian) if need_lap else out.rgb.new_zeros(())
+    has = None
+    if pc.enabled and batch.prior_t is not None:
+        has = torch.isfinite(batch.prior_t)
+    if prior_stage:
+        return _prior_stage_losses(cfg, run, batch, state, out, curv, has)
     terms = {
         "rgb": rgb_loss(out.rgb, batch.rgb, lc.rgb),
         "eikonal": eikonal_loss(out.grad),
-        "curvature": curvature_loss(out.laplacian) if need_lap else out.rgb.new_zeros(()),
+        "curvature": curv,
     }
     total = terms["rgb"] + lc.eikonal_weight * terms["eikonal"]
     total = total + state.curvature_weight * terms["curvature"]
@@ -127,10 +157,44 @@ def _losses(cfg: Config, run: _Run, batch: RayBatch, state: StepState) -> dict[s
         terms["mask"] = mask_loss(out.opacity, batch.mask)
         total = total + lc.mask_weight * terms["mask"]
         ray_err = ray_err + (out.opacity.detach() - batch.mask.float()).abs()
+    if has is not None and pc.nocc_weight > 0:
+        t_p = batch.prior_t[has]
+        terms["nocc"] = nocc_loss(
+            out.mids[has], out.weights[has], out.sample_rgb[has], t_p, run.prior_eps
+        )
+        total = total + pc.nocc_weight * terms["nocc"]
+    if out.proposal and not frozen and (not pc.enabled or pc.interlevel_weight > 0):
+        w = pc.interlevel_weight if pc.enabled else 1.0
+        terms["interlevel"] = sum(
+            interlevel_loss(out.edges, out.weights, lv.edges, lv.weights) for lv in out.proposal
+        )
+        total = total + w * terms["interlevel"]
     terms["_ray_err"] = ray_err
     terms["total"] = total
     terms["_psnr"] = torch.tensor(psnr(out.rgb.detach(), batch.rgb))
     return terms
+
+
+def _prior_stage_losses(cfg, run, batch, state, out, curv, has) -> dict[str, torch.Tensor]:
+    """MegaSurf Eq. 7: L_stage1 = L_curv + L_prop, L_prop summed over the proposal levels and the
+    geometry network, on the rays with a confident prior."""
+    zero = out.weights.new_zeros(())
+    prop = zero
+    if has is not None and bool(has.any()):
+        t_p = batch.prior_t[has]
+        levels = [(lv.mids, lv.weights) for lv in out.proposal or []] + [(out.mids, out.weights)]
+        prop = sum(prop_loss(m[has], w[has], t_p, run.prior_eps) for m, w in levels)
+    total = cfg.prior.prop_weight * prop + state.curvature_weight * curv
+    eik = eikonal_loss(out.grad) if cfg.prior.stage1_eikonal else zero
+    total = total + cfg.loss.eikonal_weight * eik
+    return {
+        "prop": prop,
+        "eikonal": eik,
+        "curvature": curv,
+        "total": total,
+        "_ray_err": torch.zeros(len(batch), device=out.weights.device),
+        "_psnr": torch.tensor(float("nan")),
+    }
 
 
 def _refresh_grid(cfg: Config, run: _Run, state: StepState, step: int, force: bool) -> None:
@@ -185,7 +249,7 @@ def _log_record(
 ) -> dict[str, Any]:
     rec: dict[str, Any] = {"step": step}
     rec["losses"] = {k: v for k, v in terms.items() if not k.startswith("_")}
-    rec["psnr"] = terms["_psnr"]
+    rec["psnr"] = terms["_psnr"] if math.isfinite(terms["_psnr"]) else None  # None: stage 1
     rec.update(
         active_levels=state.active_levels,
         eps=state.eps,
@@ -282,12 +346,28 @@ def _peak_mem_mb(device: torch.device) -> float:
 def _setup(cfg: Config, dataset: Dataset, device: torch.device) -> tuple[_Run, Frame]:
     torch.manual_seed(cfg.seed)
     frame = Frame.from_bbox(dataset.bbox, cfg.sdf.bbox_padding)
-    bank = RayBank.from_dataset(dataset, list(dataset.train_ids), frame, device)
+    prior_depth, prior_s, prior_eps = None, None, 0.0
+    if cfg.prior.enabled:
+        prior, prior_s = load_or_build_prior(
+            dataset,
+            view_every=cfg.prior.mvs_view_every,
+            min_consistent=cfg.prior.mvs_min_consistent,
+        )
+        rd = np.where(prior.mask, prior.ray_depth(dataset), np.nan)
+        prior_depth = {v: rd[j] for j, v in enumerate(prior.views)}
+        bbox = np.asarray(dataset.bbox, dtype=np.float64)
+        prior_eps = cfg.prior.epsilon * float((bbox[1] - bbox[0]).max()) / frame.scale
+    bank = RayBank.from_dataset(dataset, list(dataset.train_ids), frame, device, prior_depth)
     model = SurfaceModel(cfg).to(device)
     gen = torch.Generator(device=device)
     gen.manual_seed(cfg.seed)
-    grid = SDFGrid(cfg.sampling.grid_resolution, device) if cfg.sampling.mode == "grid" else None
-    return _Run(model, make_optimizer(model, cfg), gen, grid, bank), frame
+    use_grid = cfg.sampling.mode == "grid" or (
+        cfg.sampling.mode == "proposal" and cfg.prior.grid_samples > 0
+    )
+    grid = SDFGrid(cfg.sampling.grid_resolution, device) if use_grid else None
+    run = _Run(model, make_optimizer(model, cfg), gen, grid, bank)
+    run.prior_eps, run.prior_s = prior_eps, prior_s
+    return run, frame
 
 
 def _finish(
@@ -339,6 +419,7 @@ def _cost(
         "params": count_params(run.model),
         "peak_mem_mb": _peak_mem_mb(device),
         "device": str(device),
+        **({} if run.prior_s is None else {"prior_s": run.prior_s}),
     }
 
 

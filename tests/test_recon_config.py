@@ -55,8 +55,20 @@ def test_bad_overrides_name_the_key(override, match):
 
 
 def test_variants_build():
-    assert set(VARIANTS) == {"NG+P", "NG", "AG+P", "AG", "NG+P-curv", "NG+P-warmup"}
+    assert set(VARIANTS) == {
+        "NG+P", "NG", "AG+P", "AG", "NG+P-curv", "NG+P-warmup", "MS", "MS-frozen", "MS-nocc",
+    }  # fmt: skip
     assert make_config(VARIANTS["AG"]).grad.mode == "analytic"
     assert not make_config(VARIANTS["AG"]).schedule.progressive
     assert make_config(VARIANTS["NG+P-curv"]).loss.curvature_weight == 0.0
     assert make_config(VARIANTS["NG+P-warmup"]).schedule.curvature_warmup == 0
+    # the MegaSurf variants differ from MS in exactly one field (DESIGN.md)
+    ms = make_config(VARIANTS["MS"])
+    assert ms.prior.enabled and ms.sampling.mode == "proposal"
+    assert make_config(VARIANTS["MS-frozen"]) == ms.__class__(
+        **{
+            **ms.__dict__,
+            "prior": ms.prior.__class__(**{**ms.prior.__dict__, "freeze_proposal": True}),
+        }
+    )
+    assert make_config(VARIANTS["MS-nocc"]).prior.nocc_weight == 0.0

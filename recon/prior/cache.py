@@ -1,0 +1,96 @@
+"""The MVS prior of a dataset, built once and cached on disk.
+
+Key: the training images (bytes), intrinsics, poses and view ids, the MVS settings and
+PRIOR_VERSION. Cache: `$SURFBENCH_CACHE/prior/<key>.npz` (default ~/.cache/surfbench). The
+seconds it took to build are stored with it, so a run that reads the cache still reports what
+the prior cost (metrics.json cost.prior_s).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from recon.prior.mvs import MVSPrior, mvs_prior
+from recon.prior.patchmatch import MVSConfig
+from recon.prior.sfm import triangulate
+from synthetic.dataset import Dataset
+
+__all__ = ["PRIOR_VERSION", "prior_cache_dir", "prior_key", "load_or_build_prior"]
+
+PRIOR_VERSION = 1  # bump when the prior's construction changes: old entries are then ignored
+
+
+def prior_cache_dir() -> Path:
+    return Path(os.environ.get("SURFBENCH_CACHE", "~/.cache/surfbench")).expanduser() / "prior"
+
+
+def prior_key(ds: Dataset, cfg: MVSConfig, views: list[int], min_consistent: int) -> str:
+    h = hashlib.sha1()
+    train = list(ds.train_ids)
+    h.update(np.ascontiguousarray(ds.images[train], dtype=np.float32).tobytes())
+    h.update(np.ascontiguousarray(ds.K[train], dtype=np.float64).tobytes())
+    h.update(np.ascontiguousarray(ds.c2w[train], dtype=np.float64).tobytes())
+    meta = {
+        "version": PRIOR_VERSION,
+        "train": train,
+        "views": list(views),
+        "mvs": dataclasses.asdict(cfg),
+        "min_consistent": min_consistent,
+        "bbox": np.asarray(ds.bbox, dtype=np.float64).tolist(),
+    }
+    h.update(json.dumps(meta, sort_keys=True).encode())
+    return h.hexdigest()[:20]
+
+
+def load_or_build_prior(
+    ds: Dataset,
+    cfg: MVSConfig | None = None,
+    view_every: int = 1,
+    min_consistent: int = 0,
+    use_cache: bool = True,
+) -> tuple[MVSPrior, float]:
+    """The prior on every `view_every`-th training view, and the seconds its construction took
+    (SfM + MVS, measured when it was built)."""
+    cfg = cfg or MVSConfig()
+    views = list(ds.train_ids)[:: max(1, view_every)]
+    path = prior_cache_dir() / f"{prior_key(ds, cfg, views, min_consistent)}.npz"
+    if use_cache and path.exists():
+        z = np.load(path, allow_pickle=False)
+        info = json.loads(str(z["info"]))
+        prior = MVSPrior(
+            views=[int(v) for v in z["views"]],
+            depth=z["depth"],
+            normal=z["normal"],
+            cost=z["cost"],
+            mask=z["mask"],
+            accuracy=float(z["accuracy"]),
+            info=info,
+        )
+        return prior, float(info["build_s"])
+    t0 = time.perf_counter()
+    sparse = triangulate(ds).filtered()
+    prior = mvs_prior(ds, sparse.xyz, cfg, views=views, min_consistent=min_consistent)
+    build_s = time.perf_counter() - t0
+    prior.info.update(build_s=build_s, sfm_points=len(sparse))
+    if use_cache:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(".tmp.npz")
+        np.savez_compressed(
+            tmp,
+            views=np.array(views),
+            depth=prior.depth,
+            normal=prior.normal,
+            cost=prior.cost,
+            mask=prior.mask,
+            accuracy=np.array(prior.accuracy),
+            info=np.array(json.dumps(prior.info, default=int)),
+        )
+        os.replace(tmp, path)  # atomic: parallel runs of one scene never read half a file
+    return prior, build_s
