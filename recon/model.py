@@ -144,7 +144,7 @@ class SurfaceModel(nn.Module):
             )
             t = levels[-1].next_t
             if grid is not None and self.cfg.prior.grid_samples > 0:
-                inv_s = min(float(self.inv_s()), sc.grid_max_inv_s)
+                inv_s = min(float(self.inv_s().detach()), sc.grid_max_inv_s)
                 with torch.no_grad():
                     t_g = grid_samples(
                         grid,

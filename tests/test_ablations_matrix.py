@@ -10,6 +10,7 @@ from test_ablations_stub import StubTrainer
 from ablations.cli import main
 from ablations.matrix import MatrixError, bundled_matrices, resolve_matrix_path
 from ablations.plan import build_plan
+from recon.config import VARIANTS, make_config
 
 MATRIX = """\
 name: tiny
@@ -202,10 +203,18 @@ def test_paper_matrix_has_the_pinned_variants():
         "AG": {"grad.mode": "analytic", "schedule.progressive": False},
         "NG+P-curv": {"loss.curvature_weight": 0},
         "NG+P-warmup": {"schedule.curvature_warmup": 0},
-    }
+        "MS": {"prior.enabled": True, "sampling.mode": "proposal"},
+        "MS-frozen": {
+            "prior.enabled": True, "sampling.mode": "proposal", "prior.freeze_proposal": True,
+        },
+        "MS-nocc": {"prior.enabled": True, "sampling.mode": "proposal", "prior.nocc_weight": 0},
+    }  # fmt: skip
+    # the file's overrides are recon's VARIANTS (DESIGN.md's pinned meanings)
+    for v in m.variants:
+        assert make_config(v.overrides) == make_config(VARIANTS[v.id]), v.id
     assert [s.name for s in m.scenes] == ["csg-object", "thin-rods", "bowl", "textureless-planes"]
     assert m.seeds == (0, 1, 2) and m.reference == "NG+P"
-    assert len(plan.runs) == 6 * 4 * 3
+    assert len(plan.runs) == 9 * 4 * 3
 
 
 @pytest.mark.parametrize(("name", "runs"), [("quick", 8), ("smoke", 2)])

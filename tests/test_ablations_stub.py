@@ -51,8 +51,16 @@ class TrainCfg:
 
 @dataclass(frozen=True)
 class SamplingCfg:
+    mode: str = knob("grid", "sampler")
     march_steps: int = knob(128, "grid lookups per ray")
     grid_resolution: int = knob(64, "cached SDF grid resolution")
+
+
+@dataclass(frozen=True)
+class PriorCfg:
+    enabled: bool = knob(False, "MegaSurf's prior")
+    freeze_proposal: bool = knob(False, "frozen proposal in stage 2")
+    nocc_weight: float = knob(1.0, "weight of L_nocc")
 
 
 @dataclass(frozen=True)
@@ -83,6 +91,7 @@ class StubConfig:
     sampling: SamplingCfg = knob(SamplingCfg(), "samples along rays")
     extract: ExtractCfg = knob(ExtractCfg(), "extraction")
     eval: EvalCfg = knob(EvalCfg(), "evaluation")
+    prior: PriorCfg = knob(PriorCfg(), "MegaSurf", neutral=PriorCfg())
     stub: BehaviourCfg = knob(BehaviourCfg(), "stub behaviour")
 
 

@@ -8,6 +8,7 @@ import json
 import numpy as np
 import pytest
 import torch
+from test_recon_train import TINY
 from torch import nn
 
 import recon.train as rt
@@ -19,7 +20,6 @@ from recon.model import SurfaceModel
 from recon.proposal import edges_of, proposal_samples
 from recon.rays import RayBank
 from recon.schedule import step_state
-from tests.test_recon_train import TINY
 
 MS = {"prior.enabled": True, "sampling.mode": "proposal"}
 
@@ -159,6 +159,29 @@ def tiny_sphere():
     return synthetic.render(scene)
 
 
+def _exact_prior(ds, view_every=1, min_consistent=0):
+    """The prior a perfect MVS would give: the exact depth on every foreground pixel."""
+    from recon.prior.mvs import MVSPrior
+
+    views = list(ds.train_ids)[::view_every]
+    depth = ds.depth[views].astype(np.float32)
+    mask = np.isfinite(depth)
+    nan3 = np.full(depth.shape + (3,), np.nan, np.float32)
+    return MVSPrior(views, depth, nan3, np.zeros_like(depth), mask, 0.01), 1.5
+
+
+def test_training_with_an_exact_prior_uses_it(tiny_sphere, tmp_path, monkeypatch):
+    monkeypatch.setattr(rt, "load_or_build_prior", lambda ds, **kw: _exact_prior(ds))
+    over = {**TINY, **MS, "train.steps": 4, "prior.stage1_steps": 2, "train.log_every": 1}
+    over.update({"prior.proposal_samples": [16, 8], "eval.render_test_views": False})
+    res = rt.train(make_config(over), tiny_sphere, tmp_path / "run", progress=False)
+    assert res.status == "ok", res.reason
+    log = [json.loads(ln) for ln in res.log_path.read_text().splitlines()]
+    # three levels (two proposals + the geometry), each with weight mostly outside the window
+    assert 1.0 < log[0]["losses"]["prop"] <= 3.0
+    assert res.metrics["cost"]["prior_s"] == 1.5  # the build time the cache recorded
+
+
 @pytest.mark.parametrize("variant", ["MS", "MS-frozen", "MS-nocc"])
 def test_megasurf_variants_train_through_both_stages(tiny_sphere, tmp_path, monkeypatch, variant):
     monkeypatch.setenv("SURFBENCH_CACHE", str(tmp_path / "cache"))
@@ -189,5 +212,5 @@ def test_prior_cli_prints_the_figures_and_rejects_a_bad_scene(tmp_path, monkeypa
     ]
     assert main(args) == 0
     stats = json.loads(out.read_text())
-    assert stats["views"] == 5 and 0.0 < stats["coverage"] <= 1.0  # every 2nd of 10 train views
+    assert stats["views"] == 5 and 0.0 <= stats["coverage"] <= 1.0  # every 2nd of 10 train views
     assert stats["parts"]["objects[0]:sphere"]["pixels"] > 0

@@ -1,9 +1,11 @@
-# The Neuralangelo ablations of DESIGN.md, each on the scenes built to show it.
-# The MegaSurf variants (MS, MS-frozen, MS-nocc) join this file when recon/prior lands.
+# The variants of DESIGN.md: Neuralangelo's ablations and MegaSurf's, on the scenes built for them.
+# The MegaSurf runs build each scene's MVS prior once ($SURFBENCH_CACHE/prior) and report its cost
+# as cost.prior_s.
 name: paper
 description: >-
   Neuralangelo's two ideas (numerical gradients, coarse-to-fine hash levels) and its curvature
-  loss, one change at a time against the full method NG+P.
+  loss, one change at a time against the full method NG+P; MegaSurf's MVS prior (MS) with its
+  proposal frozen in stage 2 and without its non-occupancy loss.
 base: {}  # the recon defaults are the full method NG+P
 variants:
   - id: NG+P
@@ -24,6 +26,15 @@ variants:
   - id: NG+P-warmup
     label: NG+P without curvature warm-up
     overrides: {schedule.curvature_warmup: 0}
+  - id: MS
+    label: MS (MegaSurf, MVS prior)
+    overrides: {prior.enabled: true, sampling.mode: proposal}
+  - id: MS-frozen
+    label: MS with the proposal frozen in stage 2
+    overrides: {prior.enabled: true, sampling.mode: proposal, prior.freeze_proposal: true}
+  - id: MS-nocc
+    label: MS without L_nocc
+    overrides: {prior.enabled: true, sampling.mode: proposal, prior.nocc_weight: 0}
 reference: NG+P
 scenes:
   - csg-object          # sharp edges and flat faces: gradient mode

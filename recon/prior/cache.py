@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from recon.prior.mvs import MVSPrior, mvs_prior
+from recon.prior.mvs import MVSPrior, consistency_filter, mvs_prior
 from recon.prior.patchmatch import MVSConfig
 from recon.prior.sfm import triangulate
 from synthetic.dataset import Dataset
@@ -31,7 +31,7 @@ def prior_cache_dir() -> Path:
     return Path(os.environ.get("SURFBENCH_CACHE", "~/.cache/surfbench")).expanduser() / "prior"
 
 
-def prior_key(ds: Dataset, cfg: MVSConfig, views: list[int], min_consistent: int) -> str:
+def prior_key(ds: Dataset, cfg: MVSConfig, views: list[int]) -> str:
     h = hashlib.sha1()
     train = list(ds.train_ids)
     h.update(np.ascontiguousarray(ds.images[train], dtype=np.float32).tobytes())
@@ -42,7 +42,6 @@ def prior_key(ds: Dataset, cfg: MVSConfig, views: list[int], min_consistent: int
         "train": train,
         "views": list(views),
         "mvs": dataclasses.asdict(cfg),
-        "min_consistent": min_consistent,
         "bbox": np.asarray(ds.bbox, dtype=np.float64).tolist(),
     }
     h.update(json.dumps(meta, sort_keys=True).encode())
@@ -57,29 +56,44 @@ def load_or_build_prior(
     use_cache: bool = True,
 ) -> tuple[MVSPrior, float]:
     """The prior on every `view_every`-th training view, and the seconds its construction took
-    (SfM + MVS, measured when it was built)."""
+    (SfM + MVS, measured when it was built). The cache holds the unfiltered prior;
+    `min_consistent` > 0 applies `consistency_filter` after reading it."""
     cfg = cfg or MVSConfig()
     views = list(ds.train_ids)[:: max(1, view_every)]
-    path = prior_cache_dir() / f"{prior_key(ds, cfg, views, min_consistent)}.npz"
+    path = prior_cache_dir() / f"{prior_key(ds, cfg, views)}.npz"
     if use_cache and path.exists():
-        z = np.load(path, allow_pickle=False)
-        info = json.loads(str(z["info"]))
-        prior = MVSPrior(
-            views=[int(v) for v in z["views"]],
-            depth=z["depth"],
-            normal=z["normal"],
-            cost=z["cost"],
-            mask=z["mask"],
-            accuracy=float(z["accuracy"]),
-            info=info,
-        )
-        return prior, float(info["build_s"])
+        prior, build_s = _read(path)
+    else:
+        prior, build_s = _build(ds, cfg, views, path if use_cache else None)
+    if min_consistent > 0:
+        consistency_filter(prior, ds, min_consistent)
+    return prior, build_s
+
+
+def _read(path: Path) -> tuple[MVSPrior, float]:
+    z = np.load(path, allow_pickle=False)
+    info = json.loads(str(z["info"]))
+    prior = MVSPrior(
+        views=[int(v) for v in z["views"]],
+        depth=z["depth"],
+        normal=z["normal"],
+        cost=z["cost"],
+        mask=z["mask"],
+        accuracy=float(z["accuracy"]),
+        info=info,
+    )
+    return prior, float(info["build_s"])
+
+
+def _build(
+    ds: Dataset, cfg: MVSConfig, views: list[int], path: Path | None
+) -> tuple[MVSPrior, float]:
     t0 = time.perf_counter()
     sparse = triangulate(ds).filtered()
-    prior = mvs_prior(ds, sparse.xyz, cfg, views=views, min_consistent=min_consistent)
+    prior = mvs_prior(ds, sparse.xyz, cfg, views=views)
     build_s = time.perf_counter() - t0
     prior.info.update(build_s=build_s, sfm_points=len(sparse))
-    if use_cache:
+    if path is not None:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(".tmp.npz")
         np.savez_compressed(
