@@ -208,14 +208,18 @@ class PriorConfig:
 
     enabled: bool = knob(False, "use the MVS prior: stage 1 (L_prop + curvature), then stage 2")
     stage1_steps: int = knob(300, "steps of stage 1 (proposal + geometry on the prior)")
+    # 0.02 x 2 = 0.04 world units on the bundled scenes, about twice the prior's median error on
+    # the dent; 0.01 eroded the surfaces more (docs/recon.md, "MegaSurf")
     epsilon: float = knob(
-        0.01, "buffer around the prior depth for L_prop and L_nocc, x the bbox's largest side"
+        0.02, "buffer around the prior depth for L_prop and L_nocc, x the bbox's largest side"
     )
     prop_weight: float = knob(1.0, "weight of L_prop (stage 1)")
     # MegaSurf's Eq. 7 has no eikonal term; without one the SDF's gradient norm drifts far from
     # 1 within 100 steps here (docs/recon.md, "MegaSurf"), and stage 2 starts from a broken SDF
     stage1_eikonal: bool = knob(True, "add the eikonal loss to stage 1 (not in MegaSurf's Eq. 7)")
-    nocc_weight: float = knob(1.0, "weight of L_nocc (stage 2; 0 = MS-nocc)")
+    # the paper gives no weight; at 1 L_nocc erodes every surface the (deep-biased) prior lies
+    # behind and the sharpness falls, at 0.1 the dent opens and the faces stay sharp
+    nocc_weight: float = knob(0.1, "weight of L_nocc (stage 2; 0 = MS-nocc)")
     interlevel_weight: float = knob(
         1.0, "stage 2: weight of the proposal networks' interlevel loss (mip-NeRF 360)"
     )
