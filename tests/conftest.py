@@ -34,3 +34,16 @@ def pytest_collection_modifyitems(config, items):
         for item in items:
             if "scan" in item.keywords or item.name.endswith("[bunny]"):
                 item.add_marker(skip)
+
+
+@pytest.fixture(scope="module")
+def tiny_sphere():
+    """A 24 x 24, 12-view render of the sanity sphere (recon training and MegaSurf tests)."""
+    import synthetic
+
+    scene = synthetic.load_scene(
+        "sphere",
+        {"image.width": 24, "image.height": 24, "cameras.views": 12, "cameras.test_views": 2,
+         "gt.mesh_resolution": 64},
+    )  # fmt: skip
+    return synthetic.render(scene)

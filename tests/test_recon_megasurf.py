@@ -147,18 +147,6 @@ def test_optimizer_has_a_proposal_group():
     assert g["lr"] == 3e-3 and g["weight_decay"] == 0.0
 
 
-@pytest.fixture(scope="module")
-def tiny_sphere():
-    import synthetic
-
-    scene = synthetic.load_scene(
-        "sphere",
-        {"image.width": 32, "image.height": 32, "cameras.views": 12, "cameras.test_views": 2,
-         "gt.mesh_resolution": 64},
-    )  # fmt: skip
-    return synthetic.render(scene)
-
-
 def _exact_prior(ds, view_every=1, min_consistent=0):
     """The prior a perfect MVS would give: the exact depth on every foreground pixel."""
     from recon.prior.mvs import MVSPrior

@@ -49,16 +49,6 @@ TINY = {
 }
 
 
-@pytest.fixture(scope="module")
-def tiny_sphere():
-    scene = synthetic.load_scene(
-        "sphere",
-        {"image.width": 24, "image.height": 24, "cameras.views": 12, "cameras.test_views": 2,
-         "gt.mesh_resolution": 64},
-    )  # fmt: skip
-    return synthetic.render(scene)
-
-
 def _log(path):
     return [json.loads(line) for line in path.read_text().splitlines()]
 
