@@ -48,6 +48,7 @@ _IMAGE = [
 ]
 _COST = [
     _m("train_s", False, "Train", "s", ".1f"),
+    _m("prior_s", False, "Prior", "s", ".1f"),  # MegaSurf's MVS prior, built once per scene
     _m("extract_s", False, "Extract", "s", ".1f"),
     _m("steps_per_s", True, "Steps/s", "1/s", ".2f"),
     _m("params", False, "Params", "", ".3g"),

@@ -150,6 +150,18 @@ def test_cost_values_come_from_the_cost_json():
     assert metric_value(res, "f1") is None
 
 
+def test_prior_cost_is_blank_for_runs_without_a_prior(matrix):
+    spec = TableSpec("cost", "cost", ("train_s", "prior_s"), ())
+    results = [
+        Result("A", "s1", 0, "ok", {"chamfer": 0.1}, {"train_s": 10.0}),
+        Result("B", "s1", 0, "ok", {"chamfer": 0.1}, {"train_s": 12.0, "prior_s": 150.0}),
+    ]
+    md = to_markdown(build_blocks(results, matrix, spec), "Table: cost", "")
+    row_a = next(ln for ln in md.splitlines() if ln.startswith("| A full"))
+    row_b = next(ln for ln in md.splitlines() if ln.startswith("| B"))
+    assert "150.0" in row_b and "150.0" not in row_a and "—" in row_a
+
+
 @pytest.mark.parametrize(
     ("values", "mean", "std", "n"),
     [([], None, None, 0), ([2.0], 2.0, None, 1), ([1.0, 3.0], 2.0, math.sqrt(2), 2)],

@@ -46,7 +46,9 @@ metrics: [chamfer, acc, comp, f1, normal_consistency, psnr, ssim]
 timeout_s: 14400
 tables:
   - {name: main, kind: metrics, delta: [chamfer, f1]}
-  - {name: cost, kind: cost}
+  - name: cost
+    kind: cost
+    metrics: [train_s, prior_s, extract_s, steps_per_s, params, peak_mem_mb]
 charts:
   metric: chamfer
   plots: [time, params, seeds, curves]
