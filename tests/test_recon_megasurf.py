@@ -158,16 +158,28 @@ def _exact_prior(ds, view_every=1, min_consistent=0):
     return MVSPrior(views, depth, nan3, np.zeros_like(depth), mask, 0.01), 1.5
 
 
+def _empty_prior(ds, view_every=1, min_consistent=0):
+    prior, s = _exact_prior(ds)
+    prior.mask[:] = False
+    return prior, s
+
+
 def test_training_with_an_exact_prior_uses_it(tiny_sphere, tmp_path, monkeypatch):
-    monkeypatch.setattr(rt, "load_or_build_prior", lambda ds, **kw: _exact_prior(ds))
     over = {**TINY, **MS, "train.steps": 4, "prior.stage1_steps": 2, "train.log_every": 1}
     over.update({"prior.proposal_samples": [16, 8], "eval.render_test_views": False})
-    res = rt.train(make_config(over), tiny_sphere, tmp_path / "run", progress=False)
-    assert res.status == "ok", res.reason
-    log = [json.loads(ln) for ln in res.log_path.read_text().splitlines()]
+    logs = {}
+    for name, fake in (("exact", _exact_prior), ("empty", _empty_prior)):
+        monkeypatch.setattr(rt, "load_or_build_prior", lambda ds, fake=fake, **kw: fake(ds))
+        res = rt.train(make_config(over), tiny_sphere, tmp_path / name, progress=False)
+        assert res.status == "ok", res.reason
+        assert res.metrics["cost"]["prior_s"] == 1.5  # the build time the cache recorded
+        logs[name] = [json.loads(ln) for ln in res.log_path.read_text().splitlines()]
     # three levels (two proposals + the geometry), each with weight mostly outside the window
-    assert 1.0 < log[0]["losses"]["prop"] <= 3.0
-    assert res.metrics["cost"]["prior_s"] == 1.5  # the build time the cache recorded
+    assert 1.0 < logs["exact"][0]["losses"]["prop"] <= 3.0
+    # no confident pixel: no ray carries a prior, L_prop and L_nocc are exactly 0
+    assert logs["empty"][0]["losses"]["prop"] == 0.0
+    assert logs["empty"][-1]["losses"]["nocc"] == 0.0
+    assert logs["exact"][-1]["stage"] == 2
 
 
 @pytest.mark.parametrize("variant", ["MS", "MS-frozen", "MS-nocc"])

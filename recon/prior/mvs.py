@@ -50,11 +50,10 @@ def mvs_prior(
     cfg: MVSConfig | None = None,
     views: list[int] | None = None,
     device: str | torch.device = "cpu",
-    min_consistent: int = 0,
 ) -> MVSPrior:
     """Run the lightweight MVS on every training view (or `views`), sources among the training
-    views. `points` [P, 3]: the SfM points in world units. `min_consistent` > 0 adds
-    `consistency_filter` (off by default, as in MegaSurf)."""
+    views. `points` [P, 3]: the SfM points in world units. Unfiltered: `consistency_filter` is
+    a separate step (recon.prior.cache applies it after the cache)."""
     cfg = cfg or MVSConfig()
     train = list(ds.train_ids)
     views = train if views is None else list(views)
@@ -84,10 +83,7 @@ def mvs_prior(
         info["seeds"].append(vd.seeds)
         info["rounds"].append(vd.rounds)
     info["seconds"] = time.perf_counter() - t0
-    prior = MVSPrior(views, depth, normal, cost, mask, accuracy, info)
-    if min_consistent > 0:
-        consistency_filter(prior, ds, min_consistent)
-    return prior
+    return MVSPrior(views, depth, normal, cost, mask, accuracy, info)
 
 
 def _unproject(ds: Dataset, i: int, depth: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -166,14 +162,10 @@ def prior_stats(prior: MVSPrior, ds: Dataset, taus: tuple[float, ...] = (0.01, 0
 def _part_stats(prior, ds, gt, fg, taus) -> dict:
     from synthetic.parts import part_names, surface_labels
 
-    h, w = gt.shape[1:]
-    v, u = np.meshgrid(np.arange(h) + 0.5, np.arange(w) + 0.5, indexing="ij")
-    pix = np.stack([u, v, np.ones_like(u)], axis=-1)
     pts, err, conf = [], [], []
     for j, i in enumerate(prior.views):
         f = fg[j]
-        q = pix[f] @ np.linalg.inv(ds.K[i]).T * gt[j][f][:, None]
-        pts.append(q @ ds.c2w[i][:3, :3].T + ds.c2w[i][:3, 3])
+        pts.append(_unproject(ds, i, gt[j], f))  # the exact surface point of every pixel
         err.append(np.abs(prior.depth[j][f] - gt[j][f]))
         conf.append(prior.mask[j][f])
     pts_a, err_a, conf_a = np.concatenate(pts), np.concatenate(err), np.concatenate(conf)
