@@ -239,6 +239,13 @@ class PriorConfig:
     )
     mvs_view_every: int = knob(2, "MVS reference views: every k-th training view")
     mvs_min_consistent: int = knob(0, "consistency filter of the MVS depth (0 = off, as MegaSurf)")
+    mvs_patch: int = knob(5, "MVS: samples per patch side (odd)", neutral=5)
+    mvs_dilation: int = knob(2, "MVS: pixels between patch samples", neutral=2)
+    mvs_sigma_color: float = knob(
+        0.0,
+        "bilateral NCC in the MVS: colour sigma of the patch weights (grey in [0, 1]; 0 = plain)",
+        neutral=0.0,
+    )
 
 
 @dataclass(frozen=True)
@@ -332,6 +339,9 @@ def _check(cfg: Config) -> None:
         (cfg.prior.stage1_steps >= 0, "prior.stage1_steps must be >= 0"),
         (cfg.prior.epsilon > 0, "prior.epsilon must be > 0"),
         (cfg.prior.mvs_view_every >= 1, "prior.mvs_view_every must be >= 1"),
+        (cfg.prior.mvs_sigma_color >= 0, "prior.mvs_sigma_color must be >= 0"),
+        (cfg.prior.mvs_patch >= 3 and cfg.prior.mvs_patch % 2 == 1, "prior.mvs_patch: odd, >= 3"),
+        (cfg.prior.mvs_dilation >= 1, "prior.mvs_dilation must be >= 1"),
     ]
     for ok, msg in rules:
         if not ok:

@@ -39,7 +39,7 @@ from recon.losses import (
     rgb_loss,
 )
 from recon.model import SurfaceModel, count_params
-from recon.prior import load_or_build_prior
+from recon.prior import load_or_build_prior, mvs_config
 from recon.rays import RayBank, RayBatch
 from recon.sampling import SDFGrid
 from recon.schedule import StepState, step_state
@@ -350,6 +350,7 @@ def _setup(cfg: Config, dataset: Dataset, device: torch.device) -> tuple[_Run, F
     if cfg.prior.enabled:
         prior, prior_s = load_or_build_prior(
             dataset,
+            cfg=mvs_config(cfg.prior),
             view_every=cfg.prior.mvs_view_every,
             min_consistent=cfg.prior.mvs_min_consistent,
         )

@@ -205,6 +205,9 @@ def test_prior_cli_prints_the_figures_and_rejects_a_bad_scene(tmp_path, monkeypa
 
     monkeypatch.setenv("SURFBENCH_CACHE", str(tmp_path / "cache"))
     assert main(["--scene", "no-such-scene"]) == 2
+    assert main(["--scene", "sphere", "--set", "prior.mvs_pach=7"]) == 2  # a typo: did you mean
+    assert "prior.mvs_patch" in capsys.readouterr().err
+    assert main(["--scene", "sphere", "--set", "prior.mvs_patch=4"]) == 2  # even: no centre
     out = tmp_path / "stats.json"
     sets = ["image.width=32", "image.height=32", "cameras.views=10", "cameras.test_views=2"]
     args = ["--scene", "sphere", "--out", str(out)] + [

@@ -15,6 +15,8 @@ import torch
 from recon.prior import MVSConfig, mvs_prior, prior_stats, triangulate
 from recon.prior.mvs import MVSPrior, consistency_filter
 from recon.prior.patchmatch import (
+    _ncc_cost,
+    bilateral_weights,
     make_views,
     patch_offsets,
     plane_cost,
@@ -97,8 +99,9 @@ def test_patch_offsets_are_dilated_and_centred():
     )
 
 
-def test_cost_is_lowest_at_the_exact_plane_and_matches_the_plain_twin(plane):
-    cfg = MVSConfig(best_k=2)
+@pytest.mark.parametrize("sigma_color", [0.0, 0.2])
+def test_cost_is_lowest_at_the_exact_plane_and_matches_the_plain_twin(plane, sigma_color):
+    cfg = MVSConfig(best_k=2, sigma_color=sigma_color)
     views = make_views(plane.images, plane.K, plane.c2w)
     ref, srcs = views[0], views[1:]
     uv = torch.tensor([[32, 32], [20, 40], [45, 25]])
@@ -115,6 +118,40 @@ def test_cost_is_lowest_at_the_exact_plane_and_matches_the_plain_twin(plane):
             )
             batched = plane_cost(ref, srcs, uv[k : k + 1], d[k : k + 1] + dd, n[k : k + 1], cfg)
             assert batched.item() == pytest.approx(plain, abs=1e-4)
+
+
+def test_bilateral_weights_by_hand():
+    cfg = MVSConfig(patch=3, dilation=1, sigma_color=0.1)  # sigma_spatial = the radius, 1 px
+    off = patch_offsets(cfg)
+    assert bilateral_weights(torch.zeros(1, 9), off, MVSConfig()) is None  # plain NCC
+    # a uniform patch: the spatial term alone, exp(-r^2 / 2)
+    w = bilateral_weights(torch.full((1, 9), 0.3), off, cfg)[0]
+    r2 = (off**2).sum(-1).double()
+    assert torch.allclose(w.double(), torch.exp(-r2 / 2) / torch.exp(-r2 / 2).sum(), atol=1e-6)
+    # a sample 0.1 brighter than the centre loses a further factor exp(-1/2)
+    vals = torch.full((1, 9), 0.3)
+    vals[0, 0] = 0.4  # a corner, r^2 = 2
+    w = bilateral_weights(vals, off, cfg)[0]
+    assert (w[0] / w[2]).item() == pytest.approx(math.exp(-0.5), rel=1e-5)
+
+
+def test_bilateral_ncc_ignores_texture_across_an_edge():
+    """A flat (sky) centre beside a checker half: plain NCC sees the checker and matches it,
+    the bilateral weights leave the flat half alone, whose variance is below min_texture."""
+    cfg = MVSConfig(patch=5, dilation=1, sigma_color=0.1)
+    off = patch_offsets(cfg)
+    a = torch.where(off[:, 0] > 0, ((off[:, 1] % 2) == 0).float(), torch.tensor(0.5))[None]
+    b = a.clone()  # the same patch in the source: a perfect match for plain NCC
+    ok = torch.ones(1, dtype=torch.bool)
+    assert _ncc_cost(a, b, ok, cfg.min_texture).item() == pytest.approx(0.0, abs=1e-6)
+    w = bilateral_weights(a, off, cfg)
+    assert _ncc_cost(a, b, ok, cfg.min_texture, w, cfg.min_weighted_var).item() == 1.0  # flat here
+    # a textured centre keeps its texture: the weights pick the checker's own samples
+    a2 = ((off[:, 0] + off[:, 1]) % 2 == 0).float()[None] * 0.3 + 0.2 * (off[:, 0] >= 0)[None]
+    w2 = bilateral_weights(a2, off, cfg)
+    assert _ncc_cost(a2, a2, ok, cfg.min_texture, w2, cfg.min_weighted_var).item() == pytest.approx(
+        0.0, abs=1e-6
+    )
 
 
 def test_flat_patches_and_nan_hypotheses():
@@ -201,3 +238,24 @@ def test_triangulated_points_lie_on_the_plane(plane):
     assert np.median(np.abs(good.xyz[:, 2])) < 0.02
     with pytest.raises(ValueError, match="two views"):
         triangulate(plane, views=[0])
+
+
+def test_a_runs_mvs_settings_and_the_cache_key():
+    from recon.config import make_config
+    from recon.prior import mvs_config
+    from recon.prior.cache import _KEY_NEUTRAL, prior_key
+
+    over = {"prior.mvs_patch": 7, "prior.mvs_dilation": 1, "prior.mvs_sigma_color": 0.2}
+    m = mvs_config(make_config(over).prior)
+    assert (m.patch, m.dilation, m.sigma_color) == (7, 1, 0.2)
+    assert mvs_config(make_config().prior) == MVSConfig()  # the two sets of defaults agree
+    # fields added after priors were cached default to their neutral value, which the key
+    # leaves out (so those priors stay valid); any other value is a different prior
+    ds = _plane_dataset(3)
+    base = prior_key(ds, MVSConfig(), [0, 1])
+    for field, neutral in _KEY_NEUTRAL.items():
+        assert getattr(MVSConfig(), field) == neutral
+        other = MVSConfig(**{field: neutral * 2 + 1})
+        assert prior_key(ds, other, [0, 1]) != base
+    assert prior_key(ds, MVSConfig(patch=7), [0, 1]) != base
+    assert prior_key(ds, MVSConfig(), [0, 2]) != base

@@ -1,6 +1,8 @@
-"""`python -m recon.prior --scene NAME [--out stats.json] [--view-every K] [--min-consistent N]`:
-build (or read from the cache) a scene's MVS prior and print its coverage and accuracy against
-the exact depth, overall and per part. Exit 2 on a bad argument."""
+"""`python -m recon.prior --scene NAME [--out stats.json] [--set prior.KEY=VALUE ...]`:
+build (or read from the cache) a scene's MVS prior, with the MVS settings of a run's config
+section `prior` (mvs_view_every, mvs_min_consistent, mvs_patch, mvs_dilation, mvs_sigma_color),
+and print its coverage and accuracy against the exact depth, overall and per part. Exit 2 on a
+bad argument."""
 
 from __future__ import annotations
 
@@ -9,7 +11,9 @@ import json
 import sys
 from pathlib import Path
 
-from recon.prior.cache import load_or_build_prior
+from recon.config import make_config
+from recon.configtools import ConfigError
+from recon.prior.cache import load_or_build_prior, mvs_config
 from recon.prior.mvs import prior_stats
 
 
@@ -17,11 +21,21 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m recon.prior", description=__doc__)
     ap.add_argument("--scene", required=True, help="a bundled scene name (see `synth list`)")
     ap.add_argument("--scene-set", action="append", default=[], metavar="KEY=VALUE")
-    ap.add_argument("--view-every", type=int, default=2, help="MVS on every k-th training view")
-    ap.add_argument("--min-consistent", type=int, default=0, help="consistency filter (0 = off)")
+    ap.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a recon config override, e.g. prior.mvs_patch=7 (recon-train's keys)",
+    )
     ap.add_argument("--no-cache", action="store_true", help="rebuild, do not read or write it")
     ap.add_argument("--out", type=Path, help="also write the figures to this JSON file")
     args = ap.parse_args(argv)
+    try:
+        cfg = make_config(args.set)
+    except ConfigError as e:
+        print(f"python -m recon.prior: {e}", file=sys.stderr)
+        return 2
     import synthetic
     from synthetic.schema import SceneError
 
@@ -31,11 +45,13 @@ def main(argv: list[str] | None = None) -> int:
     except (SceneError, ValueError, KeyError) as e:
         print(f"python -m recon.prior: {e}", file=sys.stderr)
         return 2
-    if args.view_every < 1 or args.min_consistent < 0:
-        print("python -m recon.prior: --view-every >= 1, --min-consistent >= 0", file=sys.stderr)
-        return 2
+    pc = cfg.prior
     prior, build_s = load_or_build_prior(
-        ds, None, args.view_every, args.min_consistent, use_cache=not args.no_cache
+        ds,
+        mvs_config(pc),
+        pc.mvs_view_every,
+        pc.mvs_min_consistent,
+        use_cache=not args.no_cache,
     )
     stats = {"scene": args.scene, "build_s": build_s, **prior_stats(prior, ds)}
     text = json.dumps(stats, indent=1)

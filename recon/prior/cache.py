@@ -14,6 +14,7 @@ import json
 import os
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -22,9 +23,19 @@ from recon.prior.patchmatch import MVSConfig
 from recon.prior.sfm import triangulate
 from synthetic.dataset import Dataset
 
-__all__ = ["PRIOR_VERSION", "prior_cache_dir", "prior_key", "load_or_build_prior"]
+__all__ = ["PRIOR_VERSION", "prior_cache_dir", "prior_key", "load_or_build_prior", "mvs_config"]
 
 PRIOR_VERSION = 1  # bump when the prior's construction changes: old entries are then ignored
+# MVSConfig fields added later, at the value that reproduces the prior from before they existed:
+# left out of the key there, so that the priors already cached stay valid
+_KEY_NEUTRAL = {"sigma_color": 0.0, "min_weighted_var": 2e-4, "refine_range": 0.5}
+
+
+def mvs_config(prior: Any) -> MVSConfig:
+    """The MVSConfig of a run's `prior` config section (recon.config.PriorConfig)."""
+    return MVSConfig(
+        patch=prior.mvs_patch, dilation=prior.mvs_dilation, sigma_color=prior.mvs_sigma_color
+    )
 
 
 def prior_cache_dir() -> Path:
@@ -41,7 +52,7 @@ def prior_key(ds: Dataset, cfg: MVSConfig, views: list[int]) -> str:
         "version": PRIOR_VERSION,
         "train": train,
         "views": list(views),
-        "mvs": dataclasses.asdict(cfg),
+        "mvs": {k: v for k, v in dataclasses.asdict(cfg).items() if _KEY_NEUTRAL.get(k) != v},
         "bbox": np.asarray(ds.bbox, dtype=np.float64).tolist(),
     }
     h.update(json.dumps(meta, sort_keys=True).encode())

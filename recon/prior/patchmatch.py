@@ -42,6 +42,7 @@ __all__ = [
     "select_sources",
     "patch_offsets",
     "plane_depth",
+    "bilateral_weights",
     "plane_cost",
     "plane_cost_plain",
     "propagate_view",
@@ -71,8 +72,19 @@ class MVSConfig:
     refine: int = 4  # random perturbations of a candidate's best plane
     tilt_sigma: float = 0.3  # std of the normal perturbation (unit normal + sigma * N(0, I))
     min_texture: float = 2e-3  # patch variance (grey in [0, 1]) below this: NCC undefined
+    # bilateral NCC (COLMAP's patch_match_stereo): sample q of a patch centred on c weighs
+    # exp(-(I_q - I_c)^2 / 2 sigma_color^2 - |q - c|^2 / 2 sigma_spatial^2), I the reference
+    # grey, sigma_spatial the patch radius in px; so a sky pixel beside a rod no longer borrows
+    # the rod's texture (the fattening of docs/recon.md, "MegaSurf"). 0 = plain NCC
+    sigma_color: float = 0.0
+    # with bilateral weights, min_texture applies to the plain patch variance (is there texture
+    # here at all?) and the weighted variance must exceed this floor (is it on this pixel's side
+    # of an edge?): a sky pixel beside a rod has the first, not the second
+    min_weighted_var: float = 2e-4
     refine_sweeps: int = 2  # after growing: sweeps over the active pixels (neighbours' planes,
-    # perturbations at half, then a quarter of `accuracy`) that keep a plane only if cheaper
+    # depth perturbations within +-refine_range x accuracy, halved every sweep) that keep a
+    # plane only if cheaper
+    refine_range: float = 0.5
     max_rounds: int = 200
     chunk: int = 16384  # hypotheses per cost evaluation (memory bound)
 
@@ -195,13 +207,45 @@ def _sample_source(src: View, x_world: Tensor) -> tuple[Tensor, Tensor]:
     return vals[0, 0], inside.all(-1)
 
 
-def _ncc_cost(a: Tensor, b: Tensor, valid: Tensor, min_texture: float) -> Tensor:
-    """1 - NCC of patches a, b [P, Q]; 2 where invalid; 1 where either patch is flat."""
-    da = a - a.mean(-1, keepdim=True)
-    db = b - b.mean(-1, keepdim=True)
-    va, vb = (da * da).mean(-1), (db * db).mean(-1)
-    ncc = (da * db).mean(-1) / (va * vb).sqrt().clamp_min(1e-12)
-    textured = (va > min_texture) & (vb > min_texture)
+def bilateral_weights(ref_vals: Tensor, offsets: Tensor, cfg: MVSConfig) -> Tensor | None:
+    """[P, Q] weights of the patch samples (see MVSConfig.sigma_color), normalised to sum 1;
+    None for plain NCC. ref_vals [P, Q] grey values, offsets [Q, 2] as `patch_offsets`."""
+    if cfg.sigma_color <= 0:
+        return None
+    centre = ref_vals[:, offsets.shape[0] // 2, None]  # the (0, 0) offset is the middle one
+    sigma_s = max(1.0, (cfg.patch // 2) * cfg.dilation)
+    r2 = (offsets.to(ref_vals.dtype) ** 2).sum(-1)
+    logw = -((ref_vals - centre) ** 2) / (2 * cfg.sigma_color**2) - r2 / (2 * sigma_s**2)
+    w = torch.exp(logw)
+    return w / w.sum(-1, keepdim=True)
+
+
+def _ncc_cost(
+    a: Tensor,
+    b: Tensor,
+    valid: Tensor,
+    min_texture: float,
+    w: Tensor | None = None,
+    min_weighted_var: float = 0.0,
+) -> Tensor:
+    """1 - NCC of patches a, b [P, Q] (weighted by w [P, Q] summing to 1, when given); 2 where
+    invalid; 1 where either patch is flat (variance <= min_texture, and with weights also the
+    weighted variance <= min_weighted_var)."""
+
+    def mean(x: Tensor) -> Tensor:
+        return x.mean(-1) if w is None else (w * x).sum(-1)
+
+    da = a - mean(a)[..., None]
+    db = b - mean(b)[..., None]
+    va, vb = mean(da * da), mean(db * db)
+    ncc = mean(da * db) / (va * vb).sqrt().clamp_min(1e-12)
+    if w is None:
+        textured = (va > min_texture) & (vb > min_texture)
+    else:
+        textured = (a.var(-1, unbiased=False) > min_texture) & (
+            b.var(-1, unbiased=False) > min_texture
+        )
+        textured &= (va > min_weighted_var) & (vb > min_weighted_var)
     cost = torch.where(textured, 1.0 - ncc.clamp(-1.0, 1.0), torch.ones_like(ncc))
     return torch.where(valid, cost, torch.full_like(cost, 2.0))
 
@@ -222,10 +266,11 @@ def plane_cost(
     for sl in range(0, uv.shape[0], cfg.chunk):
         u, d, n = uv[sl : sl + cfg.chunk], depth[sl : sl + cfg.chunk], normal[sl : sl + cfg.chunk]
         xw, ref_vals = _warp_points(ref, u, d, n, offsets)
+        w = bilateral_weights(ref_vals, offsets, cfg)
         costs = []
         for s in srcs:
             vals, ok = _sample_source(s, xw)
-            costs.append(_ncc_cost(ref_vals, vals, ok, cfg.min_texture))
+            costs.append(_ncc_cost(ref_vals, vals, ok, cfg.min_texture, w, cfg.min_weighted_var))
         c = _aggregate(torch.stack(costs), cfg.best_k)
         out.append(torch.where(torch.isfinite(d) & torch.isfinite(n).all(-1), c, torch.inf))
     return torch.cat(out) if out else torch.zeros(0, device=uv.device)
@@ -243,11 +288,12 @@ def plane_cost_plain(
     x0 = depth * q0
     r = (cfg.patch // 2) * cfg.dilation
     steps = range(-r, r + 1, cfg.dilation)
-    ref_vals, points = [], []
+    ref_vals, points, r2 = [], [], []
     for dv in steps:
         for du in steps:
             pu, pv = min(max(u + du, 0), w - 1), min(max(v + dv, 0), h - 1)
             ref_vals.append(float(ref.grey[pv, pu]))
+            r2.append(du * du + dv * dv)
             q = kinv @ torch.tensor([pu + 0.5, pv + 0.5, 1.0], dtype=torch.float64)
             t = float(nrm @ x0) / float(nrm @ q)
             points.append(ref.R.double() @ (t * q) + ref.t.double())
@@ -266,12 +312,25 @@ def plane_cost_plain(
             costs.append(2.0)
             continue
         a, b = np.array(ref_vals), np.array(vals)
-        da, db = a - a.mean(), b - b.mean()
-        va, vb = (da**2).mean(), (db**2).mean()
-        if va <= cfg.min_texture or vb <= cfg.min_texture:
+        wts = np.ones_like(a)
+        if cfg.sigma_color > 0:  # bilateral weights from the reference patch
+            centre, sigma_s = ref_vals[len(a) // 2], max(1.0, r)
+            for q in range(len(a)):
+                wts[q] = math.exp(
+                    -((a[q] - centre) ** 2) / (2 * cfg.sigma_color**2) - r2[q] / (2 * sigma_s**2)
+                )
+        wts /= wts.sum()
+        da, db = a - (wts * a).sum(), b - (wts * b).sum()
+        va, vb = (wts * da**2).sum(), (wts * db**2).sum()
+        flat = va <= cfg.min_texture or vb <= cfg.min_texture
+        if cfg.sigma_color > 0:
+            flat = a.var() <= cfg.min_texture or b.var() <= cfg.min_texture
+            flat |= va <= cfg.min_weighted_var or vb <= cfg.min_weighted_var
+        if flat:
             costs.append(1.0)
             continue
-        costs.append(1.0 - float(np.clip((da * db).mean() / math.sqrt(va * vb), -1.0, 1.0)))
+        ncc = (wts * da * db).sum() / math.sqrt(va * vb)
+        costs.append(1.0 - float(np.clip(ncc, -1.0, 1.0)))
     costs.sort()
     k = min(cfg.best_k, len(costs))
     return float(np.mean(costs[:k]))
@@ -393,7 +452,7 @@ def propagate_view(
         new[u_ok[:, 1], u_ok[:, 0]] = True
         active |= new
     for k in range(cfg.refine_sweeps):
-        _sweep(ref, srcs, active, depth, normal, cost, accuracy / 2 ** (k + 1), cfg, gen)
+        _sweep(ref, srcs, active, depth, normal, cost, cfg.refine_range * accuracy / 2**k, cfg, gen)
     n_world = normal @ ref.R.T
     return ViewDepth(
         depth=depth.cpu().numpy(),
