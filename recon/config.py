@@ -241,6 +241,11 @@ class PriorConfig:
     mvs_min_consistent: int = knob(0, "consistency filter of the MVS depth (0 = off, as MegaSurf)")
     mvs_patch: int = knob(5, "MVS: samples per patch side (odd)", neutral=5)
     mvs_dilation: int = knob(2, "MVS: pixels between patch samples", neutral=2)
+    mvs_distinct_range: float = knob(
+        0.0,
+        "MVS depth-uniqueness test: the plane moved +-this x accuracy costs 0.05 more (0 = off)",
+        neutral=0.0,
+    )
     mvs_sigma_color: float = knob(
         0.0,
         "bilateral NCC in the MVS: colour sigma of the patch weights (grey in [0, 1]; 0 = plain)",
@@ -342,6 +347,7 @@ def _check(cfg: Config) -> None:
         (cfg.prior.mvs_sigma_color >= 0, "prior.mvs_sigma_color must be >= 0"),
         (cfg.prior.mvs_patch >= 3 and cfg.prior.mvs_patch % 2 == 1, "prior.mvs_patch: odd, >= 3"),
         (cfg.prior.mvs_dilation >= 1, "prior.mvs_dilation must be >= 1"),
+        (cfg.prior.mvs_distinct_range >= 0, "prior.mvs_distinct_range must be >= 0"),
     ]
     for ok, msg in rules:
         if not ok:

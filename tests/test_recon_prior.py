@@ -37,13 +37,15 @@ def _texture(x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
     return t + 0.1 * torch.sin(31.0 * x + 29.0 * y + 2.0)
 
 
-def _plane_dataset(n_views: int = 5) -> Dataset:
-    """Cameras on a ring at height 3 (plus one at the zenith) looking at the origin; the plane
-    z = 0 fills every image. Exact z-depth from the ray-plane intersection."""
-    eyes = [[0.0, 0.0, 3.0]] + [
-        [1.2 * math.cos(a), 1.2 * math.sin(a), 3.0]
-        for a in np.linspace(0, 2 * math.pi, n_views - 1, endpoint=False)
-    ]
+def _plane_dataset(n_views: int = 5, texture=_texture, eyes=None) -> Dataset:
+    """Cameras on a ring at height 3 (plus one at the zenith; or at `eyes`) looking at the
+    origin; the plane z = 0 fills every image. Exact z-depth from the ray-plane intersection."""
+    if eyes is None:
+        eyes = [[0.0, 0.0, 3.0]] + [
+            [1.2 * math.cos(a), 1.2 * math.sin(a), 3.0]
+            for a in np.linspace(0, 2 * math.pi, n_views - 1, endpoint=False)
+        ]
+    n_views = len(eyes)
     eye = torch.tensor(eyes, dtype=torch.float64)
     c2w = look_at(eye, torch.zeros_like(eye), up=(0.0, 1.0, 0.0))
     K = intrinsics(SIZE, SIZE, 50.0)
@@ -52,7 +54,7 @@ def _plane_dataset(n_views: int = 5) -> Dataset:
         o, d = pixel_rays(K, c2w[i], SIZE, SIZE)
         t = -o[:, 2] / d[:, 2]
         p = o + t[:, None] * d
-        images.append(_texture(p[:, 0], p[:, 1]).reshape(SIZE, SIZE, 1).expand(-1, -1, 3))
+        images.append(texture(p[:, 0], p[:, 1]).reshape(SIZE, SIZE, 1).expand(-1, -1, 3))
         z_axis = c2w[i][:3, 2]
         depth.append((t[:, None] * d @ z_axis).reshape(SIZE, SIZE))
     return Dataset(
@@ -190,6 +192,24 @@ def test_propagation_from_one_seed_recovers_the_plane(plane):
     assert np.median(vd.normal[vd.mask][:, 2]) > 0.98
 
 
+def test_the_uniqueness_test_stops_growth_where_depth_is_ambiguous(plane):
+    """Stripes along the baseline (world x, as the cameras are displaced along x only) look
+    the same at every depth: growth accepts arbitrary planes, unless the uniqueness test is on.
+    On the textured plane, the test keeps the coverage."""
+    eyes = [[0.0, 0.0, 3.0], [0.6, 0.0, 3.0], [-0.6, 0.0, 3.0], [1.2, 0.0, 3.0], [-1.2, 0.0, 3.0]]
+    stripes = _plane_dataset(texture=lambda x, y: 0.5 + 0.3 * torch.sin(23.0 * y), eyes=eyes)
+    seed, acc = torch.tensor([[0.05, -0.03, 0.0]]), 0.02
+    cover = {}
+    for name, ds in (("stripes", stripes), ("textured", plane)):
+        views = make_views(ds.images, ds.K, ds.c2w)
+        for rng in (0.0, 4.0):
+            cfg = MVSConfig(best_k=2, seed_max_cost=0.2, distinct_range=rng)
+            vd = propagate_view(views[0], views[1:], seed, acc, cfg)
+            cover[name, rng] = vd.mask.mean()
+    assert cover["stripes", 0.0] > 0.5 and cover["stripes", 4.0] < 0.05
+    assert cover["textured", 4.0] > 0.8
+
+
 def test_a_seed_off_the_surface_is_rejected(plane):
     views = make_views(plane.images, plane.K, plane.c2w)
     vd = propagate_view(views[0], views[1:], torch.tensor([[0.05, -0.03, 0.4]]), 0.02, MVSConfig())
@@ -246,8 +266,9 @@ def test_a_runs_mvs_settings_and_the_cache_key():
     from recon.prior.cache import _KEY_NEUTRAL, prior_key
 
     over = {"prior.mvs_patch": 7, "prior.mvs_dilation": 1, "prior.mvs_sigma_color": 0.2}
+    over["prior.mvs_distinct_range"] = 4.0
     m = mvs_config(make_config(over).prior)
-    assert (m.patch, m.dilation, m.sigma_color) == (7, 1, 0.2)
+    assert (m.patch, m.dilation, m.sigma_color, m.distinct_range) == (7, 1, 0.2, 4.0)
     assert mvs_config(make_config().prior) == MVSConfig()  # the two sets of defaults agree
     # fields added after priors were cached default to their neutral value, which the key
     # leaves out (so those priors stay valid); any other value is a different prior

@@ -28,13 +28,22 @@ __all__ = ["PRIOR_VERSION", "prior_cache_dir", "prior_key", "load_or_build_prior
 PRIOR_VERSION = 1  # bump when the prior's construction changes: old entries are then ignored
 # MVSConfig fields added later, at the value that reproduces the prior from before they existed:
 # left out of the key there, so that the priors already cached stay valid
-_KEY_NEUTRAL = {"sigma_color": 0.0, "min_weighted_var": 2e-4, "refine_range": 0.5}
+_KEY_NEUTRAL = {
+    "sigma_color": 0.0,
+    "min_weighted_var": 2e-4,
+    "refine_range": 0.5,
+    "distinct_range": 0.0,
+    "distinct_margin": 0.05,
+}
 
 
 def mvs_config(prior: Any) -> MVSConfig:
     """The MVSConfig of a run's `prior` config section (recon.config.PriorConfig)."""
     return MVSConfig(
-        patch=prior.mvs_patch, dilation=prior.mvs_dilation, sigma_color=prior.mvs_sigma_color
+        patch=prior.mvs_patch,
+        dilation=prior.mvs_dilation,
+        sigma_color=prior.mvs_sigma_color,
+        distinct_range=prior.mvs_distinct_range,
     )
 
 

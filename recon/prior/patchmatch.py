@@ -81,6 +81,13 @@ class MVSConfig:
     # here at all?) and the weighted variance must exceed this floor (is it on this pixel's side
     # of an edge?): a sky pixel beside a rod has the first, not the second
     min_weighted_var: float = 2e-4
+    # depth-uniqueness test of growth (0 = off, as MegaSurf): a candidate joins only when its
+    # plane moved by +-distinct_range x accuracy along its ray costs at least distinct_margin
+    # more. A straight edge (a shadow on a constant-albedo floor) matches at any shift along
+    # itself: where that is near the epipolar line the cost is flat in depth, and the plane
+    # that wins is arbitrary (docs/recon.md, "Session 7")
+    distinct_range: float = 0.0
+    distinct_margin: float = 0.05
     refine_sweeps: int = 2  # after growing: sweeps over the active pixels (neighbours' planes,
     # depth perturbations within +-refine_range x accuracy, halved every sweep) that keep a
     # plane only if cheaper
@@ -541,7 +548,25 @@ def _grow(ref, srcs, uv, active, depth, normal, offsets, accuracy, cfg, gen):
         best_n = torch.where(better[:, None], nn_[ar, ri], best_n)
     ok = torch.isfinite(best_c) & (best_c < cfg.max_cost)
     ok &= _planar(ref, srcs, uv, c, d_hyp, n_prop, best_d, best_n, q0, accuracy, cfg)
+    if cfg.distinct_range > 0:
+        ok &= _distinct(ref, srcs, uv, best_d, best_n, best_c, ok, accuracy, cfg)
     return ok, best_d, best_n, best_c
+
+
+def _distinct(ref, srcs, uv, best_d, best_n, best_c, ok, accuracy, cfg) -> Tensor:
+    """The depth-uniqueness test (MVSConfig.distinct_range) of the candidates where `ok`: the
+    same plane moved along the ray by +-step must cost `distinct_margin` more. [P] bool."""
+    out = torch.zeros_like(ok)
+    idx = ok.nonzero(as_tuple=True)[0]
+    if idx.numel() == 0:
+        return out
+    step = cfg.distinct_range * accuracy
+    d = best_d[idx]
+    d2 = torch.cat([d - step, d + step])
+    n2, uv2 = best_n[idx].repeat(2, 1), uv[idx].repeat(2, 1)
+    c2 = plane_cost(ref, srcs, uv2, d2, n2, cfg).reshape(2, -1)
+    out[idx] = c2.min(dim=0).values - best_c[idx] >= cfg.distinct_margin
+    return out
 
 
 def _planar(ref, srcs, uv, c, d_hyp, n_prop, best_d, best_n, q0, accuracy, cfg) -> Tensor:
