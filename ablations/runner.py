@@ -250,7 +250,10 @@ def format_plan(summary: Summary) -> str:
         )
     todo = [r for r in summary.plan if r.will_run]
     known = [r.est_s for r in todo if r.est_s is not None]
-    total = f"~{_fmt_s(sum(known))}" if known else "unknown (no finished runs yet)"
+    if not todo:
+        total = "none, nothing to run"
+    else:
+        total = f"~{_fmt_s(sum(known))}" if known else "unknown (no finished runs yet)"
     if known and len(known) < len(todo):
         total += f" for {len(known)} of them"
     lines.append(

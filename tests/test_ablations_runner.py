@@ -209,3 +209,7 @@ def test_cli_prints_where_the_report_is(tmp_path, capsys, calls):
     assert plan.count(" ok ") == 2 and "8 runs selected, 2 finished, 6 to run" in plan
     # estimates now come from the finished runs' seconds per step, not the bare step count
     assert " steps" not in plan and "estimated time: ~" in plan
+    # a selection that is all finished says so, not that no run has finished yet
+    assert main([*args, "--out", str(tmp_path / "o"), "--dry-run", "--only", "NG+P"]) == 0
+    plan = capsys.readouterr().out
+    assert "2 runs selected, 2 finished, 0 to run" in plan and "nothing to run" in plan
