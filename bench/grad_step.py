@@ -40,7 +40,7 @@ def run(argv: list[str]) -> dict[str, Any]:
     runs = {}
     for name, ov in MODES.items():
         cfg = make_config({**ov, "device": "cpu"})
-        run_, _ = rt._setup(cfg, ds, torch.device("cpu"))
+        run_, _ = rt._setup(cfg, ds, torch.device("cpu"), None)
         rt._step(cfg, run_, args.step)  # warm-up: allocations, the SDF-grid refresh
         runs[name] = (cfg, run_)
     times: dict[str, list[float]] = {k: [] for k in MODES}

@@ -13,6 +13,7 @@ import json
 import math
 import resource
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -39,13 +40,15 @@ from recon.losses import (
     rgb_loss,
 )
 from recon.model import SurfaceModel, count_params
-from recon.prior import load_or_build_prior, mvs_config
+from recon.prior import MVSPrior, load_or_build_prior, mvs_config
 from recon.rays import RayBank, RayBatch
 from recon.sampling import SDFGrid
 from recon.schedule import StepState, step_state
 from synthetic.dataset import Dataset
 
-__all__ = ["TrainResult", "train", "resolve_device", "make_optimizer", "run_hash"]
+__all__ = ["PriorTransform", "TrainResult", "train", "resolve_device", "make_optimizer", "run_hash"]
+
+PriorTransform = Callable[[MVSPrior, Dataset], MVSPrior]
 
 
 @dataclass(frozen=True)
@@ -343,7 +346,9 @@ def _peak_mem_mb(device: torch.device) -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
-def _setup(cfg: Config, dataset: Dataset, device: torch.device) -> tuple[_Run, Frame]:
+def _setup(
+    cfg: Config, dataset: Dataset, device: torch.device, prior_transform: PriorTransform | None
+) -> tuple[_Run, Frame]:
     torch.manual_seed(cfg.seed)
     frame = Frame.from_bbox(dataset.bbox, cfg.sdf.bbox_padding)
     prior_depth, prior_s, prior_eps = None, None, 0.0
@@ -354,6 +359,8 @@ def _setup(cfg: Config, dataset: Dataset, device: torch.device) -> tuple[_Run, F
             view_every=cfg.prior.mvs_view_every,
             min_consistent=cfg.prior.mvs_min_consistent,
         )
+        if prior_transform is not None:
+            prior = prior_transform(prior, dataset)
         rd = np.where(prior.mask, prior.ray_depth(dataset), np.nan)
         prior_depth = {v: rd[j] for j, v in enumerate(prior.views)}
         bbox = np.asarray(dataset.bbox, dtype=np.float64)
@@ -424,8 +431,18 @@ def _cost(
     }
 
 
-def train(cfg: Config, dataset: Dataset, out_dir: str | Path, progress: bool = True) -> TrainResult:
+def train(
+    cfg: Config,
+    dataset: Dataset,
+    out_dir: str | Path,
+    progress: bool = True,
+    prior_transform: PriorTransform | None = None,
+) -> TrainResult:
     """Train, checkpoint, extract and evaluate one reconstruction into out_dir (see module doc).
+
+    `prior_transform(prior, dataset) -> prior` replaces the MVS prior before training (a research
+    hook: recon.prior.oracle's doctored priors); its __name__ joins the checkpoint key and
+    metrics.json ("prior_transform"), so such a run never passes for a plain one.
 
     Raises ValueError (user error) for a dataset that fails validation, a checkpoint of another
     config in out_dir, or device=cuda without CUDA; a diverging run returns status 'diverged'.
@@ -435,7 +452,10 @@ def train(cfg: Config, dataset: Dataset, out_dir: str | Path, progress: bool = T
     out.mkdir(parents=True, exist_ok=True)
     device = resolve_device(cfg.device)
     h = run_hash(cfg, dataset)
-    run, frame = _setup(cfg, dataset, device)
+    tname = None if prior_transform is None else getattr(prior_transform, "__name__", "custom")
+    if tname is not None:
+        h = f"{h}+{tname}"
+    run, frame = _setup(cfg, dataset, device, prior_transform)
     log_path = out / "log.jsonl"
     ck = load_checkpoint(out / "checkpoint.pt", h)
     if ck is not None:
@@ -461,6 +481,8 @@ def train(cfg: Config, dataset: Dataset, out_dir: str | Path, progress: bool = T
         except ValueError as e:  # no zero crossing / non-finite SDF at extraction
             status, reason = "diverged", f"mesh extraction failed: {e}"
     metrics.update(status=status, reason=reason, cost=_cost(cfg, run, device, extract_s, eval_s))
+    if tname is not None:
+        metrics["prior_transform"] = tname
     metrics = _finite_or_none(metrics)
     (out / "metrics.json").write_text(json.dumps(metrics, indent=1, sort_keys=True))
     return TrainResult(status, reason, metrics, mesh_path, log_path)
