@@ -201,3 +201,27 @@ def test_charts_of_a_partial_matrix_mark_the_empty_scenes(tmp_path, monkeypatch)
     assert [c.stem for c in made] == ["charts/time", "charts/params", "charts/seeds"]
     assert len(empty) == 3  # the bowl panel of each of the three charts, and nothing else
     assert (tmp_path / "charts" / "seeds.png").is_file()
+
+
+def test_time_points_add_the_prior_build_where_it_is_recorded(tmp_path):
+    from ablations.matrix import parse_matrix
+    from ablations.report import charts
+    from ablations.report.tables import Result
+
+    (tmp_path / "m.yaml").write_text(MATRIX)
+    m = parse_matrix(tmp_path / "m.yaml")
+    runs = [
+        Result("NG+P", "sphere", 0, "ok", {"chamfer": 0.02}, {"train_s": 100.0}),
+        Result("NG+P", "sphere", 1, "ok", {"chamfer": 0.04}, {"train_s": 120.0}),
+        Result("AG", "sphere", 0, "ok", {"chamfer": 0.01}, {"train_s": 90.0, "prior_s": 50.0}),
+        Result("AG", "sphere", 1, "failed", {}, {"train_s": 1.0, "prior_s": 50.0}),
+    ]
+    pts = charts._points(runs, m, "sphere", "train_s", "chamfer", extra="prior_s")
+    assert pts == [
+        ("NG+P", 110.0, pytest.approx(0.03), pytest.approx(0.01 * 2**0.5), 110.0),
+        ("AG", 90.0, 0.01, 0.0, 140.0),  # the failed run counts for neither
+    ]
+    # without `extra` the total is x; on x + prior AG no longer dominates NG+P
+    assert [p[4] for p in charts._points(runs, m, "sphere", "train_s", "chamfer")] == [110.0, 90.0]
+    assert charts.pareto_front([110.0, 140.0], [0.03, 0.01]) == [0, 1]
+    assert charts.pareto_front([110.0, 90.0], [0.03, 0.01]) == [1]

@@ -1,4 +1,5 @@
-"""Charts (matplotlib, Agg, PNG + SVG): accuracy against training time with the Pareto front,
+"""Charts (matplotlib, Agg, PNG + SVG): accuracy against training time with the Pareto front
+(a variant with an MVS prior also at training + prior build time, hollow marker),
 accuracy against parameter count, spread over seeds, training curves from log.jsonl.
 
 One subplot per scene (metrics are not comparable across scenes). Files are deterministic for
@@ -102,37 +103,62 @@ def _colors(m: Matrix) -> dict[str, Any]:
 
 
 def _points(
-    results: Sequence[Result], m: Matrix, scene_key: str, xname: str, yname: str
-) -> list[tuple[str, float, float, float]]:
-    """(variant, mean x, mean y, std y) over the ok runs of one scene that have both values."""
+    results: Sequence[Result],
+    m: Matrix,
+    scene_key: str,
+    xname: str,
+    yname: str,
+    extra: str | None = None,
+) -> list[tuple[str, float, float, float, float]]:
+    """(variant, mean x, mean y, std y, mean x + extra) over the ok runs of one scene that have
+    both values; `extra` (e.g. prior_s, a cost paid once per scene) counts 0 where unrecorded."""
     pts = []
     for v in m.variants:
         rs = [r for r in results if r.variant == v.id and r.scene_key == scene_key]
-        pairs = [(metric_value(r, xname), metric_value(r, yname)) for r in rs if r.status == "ok"]
-        pairs = [(x, y) for x, y in pairs if x is not None and y is not None]
-        if pairs:
-            xs, ys = mean_std([p[0] for p in pairs]), mean_std([p[1] for p in pairs])
-            pts.append((v.id, xs.mean, ys.mean, ys.std or 0.0))
+        rows = [
+            (metric_value(r, xname), metric_value(r, yname), extra and metric_value(r, extra))
+            for r in rs
+            if r.status == "ok"
+        ]
+        rows = [(x, y, e or 0.0) for x, y, e in rows if x is not None and y is not None]
+        if rows:
+            xs, ys = mean_std([p[0] for p in rows]), mean_std([p[1] for p in rows])
+            total = mean_std([p[0] + p[2] for p in rows])
+            pts.append((v.id, xs.mean, ys.mean, ys.std or 0.0, total.mean))
     return pts
 
 
-def _tradeoff(results: Sequence[Result], m: Matrix, xname: str, out_dir: Path, stem: str) -> bool:
+def _tradeoff(
+    results: Sequence[Result],
+    m: Matrix,
+    xname: str,
+    out_dir: Path,
+    stem: str,
+    extra: str | None = None,
+) -> bool:
+    """Accuracy against `xname` per scene. With `extra` (the time chart: prior_s), a variant
+    that records it gets a second, hollow marker at x + extra joined to the first, and the
+    Pareto front is taken over x + extra: what one reconstruction of a new scene costs."""
     info = metric_info(m.charts.metric)
     sign = 1.0 if not info.higher_is_better else -1.0
     fig, axes = _grid(len(m.scenes))
     drawn = None  # the first panel with points carries the legend
     for ax, s in zip(axes, m.scenes):
-        pts = _points(results, m, s.key, xname, info.name)
-        for vid, x, y, e in pts:
-            ax.errorbar([x], [y], yerr=[e], fmt="o", color=_colors(m)[vid], label=vid, capsize=3)
+        pts = _points(results, m, s.key, xname, info.name, extra)
+        for vid, x, y, e, total in pts:
+            c = _colors(m)[vid]
+            ax.errorbar([x], [y], yerr=[e], fmt="o", color=c, label=vid, capsize=3)
             ax.annotate(vid, (x, y), textcoords="offset points", xytext=(4, 4), fontsize=8)
+            if total > x:
+                ax.plot([x, total], [y, y], ":", color=c, lw=1)
+                ax.plot([total], [y], "o", mfc="none", color=c)
         if not pts:
             _no_runs(ax)
         else:
             drawn = drawn or ax
-            front = pareto_front([p[1] for p in pts], [sign * p[2] for p in pts])
+            front = pareto_front([p[4] for p in pts], [sign * p[2] for p in pts])
             ax.step(
-                [pts[i][1] for i in front],
+                [pts[i][4] for i in front],
                 [pts[i][2] for i in front],
                 "k--",
                 where="post",
@@ -140,11 +166,14 @@ def _tradeoff(results: Sequence[Result], m: Matrix, xname: str, out_dir: Path, s
                 alpha=0.6,
                 label="Pareto front",
             )
-            xs = [p[1] for p in pts]
+            xs = [p[1] for p in pts] + [p[4] for p in pts]
             if min(xs) > 0 and max(xs) / min(xs) > 20:
                 ax.set_xscale("log")
         ax.set_title(s.label)
-        ax.set_xlabel(column_title(metric_info(xname)))
+        xlabel = column_title(metric_info(xname))
+        if extra and any(p[4] > p[1] for p in pts):
+            xlabel += f"; hollow: + {metric_info(extra).label.lower()} build"
+        ax.set_xlabel(xlabel)
         ax.set_ylabel(column_title(info))
         ax.grid(alpha=0.3)
     if drawn:
@@ -235,8 +264,14 @@ def make_charts(
     results = [r for r, _ in runs]
     charts: list[Chart] = []
     label = metric_info(m.charts.metric).label
-    if "time" in m.charts.plots and _tradeoff(results, m, "train_s", out_dir, "charts/time"):
-        charts.append(Chart(f"{label} against training time (Pareto front)", "charts/time"))
+    if "time" in m.charts.plots and _tradeoff(
+        results, m, "train_s", out_dir, "charts/time", extra="prior_s"
+    ):
+        charts.append(
+            Chart(
+                f"{label} against training time, + the prior's build (Pareto front)", "charts/time"
+            )
+        )
     if "params" in m.charts.plots and _tradeoff(results, m, "params", out_dir, "charts/params"):
         charts.append(Chart(f"{label} against parameter count", "charts/params"))
     if "seeds" in m.charts.plots and _seeds(results, m, out_dir, "charts/seeds"):
