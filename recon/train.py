@@ -452,6 +452,8 @@ def train(
     out.mkdir(parents=True, exist_ok=True)
     device = resolve_device(cfg.device)
     h = run_hash(cfg, dataset)
+    if prior_transform is not None and not cfg.prior.enabled:
+        raise ValueError("prior_transform needs a config with prior.enabled=true")
     tname = None if prior_transform is None else getattr(prior_transform, "__name__", "custom")
     if tname is not None:
         h = f"{h}+{tname}"

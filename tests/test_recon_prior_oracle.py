@@ -90,3 +90,8 @@ def test_prior_transform_replaces_the_prior_and_marks_the_run(tiny_sphere, tmp_p
     # the doctored run's checkpoint never resumes a plain run in the same folder
     with pytest.raises(ValueError, match="checkpoint"):
         rt.train(make_config(over), tiny_sphere, tmp_path / "run", progress=False)
+
+
+def test_prior_transform_without_a_prior_is_an_error(tiny_sphere, tmp_path):
+    with pytest.raises(ValueError, match="prior.enabled"):
+        rt.train(make_config(TINY), tiny_sphere, tmp_path, False, prior_transform=lambda p, d: p)
