@@ -25,7 +25,15 @@ from ablations.plan import Plan, build_plan
 from ablations.store import STORE_NAME, Store
 from ablations.trainer import RunSpec, Trainer
 
-__all__ = ["run_matrix", "Summary", "PlanRow", "LockedError", "format_plan", "RUNS_DIR"]
+__all__ = [
+    "run_matrix",
+    "run_seconds",
+    "Summary",
+    "PlanRow",
+    "LockedError",
+    "format_plan",
+    "RUNS_DIR",
+]
 
 RUNS_DIR = "runs"
 GT_DIR = "gt"
@@ -78,19 +86,31 @@ def _steps(spec: RunSpec) -> int | None:
     return int(steps) if isinstance(steps, int) else None
 
 
+def run_seconds(rec: Any) -> float | None:
+    """What a run costs to redo: train + extraction + evaluation seconds from its cost figures
+    (train_s adds up over resumes), else its wall time. wall_s alone understates a run that
+    resumed from a checkpoint (it counts only the last invocation); the prior's build
+    (prior_s) is left out: the cache builds it once per scene."""
+    parts = [rec.cost.get(k) for k in ("train_s", "extract_s", "eval_s")]
+    if isinstance(parts[0], (int, float)) and parts[0] > 0:
+        return float(sum(p for p in parts if isinstance(p, (int, float))))
+    return rec.wall_s or None
+
+
 def _estimates(plan: Plan, store: Store | None, force: bool) -> list[PlanRow]:
-    """Estimated cost: the same variant and scene's recorded wall time, else seconds per step
-    over all finished runs times this run's steps, else unknown."""
+    """Estimated cost (`run_seconds`): the run's own record, else the mean of the same variant
+    and scene's, else seconds per step over all finished runs times this run's steps."""
     records = store.runs() if store is not None else {}
-    ok = [r for r in records.values() if r.status == "ok" and r.wall_s]
-    per_step = [r.wall_s / r.config["train"]["steps"] for r in ok if _has_steps(r.config)]
+    ok = [(r, run_seconds(r)) for r in records.values() if r.status == "ok"]
+    ok = [(r, s) for r, s in ok if s]
+    per_step = [s / r.config["train"]["steps"] for r, s in ok if _has_steps(r.config)]
     sps = sum(per_step) / len(per_step) if per_step else None
     rows = []
     for spec in plan.selected:
         rec = records.get(spec.run_id)
-        same = [r.wall_s for r in ok if r.variant == spec.variant and r.scene_key == spec.scene_key]
+        same = [s for r, s in ok if r.variant == spec.variant and r.scene_key == spec.scene_key]
         steps = _steps(spec)
-        est = rec.wall_s if rec is not None and rec.wall_s else None
+        est = run_seconds(rec) if rec is not None else None
         if est is None and same:
             est = sum(same) / len(same)
         if est is None and sps is not None and steps is not None:

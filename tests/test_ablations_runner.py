@@ -213,3 +213,29 @@ def test_cli_prints_where_the_report_is(tmp_path, capsys, calls):
     assert main([*args, "--out", str(tmp_path / "o"), "--dry-run", "--only", "NG+P"]) == 0
     plan = capsys.readouterr().out
     assert "2 runs selected, 2 finished, 0 to run" in plan and "nothing to run" in plan
+
+
+def test_run_seconds_prefers_the_cost_figures_to_the_wall_time():
+    from types import SimpleNamespace as R
+
+    from ablations.runner import run_seconds
+
+    # resumed run: wall_s counts only the last invocation, train_s adds up over resumes
+    resumed = R(cost={"train_s": 800.0, "extract_s": 30.0, "eval_s": 100.0}, wall_s=136.0)
+    assert run_seconds(resumed) == 930.0
+    assert run_seconds(R(cost={"train_s": 5.0, "eval_s": None}, wall_s=9.0)) == 5.0
+    assert run_seconds(R(cost={}, wall_s=50.0)) == 50.0  # a trainer without cost figures
+    assert run_seconds(R(cost={"train_s": 0.0}, wall_s=None)) is None
+
+
+def test_dry_run_estimates_from_the_stub_costs(tmp_path, calls):
+    from ablations.runner import _estimates
+
+    run(tmp_path, only=["NG+P"])
+    plan = build_plan(tmp_path / "m.yaml", StubTrainer())
+    with Store(tmp_path / "out" / "results.sqlite", readonly=True) as store:
+        rows = {(r.spec.variant, r.spec.seed): r.est_s for r in _estimates(plan, store, False)}
+    # finished NG+P runs: their own train 1.0 + extraction 0.1 (the stub records no eval_s)
+    assert rows[("NG+P", 0)] == pytest.approx(1.1)
+    # AG never ran: seconds per step of the finished runs times its steps (the same schedule)
+    assert rows[("AG", 1)] == pytest.approx(1.1)
