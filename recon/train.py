@@ -452,10 +452,11 @@ def train(
     out.mkdir(parents=True, exist_ok=True)
     device = resolve_device(cfg.device)
     h = run_hash(cfg, dataset)
-    if prior_transform is not None and not cfg.prior.enabled:
-        raise ValueError("prior_transform needs a config with prior.enabled=true")
-    tname = None if prior_transform is None else getattr(prior_transform, "__name__", "custom")
-    if tname is not None:
+    tname = None
+    if prior_transform is not None:
+        if not cfg.prior.enabled:
+            raise ValueError("prior_transform needs a config with prior.enabled=true")
+        tname = getattr(prior_transform, "__name__", "custom")
         h = f"{h}+{tname}"
     run, frame = _setup(cfg, dataset, device, prior_transform)
     log_path = out / "log.jsonl"

@@ -13,7 +13,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import matplotlib
 
@@ -102,6 +102,14 @@ def _colors(m: Matrix) -> dict[str, Any]:
     return {v.id: cmap(i % 10) for i, v in enumerate(m.variants)}
 
 
+class _Point(NamedTuple):
+    variant: str
+    x: float  # mean over the ok seeds
+    y: float
+    y_std: float
+    x_total: float  # mean of x + extra (x where no extra is recorded)
+
+
 def _points(
     results: Sequence[Result],
     m: Matrix,
@@ -109,7 +117,7 @@ def _points(
     xname: str,
     yname: str,
     extra: str | None = None,
-) -> list[tuple[str, float, float, float, float]]:
+) -> list[_Point]:
     """(variant, mean x, mean y, std y, mean x + extra) over the ok runs of one scene that have
     both values; `extra` (e.g. prior_s, a cost paid once per scene) counts 0 where unrecorded."""
     pts = []
@@ -124,7 +132,7 @@ def _points(
         if rows:
             xs, ys = mean_std([p[0] for p in rows]), mean_std([p[1] for p in rows])
             total = mean_std([p[0] + p[2] for p in rows])
-            pts.append((v.id, xs.mean, ys.mean, ys.std or 0.0, total.mean))
+            pts.append(_Point(v.id, xs.mean, ys.mean, ys.std or 0.0, total.mean))
     return pts
 
 
@@ -156,22 +164,22 @@ def _tradeoff(
             _no_runs(ax)
         else:
             drawn = drawn or ax
-            front = pareto_front([p[4] for p in pts], [sign * p[2] for p in pts])
+            front = pareto_front([p.x_total for p in pts], [sign * p.y for p in pts])
             ax.step(
-                [pts[i][4] for i in front],
-                [pts[i][2] for i in front],
+                [pts[i].x_total for i in front],
+                [pts[i].y for i in front],
                 "k--",
                 where="post",
                 lw=1,
                 alpha=0.6,
                 label="Pareto front",
             )
-            xs = [p[1] for p in pts] + [p[4] for p in pts]
+            xs = [p.x for p in pts] + [p.x_total for p in pts]
             if min(xs) > 0 and max(xs) / min(xs) > 20:
                 ax.set_xscale("log")
         ax.set_title(s.label)
         xlabel = column_title(metric_info(xname))
-        if extra and any(p[4] > p[1] for p in pts):
+        if extra and any(p.x_total > p.x for p in pts):
             xlabel += f"; hollow: + {metric_info(extra).label.lower()} build"
         ax.set_xlabel(xlabel)
         ax.set_ylabel(column_title(info))
