@@ -87,11 +87,12 @@ def _steps(spec: RunSpec) -> int | None:
 
 
 def run_seconds(rec: Any) -> float | None:
-    """What a run costs to redo: train + extraction + evaluation seconds from its cost figures
-    (train_s adds up over resumes), else its wall time. wall_s alone understates a run that
-    resumed from a checkpoint (it counts only the last invocation); the prior's build
-    (prior_s) is left out: the cache builds it once per scene."""
-    parts = [rec.cost.get(k) for k in ("train_s", "extract_s", "eval_s")]
+    """What a run costs to redo: train + extraction + evaluation (geometry and held-out
+    rendering) seconds from its cost figures (train_s adds up over resumes), else its wall
+    time. wall_s alone understates a run that resumed from a checkpoint (it counts only the
+    last invocation); the prior's build (prior_s) is left out: the cache builds it once per
+    scene."""
+    parts = [rec.cost.get(k) for k in ("train_s", "extract_s", "geometry_s", "eval_s")]
     if isinstance(parts[0], (int, float)) and parts[0] > 0:
         return float(sum(p for p in parts if isinstance(p, (int, float))))
     return rec.wall_s or None

@@ -23,7 +23,16 @@ from pathlib import Path
 from typing import Any
 
 FIGURES = ("chamfer", "f1", "acc", "comp", "normal_consistency", "psnr", "ssim")
-COSTS = ("train_s", "extract_s", "eval_s", "steps", "steps_per_s", "params", "peak_mem_mb")
+COSTS = (
+    "train_s",
+    "extract_s",
+    "geometry_s",
+    "eval_s",
+    "steps",
+    "steps_per_s",
+    "params",
+    "peak_mem_mb",
+)
 
 
 def _parser() -> argparse.ArgumentParser:

@@ -397,11 +397,13 @@ def _finish(
     extract_s = time.perf_counter() - t0
     mesh_path = out / "mesh.ply"
     mesh.export(mesh_path)
+    t0 = time.perf_counter()
     metrics = evaluate.empty_metrics()
     metrics.update(evaluate.geometry_figures(mesh, dataset, cfg.eval.geometry_points))
     geo_status, geo_reason = metrics.pop("status", "ok"), metrics.pop("reason", "")
     if cfg.eval.parts and geo_status == "ok":
         metrics["parts"] = evaluate.part_figures(mesh, dataset, cfg.eval.parts_points)
+    geometry_s = time.perf_counter() - t0
     t0 = time.perf_counter()
     views = list(dataset.test_ids) if cfg.eval.render_test_views else []
     if views:
@@ -410,18 +412,23 @@ def _finish(
             model, dataset, views, frame, state, run.grid, cfg.eval.chunk_rays
         )
         metrics.update(evaluate.image_figures(preds, dataset, views))
-    metrics["_extract_s"], metrics["_eval_s"] = extract_s, time.perf_counter() - t0
+    metrics["_secs"] = {
+        "extract_s": extract_s,
+        "geometry_s": geometry_s,
+        "eval_s": time.perf_counter() - t0,
+    }
     metrics["_geo"] = (geo_status, geo_reason)
     return metrics, mesh_path
 
 
-def _cost(
-    cfg: Config, run: _Run, device: torch.device, extract_s: float | None, eval_s: float | None
-) -> dict[str, Any]:
+def _cost(cfg: Config, run: _Run, device: torch.device, secs: dict[str, float]) -> dict[str, Any]:
+    """metrics.json `cost`: DESIGN.md's keys, plus geometry_s (the mesh's geometry and per-part
+    evaluation), eval_s (held-out rendering) and, with a prior, prior_s (its build)."""
     return {
         "train_s": run.train_s,
-        "extract_s": extract_s,
-        "eval_s": eval_s,
+        "extract_s": secs.get("extract_s"),
+        "geometry_s": secs.get("geometry_s"),
+        "eval_s": secs.get("eval_s"),
         "steps": run.step,
         "steps_per_s": run.step / run.train_s if run.train_s > 0 else None,
         "params": count_params(run.model),
@@ -472,18 +479,18 @@ def train(
     except Diverged as e:
         status, reason = "diverged", str(e)
     metrics, mesh_path = evaluate.empty_metrics(), None
-    extract_s = eval_s = None
+    secs: dict[str, float] = {}
     if status == "ok":
         _checkpoint(out / "checkpoint.pt", run, h)
         try:
             metrics, mesh_path = _finish(cfg, dataset, run, frame, out, device)
-            extract_s, eval_s = metrics.pop("_extract_s"), metrics.pop("_eval_s")
+            secs = metrics.pop("_secs")
             geo_status, geo_reason = metrics.pop("_geo")
             if geo_status != "ok":
                 status, reason = "failed", f"geometry evaluation: {geo_reason}"
         except ValueError as e:  # no zero crossing / non-finite SDF at extraction
             status, reason = "diverged", f"mesh extraction failed: {e}"
-    metrics.update(status=status, reason=reason, cost=_cost(cfg, run, device, extract_s, eval_s))
+    metrics.update(status=status, reason=reason, cost=_cost(cfg, run, device, secs))
     if tname is not None:
         metrics["prior_transform"] = tname
     metrics = _finite_or_none(metrics)

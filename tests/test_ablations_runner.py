@@ -221,8 +221,8 @@ def test_run_seconds_prefers_the_cost_figures_to_the_wall_time():
     from ablations.runner import run_seconds
 
     # resumed run: wall_s counts only the last invocation, train_s adds up over resumes
-    resumed = R(cost={"train_s": 800.0, "extract_s": 30.0, "eval_s": 100.0}, wall_s=136.0)
-    assert run_seconds(resumed) == 930.0
+    costs = {"train_s": 800.0, "extract_s": 30.0, "geometry_s": 15.0, "eval_s": 100.0}
+    assert run_seconds(R(cost=costs, wall_s=136.0)) == 945.0
     assert run_seconds(R(cost={"train_s": 5.0, "eval_s": None}, wall_s=9.0)) == 5.0
     assert run_seconds(R(cost={}, wall_s=50.0)) == 50.0  # a trainer without cost figures
     assert run_seconds(R(cost={"train_s": 0.0}, wall_s=None)) is None

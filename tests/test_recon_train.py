@@ -17,7 +17,17 @@ METRIC_KEYS = {
     "comp50", "comp95", "overall50", "overall95", "normal_consistency", "psnr", "ssim",
     "protocol", "status", "reason", "cost", "parts",
 }  # fmt: skip
-COST_KEYS = {"train_s", "extract_s", "steps", "steps_per_s", "params", "peak_mem_mb", "device"}
+COST_KEYS = {
+    "train_s",
+    "extract_s",
+    "geometry_s",
+    "eval_s",
+    "steps",
+    "steps_per_s",
+    "params",
+    "peak_mem_mb",
+    "device",
+}
 LOG_KEYS = {"step", "losses", "psnr", "active_levels", "eps", "eps_cells", "curvature_weight",
             "lr_scale", "stage", "inv_s"}  # fmt: skip
 
@@ -62,6 +72,7 @@ def test_plumbing_files_and_keys(tiny_sphere, tmp_path):
     assert METRIC_KEYS <= set(m) and COST_KEYS <= set(m["cost"])
     assert m["status"] == "ok" and m["protocol"] == "synthetic" and m["cost"]["steps"] == 6
     assert m["cost"]["device"] == "cpu" and m["cost"]["params"] > 0
+    assert all(m["cost"][k] > 0 for k in ("extract_s", "geometry_s", "eval_s"))
     assert m["chamfer"] > 0 and 0 <= m["f1"] <= 1 and m["psnr"] > 0
     log = _log(tmp_path / "log.jsonl")
     assert [r["step"] for r in log] == [0, 2, 4, 5]
