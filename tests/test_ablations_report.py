@@ -73,6 +73,9 @@ def test_report_files(report):
     assert "- runs: 12 planned; recorded: ok 8, failed 4; not run: 0" in md
     assert re.search(r"- git revision: ([0-9a-f]{40}|unknown)", md)
     assert "![Training curves: sphere](charts/curves-sphere.png)" in md
+    paired = (out / "tables" / "paired.md").read_text()
+    assert "### All scenes (pairs of 2 scenes pooled): against NG+P" in paired
+    assert "| FAIL | — | — | 4/4 |" in paired and "tables/paired.csv" in names
     parts = (out / "tables" / "parts.md").read_text()
     assert "### sphere: completeness per part (mean GT → prediction distance)" in parts
     assert "| objects[0]:sphere ↓ | fail |" in parts and (out / "tables" / "parts.csv").is_file()
@@ -123,8 +126,9 @@ def test_index_html_loads_every_table_and_image_in_chromium(report, tmp_path):
     n_img = len(re.findall(r"<img ", page.read_text()))
     assert n_img == 7  # time, params, seeds, 2 curves, 2 pictures
     assert f'data-images-loaded="{n_img}/{n_img}"' in dom
-    # 2 tables x (all scenes + 2 scenes) + parts (2 scenes x comp, F1) + the runs table
-    assert dom.count("<table") == 11 and dom.count("<tbody>") == 11
+    # 3 tables (main, cost, paired seeds) x (all scenes + 2 scenes) + parts (2 scenes x comp,
+    # F1) + the runs table
+    assert dom.count("<table") == 14 and dom.count("<tbody>") == 14
     assert "0.0103 ± 0.0004" in dom
 
 

@@ -9,6 +9,7 @@ from pathlib import Path
 from ablations.matrix import TableSpec
 from ablations.plan import Plan
 from ablations.report.html import Page, TablePage, to_index_html, to_index_markdown
+from ablations.report.paired import PAIRED_NOTE, paired_blocks
 from ablations.report.parts import part_blocks, parts_csv
 from ablations.report.tables import Result, build_blocks, to_csv, to_latex, to_markdown
 from ablations.store import RunRecord, Store
@@ -52,6 +53,15 @@ def _tables(plan: Plan, results: list[Result], out_dir: Path) -> list[TablePage]
         _write(out_dir / files[1], to_latex(blocks, f"{plan.matrix.name}: {spec.name}"))
         _write(out_dir / files[2], to_csv(blocks))
         pages.append(TablePage(spec.name, note, tuple(blocks), md, files))
+    deltas = next((t.delta for t in plan.matrix.tables if t.kind == "metrics" and t.delta), ())
+    blocks = paired_blocks(results, plan.matrix, deltas)
+    if blocks:  # is a Δ the same sign seed by seed?
+        md = to_markdown(blocks, "Table: paired seeds", PAIRED_NOTE)
+        files = tuple(f"tables/paired.{ext}" for ext in ("md", "tex", "csv"))
+        _write(out_dir / files[0], md)
+        _write(out_dir / files[1], to_latex(blocks, f"{plan.matrix.name}: paired seeds"))
+        _write(out_dir / files[2], to_csv(blocks))
+        pages.append(TablePage("paired seeds", PAIRED_NOTE, tuple(blocks), md, files))
     blocks = part_blocks(results, plan.matrix)
     if blocks:  # synthetic scenes: which part carries the error
         note = (

@@ -57,6 +57,7 @@ class Stat:
     mean: float | None
     std: float | None  # None with fewer than two values
     n: int
+    text: str | None = None  # the cell's text when mean ± std in the column's format won't do
 
 
 @dataclass(frozen=True)
@@ -187,6 +188,8 @@ def column_title(info: MetricInfo) -> str:
 def _cell(stat: Stat, info: MetricInfo) -> str:
     if stat.mean is None:
         return NONE
+    if stat.text is not None:
+        return stat.text
     if stat.std is None:
         return format(stat.mean, info.fmt)
     return f"{stat.mean:{info.fmt}} ± {stat.std:{info.fmt}}"
