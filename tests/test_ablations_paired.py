@@ -5,10 +5,11 @@ not ok."""
 from __future__ import annotations
 
 import pytest
+from test_ablations_tables import r
 
 from ablations.matrix import parse_matrix
 from ablations.report.paired import paired_blocks, pairs
-from ablations.report.tables import Result, to_markdown
+from ablations.report.tables import to_markdown
 
 MATRIX = """\
 name: t
@@ -21,11 +22,6 @@ scenes: [s1, s2]
 seeds: [0, 1, 2]
 metrics: [chamfer, f1]
 """
-
-
-def r(variant, scene, seed, status, chamfer=None, f1=None):
-    metrics = {} if chamfer is None else {"chamfer": chamfer, "f1": f1}
-    return Result(variant, scene, seed, status, metrics, {"train_s": 1.0})
 
 
 RESULTS = [

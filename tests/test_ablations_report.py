@@ -126,7 +126,7 @@ def test_index_html_loads_every_table_and_image_in_chromium(report, tmp_path):
     n_img = len(re.findall(r"<img ", page.read_text()))
     assert n_img == 7  # time, params, seeds, 2 curves, 2 pictures
     assert f'data-images-loaded="{n_img}/{n_img}"' in dom
-    # 3 tables (main, cost, paired seeds) x (all scenes + 2 scenes) + parts (2 scenes x comp,
+    # 3 tables (main, cost, paired) x (all scenes + 2 scenes) + parts (2 scenes x comp,
     # F1) + the runs table
     assert dom.count("<table") == 14 and dom.count("<tbody>") == 14
     assert "0.0103 ± 0.0004" in dom

@@ -41,39 +41,44 @@ def _note(plan: Plan, spec: TableSpec) -> str:
     )
 
 
+def _table_page(
+    out_dir: Path, name: str, note: str, blocks: list, csv_text: str, tex_title: str
+) -> TablePage:
+    """Write tables/NAME.{md,tex,csv} and return the page's entry for them."""
+    md = to_markdown(blocks, f"Table: {name}", note)
+    files = tuple(f"tables/{name}.{ext}" for ext in ("md", "tex", "csv"))
+    _write(out_dir / files[0], md)
+    _write(out_dir / files[1], to_latex(blocks, tex_title))
+    _write(out_dir / files[2], csv_text)
+    return TablePage(name, note, tuple(blocks), md, files)
+
+
 def _tables(plan: Plan, results: list[Result], out_dir: Path) -> list[TablePage]:
+    m = plan.matrix
     pages = []
-    for spec in plan.matrix.tables:
-        blocks = build_blocks(results, plan.matrix, spec)
-        title = f"Table: {spec.name}"
+    for spec in m.tables:
+        blocks = build_blocks(results, m, spec)
         note = _note(plan, spec)
-        md = to_markdown(blocks, title, note)
-        files = tuple(f"tables/{spec.name}.{ext}" for ext in ("md", "tex", "csv"))
-        _write(out_dir / files[0], md)
-        _write(out_dir / files[1], to_latex(blocks, f"{plan.matrix.name}: {spec.name}"))
-        _write(out_dir / files[2], to_csv(blocks))
-        pages.append(TablePage(spec.name, note, tuple(blocks), md, files))
-    deltas = next((t.delta for t in plan.matrix.tables if t.kind == "metrics" and t.delta), ())
-    blocks = paired_blocks(results, plan.matrix, deltas)
+        pages.append(
+            _table_page(out_dir, spec.name, note, blocks, to_csv(blocks), f"{m.name}: {spec.name}")
+        )
+    deltas = next((t.delta for t in m.tables if t.kind == "metrics" and t.delta), ())
+    blocks = paired_blocks(results, m, deltas)
     if blocks:  # is a Δ the same sign seed by seed?
-        md = to_markdown(blocks, "Table: paired seeds", PAIRED_NOTE)
-        files = tuple(f"tables/paired.{ext}" for ext in ("md", "tex", "csv"))
-        _write(out_dir / files[0], md)
-        _write(out_dir / files[1], to_latex(blocks, f"{plan.matrix.name}: paired seeds"))
-        _write(out_dir / files[2], to_csv(blocks))
-        pages.append(TablePage("paired seeds", PAIRED_NOTE, tuple(blocks), md, files))
-    blocks = part_blocks(results, plan.matrix)
+        pages.append(
+            _table_page(
+                out_dir, "paired", PAIRED_NOTE, blocks, to_csv(blocks), f"{m.name}: paired seeds"
+            )
+        )
+    blocks = part_blocks(results, m)
     if blocks:  # synthetic scenes: which part carries the error
         note = (
             "Rows: variants; columns: the scene's parts (every CSG leaf primitive, named by its "
             "YAML path), mean ± std over seeds of runs with status ok. Best in bold."
         )
-        md = to_markdown(blocks, "Table: parts", note)
-        files = tuple(f"tables/parts.{ext}" for ext in ("md", "tex", "csv"))
-        _write(out_dir / files[0], md)
-        _write(out_dir / files[1], to_latex(blocks, f"{plan.matrix.name}: parts"))
-        _write(out_dir / files[2], parts_csv(blocks))
-        pages.append(TablePage("parts", note, tuple(blocks), md, files))
+        pages.append(
+            _table_page(out_dir, "parts", note, blocks, parts_csv(blocks), f"{m.name}: parts")
+        )
     return pages
 
 

@@ -19,7 +19,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from ablations.matrix import Matrix
-from ablations.report.tables import Block, Result, Row, Stat, mean_std, metric_value
+from ablations.report.tables import Block, Result, Row, Stat, _best, mean_std, metric_value
 from eval.metadata import MetricInfo, metric_info
 
 __all__ = ["pairs", "paired_blocks", "PAIRED_NOTE"]
@@ -65,22 +65,11 @@ def _columns(names: Sequence[str]) -> tuple[MetricInfo, ...]:
     cols = []
     for name in names:
         info = metric_info(name)
-        cols.append(MetricInfo(f"delta_{name}", info.higher_is_better, f"Δ {info.label}", "%"))
-        cols.append(MetricInfo(f"better_{name}", True, f"{info.label}: seeds better"))
+        # fmt: the precision at which tables._best compares cells (their text is their own)
+        hib = info.higher_is_better
+        cols.append(MetricInfo(f"delta_{name}", hib, f"Δ {info.label}", "%", "+.1f"))
+        cols.append(MetricInfo(f"better_{name}", True, f"{info.label}: seeds better", "", ".6f"))
     return tuple(cols)
-
-
-def _best(rows: Sequence[Row], k: int, info: MetricInfo) -> frozenset[int]:
-    """Bold: the best Δ as shown (1 decimal) and the highest share of seeds better."""
-    shown = {
-        i: float(format(r.stats[k].mean, ".1f" if k % 2 == 0 else ".6f"))
-        for i, r in enumerate(rows)
-        if r.stats[k].mean is not None
-    }
-    if not shown:
-        return frozenset()
-    best = max(shown.values()) if info.higher_is_better else min(shown.values())
-    return frozenset(i for i, v in shown.items() if v == best)
 
 
 def paired_blocks(results: Sequence[Result], m: Matrix, names: Sequence[str]) -> list[Block]:
