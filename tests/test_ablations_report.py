@@ -71,7 +71,7 @@ def test_report_files(report):
     assert "| FAIL | — | — | — | — | 4/4 |" in md  # failures counted, not averaged
     assert re.search(r"- matrix: rep \(m\.yaml, sha256 [0-9a-f]{16}\)", md)
     assert "- runs: 12 planned; recorded: ok 8, failed 4; not run: 0" in md
-    assert re.search(r"- git revision: ([0-9a-f]{40}|unknown)", md)
+    assert re.search(r"- git revision: ([0-9a-f]{40}|unknown)( \(dirty\))? \(12 runs\)", md)
     assert "![Training curves: sphere](charts/curves-sphere.png)" in md
     paired = (out / "tables" / "paired.md").read_text()
     assert "### All scenes (pairs of 2 scenes pooled): against NG+P" in paired

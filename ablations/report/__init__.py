@@ -4,6 +4,7 @@ LaTeX, CSV), charts, pictures, index.md and index.html with the provenance."""
 from __future__ import annotations
 
 import datetime as dt
+from collections import Counter
 from pathlib import Path
 
 from ablations.matrix import TableSpec
@@ -124,12 +125,11 @@ def _iso(t: float | None) -> str:
 def _provenance(plan: Plan, records: dict[str, RunRecord], store: Store) -> tuple:
     m = plan.matrix
     recs = list(records.values())
-    revs = sorted(
-        {
-            f"{r.env.get('git_rev', 'unknown')}{' (dirty)' if r.env.get('git_dirty') else ''}"
-            for r in recs
-        }
+    revs = Counter(
+        f"{r.env.get('git_rev', 'unknown')}{' (dirty)' if r.env.get('git_dirty') else ''}"
+        for r in recs
     )
+    revs = [f"{rev} ({n} run{'s' * (n != 1)})" for rev, n in sorted(revs.items())]
     machines = sorted({f"{r.env.get('hostname', '?')} ({r.env.get('device', '?')})" for r in recs})
     counts = {
         st: sum(r.status == st for r in recs) for st in ("ok", "failed", "diverged", "timeout")
