@@ -1,13 +1,15 @@
 """`ablate --matrix paper.yaml [...]`: validate, run what is missing, write the report.
 
-Exit codes: 0 done (failed runs are recorded results, listed in the summary), 2 bad input (a
-one-line message per problem, no traceback), 130 interrupted (rerun to resume).
+Exit codes: 0 done (failed runs are recorded results, listed in the summary), 1 a regression
+against --baseline (OUT/baseline.md lists it), 2 bad input (a one-line message per problem, no
+traceback), 130 interrupted (rerun to resume).
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+from collections import Counter
 from pathlib import Path
 
 from ablations.matrix import MatrixError, parse_matrix, resolve_matrix_path
@@ -38,6 +40,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--dry-run", action="store_true", help="print the plan and exit")
     p.add_argument("--report-only", action="store_true", help="rebuild the report from the store")
     p.add_argument("--force", action="store_true", help="rerun the selected runs even if finished")
+    p.add_argument(
+        "--baseline", metavar="DIR",
+        help="an earlier output folder: compare with it by variant, scene and seed; exit 1 on a "
+        "regression (OUT/baseline.md)",
+    )  # fmt: skip
+    p.add_argument(
+        "--tolerance", type=float, default=5.0, metavar="PCT",
+        help="with --baseline: how much worse than the baseline mean counts as a regression, "
+        "in percent (default 5)",
+    )  # fmt: skip
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.add_argument(
         "--trainer", metavar="MODULE:ATTR",
@@ -59,6 +71,10 @@ def _print_summary(s: Summary) -> None:
     )
     if s.report is not None:
         print(f"ablate: report: {s.report} (and {s.report.with_suffix('.md')})")
+    if s.changes is not None:
+        n = Counter(c.verdict for c in s.changes)
+        counts = ", ".join(f"{v} {n[v]}" for v in ("regressed", "failed", "improved", "same"))
+        print(f"ablate: against the baseline: {counts} ({s.baseline_report})")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -73,6 +89,7 @@ def main(argv: list[str] | None = None) -> int:
             address=args.address, only=args.only, scenes=args.scenes, seeds=args.seeds,
             sets=args.sets, force=args.force, dry_run=args.dry_run,
             report_only=args.report_only, trainer=trainer, progress=not args.no_progress,
+            baseline=args.baseline, tolerance_pct=args.tolerance,
         )  # fmt: skip
     except MatrixError as e:
         for line in str(e).splitlines():
@@ -86,9 +103,9 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     if summary.dry_run:
         print(format_plan(summary))
-    else:
-        _print_summary(summary)
-    return 0
+        return 0
+    _print_summary(summary)
+    return 1 if summary.regressions else 0
 
 
 if __name__ == "__main__":

@@ -19,6 +19,13 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from ablations.baseline import (
+    BAD_VERDICTS,
+    Change,
+    compare_to_baseline,
+    format_changes,
+    load_baseline,
+)
 from ablations.env import environment, git_state
 from ablations.executors import make_executor, remove_stale
 from ablations.plan import Plan, build_plan
@@ -65,6 +72,13 @@ class Summary:
     report: Path | None = None  # index.html
     wall_s: float = 0.0
     dry_run: bool = False
+    changes: list[Change] | None = None  # against --baseline
+    baseline_report: Path | None = None  # OUT/baseline.md
+
+    @property
+    def regressions(self) -> int:
+        """Rows of the baseline check that are regressed or failed (0 without --baseline)."""
+        return sum(c.verdict in BAD_VERDICTS for c in self.changes or [])
 
 
 @contextmanager
@@ -179,12 +193,16 @@ def run_matrix(
     trainer: Trainer | None = None,
     progress: bool = True,
     report: bool = True,
+    baseline: str | Path | None = None,
+    tolerance_pct: float = 5.0,
 ) -> Summary:
     """Validate the whole matrix, run the selected runs not yet finished, rebuild the report.
 
     `trainer=None` is the real ReconTrainer. `workers=None` with the Ray executor keeps as many
     runs in flight as the cluster has CPUs. Raises MatrixError (bad matrix or options),
-    LockedError (folder busy), ValueError (bad executor/workers); a run's failure is recorded.
+    LockedError (folder busy), ValueError (bad executor/workers, no store at `baseline`); a
+    run's failure is recorded. With `baseline` (an output folder of an earlier matrix run) the
+    selection is compared with it (ablations/baseline.py) into OUT/baseline.md.
     """
     t0 = time.time()
     if workers is not None and workers < 1:
@@ -193,7 +211,10 @@ def run_matrix(
         from ablations.recon_trainer import ReconTrainer
 
         trainer = ReconTrainer()
+    if tolerance_pct < 0:
+        raise ValueError(f"--tolerance must be at least 0 (percent), got {tolerance_pct}")
     plan = build_plan(path, trainer, sets=sets, only=only, scenes=scenes, seeds=seeds)
+    base = load_baseline(baseline) if baseline is not None and not dry_run else None
     out_dir = Path(out_dir)
     summary = Summary(plan.matrix.name, plan.matrix.path, out_dir, [], dry_run=dry_run)
     if dry_run:  # reads the store if there is one, writes nothing
@@ -212,10 +233,17 @@ def run_matrix(
             summary.ran = _run_all(plan, specs, out_dir, store, ex, force, progress)
         records = store.runs([s.run_id for s in plan.selected])
         summary.counts = dict(Counter(r.status for r in records.values()))
-        if report:
-            from ablations.report import build_report
+        from ablations.report import build_report, write_atomic
 
+        if report:
             summary.report = build_report(plan, store, out_dir)
+        if base is not None:
+            changes = compare_to_baseline(
+                plan.selected, records, base, plan.matrix.metrics, tolerance_pct
+            )
+            summary.changes, summary.baseline_report = changes, out_dir / "baseline.md"
+            text = format_changes(changes, baseline, tolerance_pct)
+            write_atomic(summary.baseline_report, text)
     summary.wall_s = time.time() - t0
     return summary
 

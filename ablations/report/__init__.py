@@ -16,14 +16,14 @@ from ablations.report.tables import Result, build_blocks, to_csv, to_latex, to_m
 from ablations.store import RunRecord, Store
 from ablations.trainer import RunSpec
 
-__all__ = ["build_report", "INDEX_HTML", "INDEX_MD"]
+__all__ = ["build_report", "write_atomic", "INDEX_HTML", "INDEX_MD"]
 
 INDEX_HTML = "index.html"
 INDEX_MD = "index.md"
 GT_DIR = "gt"
 
 
-def _write(path: Path, text: str) -> None:
+def write_atomic(path: Path, text: str) -> None:
     """Write via a temporary name and rename, so a reader never sees half a file."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp")
@@ -48,9 +48,9 @@ def _table_page(
     """Write tables/NAME.{md,tex,csv} and return the page's entry for them."""
     md = to_markdown(blocks, f"Table: {name}", note)
     files = tuple(f"tables/{name}.{ext}" for ext in ("md", "tex", "csv"))
-    _write(out_dir / files[0], md)
-    _write(out_dir / files[1], to_latex(blocks, tex_title))
-    _write(out_dir / files[2], csv_text)
+    write_atomic(out_dir / files[0], md)
+    write_atomic(out_dir / files[1], to_latex(blocks, tex_title))
+    write_atomic(out_dir / files[2], csv_text)
     return TablePage(name, note, tuple(blocks), md, files)
 
 
@@ -192,6 +192,6 @@ def build_report(plan: Plan, store: Store, out_dir: Path) -> Path:
         provenance=_provenance(plan, records, store), tables=tuple(tables),
         charts=tuple(charts), pictures=tuple(pictures), runs=_run_rows(plan, records),
     )  # fmt: skip
-    _write(out_dir / INDEX_MD, to_index_markdown(page))
-    _write(out_dir / INDEX_HTML, to_index_html(page))
+    write_atomic(out_dir / INDEX_MD, to_index_markdown(page))
+    write_atomic(out_dir / INDEX_HTML, to_index_html(page))
     return out_dir / INDEX_HTML
