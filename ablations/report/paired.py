@@ -1,8 +1,9 @@
 """Paired seeds: does a variant beat the reference on the same seed, and by how much?
 
-The main table's Δ compares means over seeds. A seed fixes the network's initialisation and the
-ray batches for every variant (recon seeds both from cfg.seed), so the variant and the
-reference runs of one seed differ only by the variant's change. Per seed s where both ran ok:
+The main table's Δ compares means over seeds. recon seeds the network's initialisation and the
+ray batches from cfg.seed, so a variant and the reference on one seed start from the same
+draws (a variant that builds more networks or draws more numbers, MegaSurf's, shares the seed
+but not every draw). Per seed s where both ran ok:
 
     d_s = (v_s − r_s) / |r_s| · 100 %
 
