@@ -233,11 +233,13 @@ def run_matrix(
             summary.ran = _run_all(plan, specs, out_dir, store, ex, force, progress)
         records = store.runs([s.run_id for s in plan.selected])
         summary.counts = dict(Counter(r.status for r in records.values()))
-        from ablations.report import build_report, write_atomic
-
         if report:
+            from ablations.report import build_report
+
             summary.report = build_report(plan, store, out_dir)
         if base is not None:
+            from ablations.report import write_atomic
+
             changes = compare_to_baseline(
                 plan.selected, records, base, plan.matrix.metrics, tolerance_pct
             )
