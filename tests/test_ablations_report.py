@@ -229,3 +229,20 @@ def test_time_points_add_the_prior_build_where_it_is_recorded(tmp_path):
     assert [p[4] for p in charts._points(runs, m, "sphere", "train_s", "chamfer")] == [110.0, 90.0]
     assert charts.pareto_front([110.0, 140.0], [0.03, 0.01]) == [0, 1]
     assert charts.pareto_front([110.0, 90.0], [0.03, 0.01]) == [1]
+
+
+def test_a_picture_shows_the_median_seed():
+    from types import SimpleNamespace as R
+
+    from ablations.report import representative
+
+    def rec(seed, chamfer, f1=0.5):
+        return R(seed=seed, metrics={"chamfer": chamfer, "f1": f1}, cost={})
+
+    runs = [rec(0, 0.03), rec(1, 0.01), rec(2, 0.02)]
+    assert representative(runs, "chamfer").seed == 2  # 0.01 < 0.02 < 0.03
+    assert representative(runs[:2], "chamfer").seed == 1  # even count: the better middle one
+    f1 = [rec(0, 0.0, 0.9), rec(1, 0.0, 0.5), rec(2, 0.0, 0.7)]
+    assert representative(f1, "f1").seed == 2  # higher is better: 0.9 > 0.7 > 0.5
+    assert representative([rec(3, float("nan")), rec(4, 0.02)], "chamfer").seed == 4
+    assert representative([], "chamfer") is None

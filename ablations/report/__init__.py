@@ -12,11 +12,19 @@ from ablations.plan import Plan
 from ablations.report.html import Page, TablePage, to_index_html, to_index_markdown
 from ablations.report.paired import PAIRED_NOTE, paired_blocks
 from ablations.report.parts import part_blocks, parts_csv
-from ablations.report.tables import Result, build_blocks, to_csv, to_latex, to_markdown
+from ablations.report.tables import (
+    Result,
+    build_blocks,
+    metric_value,
+    to_csv,
+    to_latex,
+    to_markdown,
+)
 from ablations.store import RunRecord, Store
 from ablations.trainer import RunSpec
+from eval.metadata import metric_info
 
-__all__ = ["build_report", "write_atomic", "INDEX_HTML", "INDEX_MD"]
+__all__ = ["build_report", "representative", "write_atomic", "INDEX_HTML", "INDEX_MD"]
 
 INDEX_HTML = "index.html"
 INDEX_MD = "index.md"
@@ -97,6 +105,22 @@ def _mesh(out_dir: Path, rec: RunRecord) -> Path | None:
     return out_dir / rec.run_dir / rec.mesh
 
 
+def representative(oks: list[RunRecord], metric: str) -> RunRecord | None:
+    """The run a picture shows: the median seed by `metric` (the lower middle one for an even
+    count, ties by seed; runs without the value last), so that one lucky or unlucky seed does
+    not stand for the variant. None without runs."""
+    info = metric_info(metric)
+
+    def key(r: RunRecord) -> tuple:
+        v = metric_value(r, metric)  # a RunRecord has the .metrics and .cost of a Result
+        if v is None:
+            return (1, 0.0, r.seed)
+        return (0, -v if info.higher_is_better else v, r.seed)
+
+    ranked = sorted(oks, key=key)
+    return ranked[(len(ranked) - 1) // 2] if ranked else None
+
+
 def _pictures(plan: Plan, records: dict[str, RunRecord], out_dir: Path) -> list[tuple[str, str]]:
     from ablations.report.pictures import preview_mesh, scene_picture
 
@@ -106,9 +130,9 @@ def _pictures(plan: Plan, records: dict[str, RunRecord], out_dir: Path) -> list[
         for v in plan.matrix.variants:
             runs = [r for r in plan.runs if r.variant == v.id and r.scene_key == s.key]
             oks = [records[r.run_id] for r in runs if r.run_id in records]
-            oks = sorted((r for r in oks if r.status == "ok"), key=lambda r: r.seed)
-            mesh = _mesh(out_dir, oks[0]) if oks else None
-            panels.append((f"{v.id} (seed {oks[0].seed})" if oks else v.id, preview_mesh(mesh)))
+            rec = representative([r for r in oks if r.status == "ok"], plan.matrix.charts.metric)
+            mesh = _mesh(out_dir, rec) if rec else None
+            panels.append((f"{v.id} (seed {rec.seed})" if rec else v.id, preview_mesh(mesh)))
         gt = preview_mesh(out_dir / GT_DIR / f"{s.key}.ply")
         rel = f"pictures/{s.key}.png"
         if scene_picture(panels, gt, plan.matrix.pictures, out_dir / rel):
