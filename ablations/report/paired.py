@@ -86,13 +86,13 @@ def paired_blocks(results: Sequence[Result], m: Matrix, names: Sequence[str]) ->
     scopes = (scopes if len(scenes) > 1 else []) + [(s.label, s.key, [s]) for s in scenes]
     blocks = []
     for title, scope, ss in scopes:
+        keys = {s.key for s in ss}
         rows = []
         for v in variants:
             stats: list[Stat] = []
             for name in names:
                 ps = [p for s in ss for p in pairs(results, v.id, m.reference, s.key, name)]
                 stats += _figures(ps, metric_info(name))
-            keys = {s.key for s in ss}
             recorded = [
                 r for r in results if r.variant == v.id and r.scene_key in keys and r.status
             ]
