@@ -239,6 +239,12 @@ class PriorConfig:
     )
     mvs_view_every: int = knob(2, "MVS reference views: every k-th training view")
     mvs_min_consistent: int = knob(0, "consistency filter of the MVS depth (0 = off, as MegaSurf)")
+    mvs_method: Literal["light", "full"] = knob(
+        "light",
+        "MVS search: MegaSurf's growth from SfM points, or the heavy PatchMatch baseline "
+        "(random start, 4 checkerboard sweeps over every pixel; recon/prior/fullpm.py)",
+        neutral="light",
+    )
     mvs_patch: int = knob(5, "MVS: samples per patch side (odd)", neutral=5)
     mvs_dilation: int = knob(2, "MVS: pixels between patch samples", neutral=2)
     mvs_distinct_range: float = knob(

@@ -267,8 +267,10 @@ def test_a_runs_mvs_settings_and_the_cache_key():
 
     over = {"prior.mvs_patch": 7, "prior.mvs_dilation": 1, "prior.mvs_sigma_color": 0.2}
     over["prior.mvs_distinct_range"] = 4.0
+    over["prior.mvs_method"] = "full"
     m = mvs_config(make_config(over).prior)
     assert (m.patch, m.dilation, m.sigma_color, m.distinct_range) == (7, 1, 0.2, 4.0)
+    assert m.method == "full"
     assert mvs_config(make_config().prior) == MVSConfig()  # the two sets of defaults agree
     # fields added after priors were cached default to their neutral value, which the key
     # leaves out (so those priors stay valid); any other value is a different prior
@@ -276,7 +278,97 @@ def test_a_runs_mvs_settings_and_the_cache_key():
     base = prior_key(ds, MVSConfig(), [0, 1])
     for field, neutral in _KEY_NEUTRAL.items():
         assert getattr(MVSConfig(), field) == neutral
-        other = MVSConfig(**{field: neutral * 2 + 1})
+        other = MVSConfig(**{field: "full" if isinstance(neutral, str) else neutral * 2 + 1})
         assert prior_key(ds, other, [0, 1]) != base
     assert prior_key(ds, MVSConfig(patch=7), [0, 1]) != base
     assert prior_key(ds, MVSConfig(), [0, 2]) != base
+
+
+# --- the heavy PatchMatch baseline (recon/prior/fullpm.py) ---
+
+
+def test_checkerboard_regions_lie_on_the_other_colour():
+    from recon.prior.fullpm import checkerboard_regions
+
+    reg = checkerboard_regions(11)
+    assert reg.shape == (8, 11, 2)
+    assert ((reg.abs().sum(-1) % 2) == 1).all()  # red pixels sample black ones, and back
+    # the V-shapes open up, right, down, left within 4 px; the strips reach 3..23 px on an axis
+    for r, (du, dv) in enumerate([(0, -1), (1, 0), (0, 1), (-1, 0)]):
+        along = reg[r, :, 0] * du + reg[r, :, 1] * dv
+        assert (along >= 1).all() and reg[r].abs().max() <= 4
+        strip = reg[4 + r]
+        assert (strip[:, 0] * dv - strip[:, 1] * du == 0).all()  # on the axis
+        assert sorted((strip[:, 0] * du + strip[:, 1] * dv).tolist()) == list(range(3, 24, 2))
+
+
+def test_depth_range_of_the_bbox_by_hand(plane):
+    from recon.prior.fullpm import depth_range
+
+    views = make_views(plane.images, plane.K, plane.c2w)
+    # the zenith camera at z = 3 looks down: the box's faces z = +-0.2 at depths 2.8 and 3.2
+    near, far = depth_range(views[0], plane.bbox)
+    assert near == pytest.approx(2.8) and far == pytest.approx(3.2)
+    with pytest.raises(ValueError, match="behind the camera"):
+        depth_range(views[0], np.array([[-1.0, -1.0, 3.5], [1.0, 1.0, 4.0]]))
+
+
+def test_full_patchmatch_recovers_the_plane_from_a_random_start(plane):
+    """No SfM point: every pixel starts from a random plane, and the sweeps find z = 0."""
+    from recon.prior.fullpm import full_patchmatch_view
+
+    views = make_views(plane.images, plane.K, plane.c2w)
+    inner = np.zeros((SIZE, SIZE), bool)
+    inner[6:-6, 6:-6] = True
+    acc = 0.02
+    vd = full_patchmatch_view(views[0], views[1:], plane.bbox, MVSConfig(best_k=2, sweeps=4))
+    assert vd.seeds == 0 and vd.rounds == 4
+    assert vd.mask[inner].mean() > 0.95
+    err = np.abs(vd.depth - plane.depth[0])[vd.mask & inner]
+    assert np.median(err) < 0.25 * acc and (err < acc).mean() > 0.95
+    assert np.median(vd.normal[vd.mask][:, 2]) > 0.98
+    # without a sweep the random start is what it is: far from the plane
+    vd0 = full_patchmatch_view(views[0], views[1:], plane.bbox, MVSConfig(best_k=2, sweeps=0))
+    err0 = np.abs(vd0.depth - plane.depth[0])[vd0.mask & inner]
+    assert err0.size == 0 or (err0 < acc).mean() < 0.5
+
+
+def test_a_sweep_never_raises_a_pixels_cost(plane):
+    """Sweep 2 starts from sweep 1's state with the same random stream, and a plane is only
+    ever replaced by a cheaper one: pixel by pixel, the cost after two sweeps is no higher."""
+    from recon.prior.fullpm import full_patchmatch_view
+
+    views = make_views(plane.images, plane.K, plane.c2w)
+    one = full_patchmatch_view(views[0], views[1:], plane.bbox, MVSConfig(best_k=2, sweeps=1))
+    two = full_patchmatch_view(views[0], views[1:], plane.bbox, MVSConfig(best_k=2, sweeps=2))
+    assert (two.mask | ~one.mask).all()
+    assert (two.cost[one.mask] <= one.cost[one.mask] + 1e-6).all()
+    assert two.cost[one.mask].mean() < one.cost[one.mask].mean()
+
+
+def test_mvs_prior_dispatches_on_the_method(plane):
+    cfg = MVSConfig(best_k=2, method="full", sweeps=3)
+    prior = mvs_prior(plane, np.zeros((0, 3)), cfg, views=[0, 1])
+    assert prior.info["seeds"] == [0, 0] and prior.info["rounds"] == [3, 3]
+    stats = prior_stats(prior, plane, taus=(0.01,))
+    assert stats["coverage"] > 0.8 and stats["within_0.01"] > 0.8
+    with pytest.raises(ValueError, match="'light' or 'full'"):
+        mvs_prior(plane, np.zeros((0, 3)), MVSConfig(method="heavy"), views=[0])
+
+
+def test_prior_points_are_the_confident_pixels_on_the_plane(plane):
+    from recon.prior.mvs import prior_points
+
+    prior = MVSPrior(
+        views=[0, 2],
+        depth=plane.depth[[0, 2]].copy(),
+        normal=np.zeros((2, SIZE, SIZE, 3), np.float32),
+        cost=np.zeros((2, SIZE, SIZE), np.float32),
+        mask=np.zeros((2, SIZE, SIZE), bool),
+        accuracy=0.01,
+    )
+    prior.mask[0, 10:20, 5:8] = True
+    prior.mask[1, 30, 30] = True
+    pts = prior_points(prior, plane)
+    assert pts.shape == (31, 3)
+    assert np.abs(pts[:, 2]).max() < 1e-4  # the exact depth unprojects onto z = 0

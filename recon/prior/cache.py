@@ -34,6 +34,10 @@ _KEY_NEUTRAL = {
     "refine_range": 0.5,
     "distinct_range": 0.0,
     "distinct_margin": 0.05,
+    "method": "light",
+    "sweeps": 4,
+    "strip_samples": 11,
+    "perturb_depth": 0.05,
 }
 
 
@@ -44,6 +48,7 @@ def mvs_config(prior: Any) -> MVSConfig:
         dilation=prior.mvs_dilation,
         sigma_color=prior.mvs_sigma_color,
         distinct_range=prior.mvs_distinct_range,
+        method=prior.mvs_method,
     )
 
 
@@ -109,10 +114,11 @@ def _build(
     ds: Dataset, cfg: MVSConfig, views: list[int], path: Path | None
 ) -> tuple[MVSPrior, float]:
     t0 = time.perf_counter()
-    sparse = triangulate(ds).filtered()
-    prior = mvs_prior(ds, sparse.xyz, cfg, views=views)
+    # the heavy baseline starts from random planes: it needs no SfM points
+    points = triangulate(ds).filtered().xyz if cfg.method == "light" else np.zeros((0, 3))
+    prior = mvs_prior(ds, points, cfg, views=views)
     build_s = time.perf_counter() - t0
-    prior.info.update(build_s=build_s, sfm_points=len(sparse))
+    prior.info.update(build_s=build_s, sfm_points=len(points))
     if path is not None:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(".tmp.npz")

@@ -14,10 +14,11 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
+from recon.prior.fullpm import full_patchmatch_view
 from recon.prior.patchmatch import MVSConfig, ViewDepth, make_views, propagate_view, select_sources
 from synthetic.dataset import Dataset
 
-__all__ = ["MVSPrior", "consistency_filter", "mvs_prior", "prior_stats"]
+__all__ = ["MVSPrior", "consistency_filter", "mvs_prior", "prior_points", "prior_stats"]
 
 
 @dataclass
@@ -51,10 +52,13 @@ def mvs_prior(
     views: list[int] | None = None,
     device: str | torch.device = "cpu",
 ) -> MVSPrior:
-    """Run the lightweight MVS on every training view (or `views`), sources among the training
-    views. `points` [P, 3]: the SfM points in world units. Unfiltered: `consistency_filter` is
-    a separate step (recon.prior.cache applies it after the cache)."""
+    """Run the MVS on every training view (or `views`), sources among the training views:
+    MegaSurf's lightweight growth from `points` [P, 3] (the SfM points, world units), or with
+    `cfg.method == "full"` the heavy PatchMatch baseline (which ignores them). Unfiltered:
+    `consistency_filter` is a separate step (recon.prior.cache applies it after the cache)."""
     cfg = cfg or MVSConfig()
+    if cfg.method not in ("light", "full"):
+        raise ValueError(f"MVS method must be 'light' or 'full', got {cfg.method!r}")
     train = list(ds.train_ids)
     views = train if views is None else list(views)
     bbox = np.asarray(ds.bbox, dtype=np.float64)
@@ -76,9 +80,11 @@ def mvs_prior(
             info["seeds"].append(0)
             info["rounds"].append(0)
             continue
-        vd: ViewDepth = propagate_view(
-            all_views[i], [all_views[s] for s in src_ids], pts, accuracy, cfg, seed=i
-        )
+        ref, srcs = all_views[i], [all_views[s] for s in src_ids]
+        if cfg.method == "full":
+            vd: ViewDepth = full_patchmatch_view(ref, srcs, bbox, cfg, seed=i)
+        else:
+            vd = propagate_view(ref, srcs, pts, accuracy, cfg, seed=i)
         depth[j], normal[j], cost[j], mask[j] = vd.depth, vd.normal, vd.cost, vd.mask
         info["seeds"].append(vd.seeds)
         info["rounds"].append(vd.rounds)
@@ -92,6 +98,13 @@ def _unproject(ds: Dataset, i: int, depth: np.ndarray, mask: np.ndarray) -> np.n
     pix = np.stack([u + 0.5, v + 0.5, np.ones_like(u, dtype=np.float64)], axis=-1)
     q = pix @ np.linalg.inv(ds.K[i]).T * depth[v, u][:, None]
     return q @ ds.c2w[i][:3, :3].T + ds.c2w[i][:3, 3]
+
+
+def prior_points(prior: MVSPrior, ds: Dataset) -> np.ndarray:
+    """The confident pixels of every view as world points [M, 3] (MegaSurf's Table 1 compares
+    priors as such point clouds)."""
+    pts = [_unproject(ds, i, prior.depth[j], prior.mask[j]) for j, i in enumerate(prior.views)]
+    return np.concatenate(pts) if pts else np.zeros((0, 3))
 
 
 def consistency_filter(prior: MVSPrior, ds: Dataset, min_views: int) -> None:

@@ -93,6 +93,13 @@ class MVSConfig:
     # plane only if cheaper
     refine_range: float = 0.5
     max_rounds: int = 200
+    # the search: "light" = MegaSurf's growth from SfM points (this module); "full" = the heavy
+    # PatchMatch baseline (recon/prior/fullpm.py: random start, checkerboard sweeps), which
+    # uses the cost settings above and the four below
+    method: str = "light"
+    sweeps: int = 4  # full: sweeps over every pixel (MegaSurf counts four for ACMH)
+    strip_samples: int = 11  # full: pixels per long strip of the checkerboard sampling (3-23 px)
+    perturb_depth: float = 0.05  # full: depth perturbation x (far - near), halved every sweep
     chunk: int = 16384  # hypotheses per cost evaluation (memory bound)
 
 

@@ -1,0 +1,129 @@
+"""`python -m bench prior_mvs`: MegaSurf's lightweight MVS against the heavy PatchMatch baseline
+(MegaSurf Sec. 4.2, Tables 1 and 2, with ACMH as the heavy one), on one synthetic scene.
+
+Rows, all on the same reference views with the same cost function and sources:
+    light        MegaSurf's growth from SfM points (recon/prior/patchmatch.py), no fusion
+    full         the heavy baseline (recon/prior/fullpm.py): random start, --sweeps checkerboard
+                 sweeps over every pixel, its confident pixels unfiltered
+    full_fused   `full` followed by the depth fusion step (the geometric consistency filter,
+                 kept where >= --fusion-views other views agree), as ACMH's pipeline has
+Each row reports the PatchMatch seconds (MegaSurf's Table 2 counts these only; the SfM seconds
+that `light` needs beside them and the fusion seconds are separate keys), the per-pixel accuracy
+against the exact depth (recon.prior.prior_stats), and MegaSurf's Table 1: the confident pixels
+as a point cloud against the exact surface, Acc50 / Comp50 / Overall50 / Acc95 / Comp95 /
+Overall95 (UrbanScene3D's p % averages) and F1 at tau (eval.geometry.evaluate_points). Ratios:
+the full rows' PatchMatch time over light's (MegaSurf reports > 4x), and their figures over
+light's.
+
+    python -m bench prior_mvs [--scene csg-object] [--view-every 2] [--sweeps 4]
+        [--fusion-views 2] [--points 200000] [--threads N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+import time
+from typing import Any
+
+TABLE1 = ("acc50", "comp50", "overall50", "acc95", "comp95", "overall95", "f1", "chamfer")
+PIXEL = ("coverage", "outside_foreground", "abs_err_median", "within_0.01", "within_0.02")
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m bench prior_mvs")
+    p.add_argument("--scene", default="csg-object")
+    p.add_argument("--view-every", type=int, default=2, help="reference views (MS: 2)")
+    p.add_argument("--sweeps", type=int, default=4, help="the heavy baseline's sweeps")
+    p.add_argument("--fusion-views", type=int, default=2, help="full_fused's consistency")
+    p.add_argument("--points", type=int, default=200_000, help="points per cloud (subsampled)")
+    p.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's)")
+    return p
+
+
+def _cloud_metrics(points, ds, n: int) -> dict[str, Any]:
+    import numpy as np
+
+    from eval.geometry import evaluate_points
+    from eval.sampling import sample_uniform
+
+    gt = ds.gt_points if ds.gt_points is not None else sample_uniform(ds.gt_mesh, n, seed=1)[0]
+    if len(points) > n:
+        points = points[np.random.default_rng(0).choice(len(points), n, replace=False)]
+    rec = evaluate_points(points, gt, protocol="synthetic")
+    return {k: rec.get(k) for k in TABLE1} | {"points": int(len(points)), "tau": rec.get("tau")}
+
+
+def _row(prior, ds, pm_s: float, n: int, extra: dict[str, Any]) -> dict[str, Any]:
+    from recon.prior import prior_stats
+    from recon.prior.mvs import prior_points
+
+    stats = prior_stats(prior, ds)
+    row: dict[str, Any] = {"patchmatch_s": pm_s, **extra}
+    row.update({k: stats.get(k) for k in PIXEL})
+    row["parts"] = {
+        name: {k: p.get(k) for k in ("coverage", "abs_err_median", "within_0.02")}
+        for name, p in (stats.get("parts") or {}).items()
+    }
+    row.update(_cloud_metrics(prior_points(prior, ds), ds, n))
+    return row
+
+
+def run(argv: list[str]) -> dict[str, Any]:
+    import torch
+
+    import synthetic
+    from recon.prior import MVSConfig, mvs_prior, triangulate
+    from recon.prior.mvs import consistency_filter
+
+    args = _parser().parse_args(argv)
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    ds = synthetic.render(synthetic.load_scene(args.scene))
+    if ds.depth is None:
+        raise SystemExit(f"scene {args.scene!r} has no exact depth: the figures need one")
+    views = list(ds.train_ids)[:: max(1, args.view_every)]
+    load0 = os.getloadavg()[0]
+    t0 = time.perf_counter()
+    sparse = triangulate(ds).filtered()
+    sfm_s = time.perf_counter() - t0
+    light_cfg = MVSConfig()
+    full_cfg = dataclasses.replace(light_cfg, method="full", sweeps=args.sweeps)
+    rows: dict[str, Any] = {}
+    light = mvs_prior(ds, sparse.xyz, light_cfg, views=views)
+    rows["light"] = _row(light, ds, light.info["seconds"], args.points,
+                         {"sfm_s": sfm_s, "sfm_points": len(sparse)})  # fmt: skip
+    print("light", {k: rows["light"][k] for k in ("patchmatch_s", "coverage", "overall50")},
+          flush=True)  # fmt: skip
+    full = mvs_prior(ds, sparse.xyz[:0], full_cfg, views=views)
+    rows["full"] = _row(full, ds, full.info["seconds"], args.points, {})
+    print("full", {k: rows["full"][k] for k in ("patchmatch_s", "coverage", "overall50")},
+          flush=True)  # fmt: skip
+    t1 = time.perf_counter()
+    consistency_filter(full, ds, args.fusion_views)
+    fusion_s = time.perf_counter() - t1
+    rows["full_fused"] = _row(full, ds, full.info["seconds"], args.points, {"fusion_s": fusion_s})
+    figures: dict[str, Any] = {
+        "scene": args.scene,
+        "views": len(views),
+        "sweeps": args.sweeps,
+        "fusion_views": args.fusion_views,
+        "threads": torch.get_num_threads(),
+        "load_before": load0,
+        "load_after": os.getloadavg()[0],
+        "rows": rows,
+    }
+    ref = rows["light"]
+    figures["full/patchmatch_time_ratio_vs_light"] = rows["full"]["patchmatch_s"] / max(
+        ref["patchmatch_s"], 1e-9
+    )
+    figures["full/time_ratio_vs_light_with_sfm"] = rows["full"]["patchmatch_s"] / max(
+        ref["patchmatch_s"] + sfm_s, 1e-9
+    )
+    for name in ("full", "full_fused"):
+        for k in ("overall50", "overall95", "abs_err_median", "coverage"):
+            a, b = rows[name].get(k), ref.get(k)
+            if isinstance(a, float) and isinstance(b, float) and b:
+                figures[f"{name}/{k}_ratio_vs_light"] = a / b
+    return figures
