@@ -3,25 +3,28 @@
 
 Rows, all on the same reference views with the same cost function and sources:
     light        MegaSurf's growth from SfM points (recon/prior/patchmatch.py), no fusion
+    light_triesN the same, each candidate pixel tried at most N times (--light-tries N ...)
     full         the heavy baseline (recon/prior/fullpm.py): random start, --sweeps checkerboard
                  sweeps over every pixel, its confident pixels unfiltered
     full_fused   `full` followed by the depth fusion step (the geometric consistency filter,
                  kept where >= --fusion-views other views agree), as ACMH's pipeline has
 Each row reports the PatchMatch seconds (MegaSurf's Table 2 counts these only; the SfM seconds
 that `light` needs beside them and the fusion seconds are separate keys), the per-pixel accuracy
-against the exact depth (recon.prior.prior_stats), and MegaSurf's Table 1: the confident pixels
+against the exact depth (recon.prior.prior_stats), the plane hypotheses whose cost was evaluated
+per view (what the time follows), and MegaSurf's Table 1: the confident pixels
 as a point cloud against the exact surface, Acc50 / Comp50 / Overall50 / Acc95 / Comp95 /
 Overall95 (UrbanScene3D's p % averages) and F1 at tau (eval.geometry.evaluate_points). Ratios:
 the full rows' PatchMatch time over light's (MegaSurf reports > 4x), and their figures over
 light's.
 
     python -m bench prior_mvs [--scene csg-object] [--view-every 2] [--sweeps 4]
-        [--fusion-views 2] [--points 200000] [--threads N]
+        [--fusion-views 2] [--light-tries N ...] [--points 200000] [--threads N]
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import os
 import time
@@ -37,9 +40,39 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--view-every", type=int, default=2, help="reference views (MS: 2)")
     p.add_argument("--sweeps", type=int, default=4, help="the heavy baseline's sweeps")
     p.add_argument("--fusion-views", type=int, default=2, help="full_fused's consistency")
+    p.add_argument("--light-tries", type=int, nargs="*", default=[], help="extra light rows")
     p.add_argument("--points", type=int, default=200_000, help="points per cloud (subsampled)")
     p.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's)")
     return p
+
+
+@contextlib.contextmanager
+def _counting(counter: dict[str, int]):
+    """Count the hypotheses passed to plane_cost by both searches (a measurement wrapper)."""
+    from unittest import mock
+
+    import recon.prior.fullpm as fullpm
+    import recon.prior.patchmatch as patchmatch
+
+    real = patchmatch.plane_cost
+
+    def counted(ref, srcs, uv, *args, **kwargs):
+        counter["n"] += int(uv.shape[0])
+        return real(ref, srcs, uv, *args, **kwargs)
+
+    with mock.patch.object(patchmatch, "plane_cost", counted):
+        with mock.patch.object(fullpm, "plane_cost", counted):
+            yield
+
+
+def _build(ds, points, cfg, views):
+    """The prior and the hypotheses evaluated per view."""
+    from recon.prior import mvs_prior
+
+    counter = {"n": 0}
+    with _counting(counter):
+        prior = mvs_prior(ds, points, cfg, views=views)
+    return prior, counter["n"] / max(len(views), 1)
 
 
 def _cloud_metrics(points, ds, n: int) -> dict[str, Any]:
@@ -74,7 +107,7 @@ def run(argv: list[str]) -> dict[str, Any]:
     import torch
 
     import synthetic
-    from recon.prior import MVSConfig, mvs_prior, triangulate
+    from recon.prior import MVSConfig, triangulate
     from recon.prior.mvs import consistency_filter
 
     args = _parser().parse_args(argv)
@@ -91,19 +124,34 @@ def run(argv: list[str]) -> dict[str, Any]:
     light_cfg = MVSConfig()
     full_cfg = dataclasses.replace(light_cfg, method="full", sweeps=args.sweeps)
     rows: dict[str, Any] = {}
-    light = mvs_prior(ds, sparse.xyz, light_cfg, views=views)
-    rows["light"] = _row(light, ds, light.info["seconds"], args.points,
-                         {"sfm_s": sfm_s, "sfm_points": len(sparse)})  # fmt: skip
-    print("light", {k: rows["light"][k] for k in ("patchmatch_s", "coverage", "overall50")},
-          flush=True)  # fmt: skip
-    full = mvs_prior(ds, sparse.xyz[:0], full_cfg, views=views)
-    rows["full"] = _row(full, ds, full.info["seconds"], args.points, {})
-    print("full", {k: rows["full"][k] for k in ("patchmatch_s", "coverage", "overall50")},
-          flush=True)  # fmt: skip
+
+    def show(name: str) -> None:
+        keys = ("patchmatch_s", "hypotheses_per_view", "coverage", "overall50")
+        print(name, {k: rows[name][k] for k in keys}, flush=True)
+
+    light, n = _build(ds, sparse.xyz, light_cfg, views)
+    extra = {"sfm_s": sfm_s, "sfm_points": len(sparse), "hypotheses_per_view": n}
+    rows["light"] = _row(light, ds, light.info["seconds"], args.points, extra)
+    show("light")
+    for tries in args.light_tries:
+        cfg = dataclasses.replace(light_cfg, max_tries=tries)
+        prior, n = _build(ds, sparse.xyz, cfg, views)
+        name = f"light_tries{tries}"
+        rows[name] = _row(prior, ds, prior.info["seconds"], args.points, {"hypotheses_per_view": n})
+        show(name)
+    full, n = _build(ds, sparse.xyz[:0], full_cfg, views)
+    rows["full"] = _row(full, ds, full.info["seconds"], args.points, {"hypotheses_per_view": n})
+    show("full")
     t1 = time.perf_counter()
     consistency_filter(full, ds, args.fusion_views)
     fusion_s = time.perf_counter() - t1
-    rows["full_fused"] = _row(full, ds, full.info["seconds"], args.points, {"fusion_s": fusion_s})
+    rows["full_fused"] = _row(
+        full,
+        ds,
+        full.info["seconds"],
+        args.points,
+        {"fusion_s": fusion_s, "hypotheses_per_view": n},
+    )
     figures: dict[str, Any] = {
         "scene": args.scene,
         "views": len(views),
@@ -115,14 +163,16 @@ def run(argv: list[str]) -> dict[str, Any]:
         "rows": rows,
     }
     ref = rows["light"]
-    figures["full/patchmatch_time_ratio_vs_light"] = rows["full"]["patchmatch_s"] / max(
-        ref["patchmatch_s"], 1e-9
-    )
     figures["full/time_ratio_vs_light_with_sfm"] = rows["full"]["patchmatch_s"] / max(
         ref["patchmatch_s"] + sfm_s, 1e-9
     )
-    for name in ("full", "full_fused"):
-        for k in ("overall50", "overall95", "abs_err_median", "coverage"):
+    for name in rows:
+        if name == "light":
+            continue
+        figures[f"{name}/patchmatch_time_ratio_vs_light"] = rows[name]["patchmatch_s"] / max(
+            ref["patchmatch_s"], 1e-9
+        )
+        for k in ("overall50", "overall95", "abs_err_median", "coverage", "hypotheses_per_view"):
             a, b = rows[name].get(k), ref.get(k)
             if isinstance(a, float) and isinstance(b, float) and b:
                 figures[f"{name}/{k}_ratio_vs_light"] = a / b

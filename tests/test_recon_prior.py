@@ -372,3 +372,27 @@ def test_prior_points_are_the_confident_pixels_on_the_plane(plane):
     pts = prior_points(prior, plane)
     assert pts.shape == (31, 3)
     assert np.abs(pts[:, 2]).max() < 1e-4  # the exact depth unprojects onto z = 0
+
+
+def test_max_tries_caps_how_often_a_candidate_is_evaluated(plane, monkeypatch):
+    """A candidate that fails is tried again when the frontier passes it with new planes; with
+    max_tries = 1 the growth evaluates far fewer hypotheses and stalls on the plane."""
+    import recon.prior.patchmatch as pm
+
+    views = make_views(plane.images, plane.K, plane.c2w)
+    seed = torch.tensor([[0.05, -0.03, 0.0]])
+    real, count = pm.plane_cost, {"n": 0}
+
+    def counted(ref, srcs, uv, *args, **kwargs):
+        count["n"] += uv.shape[0]
+        return real(ref, srcs, uv, *args, **kwargs)
+
+    monkeypatch.setattr(pm, "plane_cost", counted)
+    seen = {}
+    for tries in (0, 1, 2):
+        count["n"] = 0
+        cfg = MVSConfig(best_k=2, seed_max_cost=0.2, max_tries=tries)
+        vd = propagate_view(views[0], views[1:], seed, 0.02, cfg)
+        seen[tries] = (count["n"], vd.mask.mean())
+    assert seen[1][0] < 0.5 * seen[0][0] and seen[1][1] < 0.6
+    assert seen[2][1] > 0.9 and seen[2][0] <= seen[0][0]

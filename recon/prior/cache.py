@@ -34,6 +34,7 @@ _KEY_NEUTRAL = {
     "refine_range": 0.5,
     "distinct_range": 0.0,
     "distinct_margin": 0.05,
+    "max_tries": 0,
     "method": "light",
     "sweeps": 4,
     "strip_samples": 11,

@@ -93,6 +93,9 @@ class MVSConfig:
     # plane only if cheaper
     refine_range: float = 0.5
     max_rounds: int = 200
+    # growth: a candidate that failed is tried again in every later round that activates a pixel
+    # within its window (0 = no limit); MegaSurf evaluates a pixel about once (Sec. 3.2)
+    max_tries: int = 0
     # the search: "light" = MegaSurf's growth from SfM points (this module); "full" = the heavy
     # PatchMatch baseline (recon/prior/fullpm.py: random start, checkerboard sweeps), which
     # uses the cost settings above and the four below
@@ -438,6 +441,7 @@ def propagate_view(
     normal = torch.full((h, w, 3), float("nan"), device=dev)
     cost = torch.full((h, w), float("nan"), device=dev)
     active = torch.zeros(h, w, dtype=torch.bool, device=dev)
+    tries = torch.zeros(h, w, dtype=torch.int32, device=dev)
     suv, sd, sn, sc = _seed(ref, srcs, points, cfg, gen)
     depth[suv[:, 1], suv[:, 0]], normal[suv[:, 1], suv[:, 0]] = sd, sn
     cost[suv[:, 1], suv[:, 0]] = sc
@@ -449,12 +453,15 @@ def propagate_view(
         win = 2 * cfg.window + 1
         near = F.max_pool2d(new[None, None].float(), win, 1, cfg.window)[0, 0] > 0
         cand = near & ~active
+        if cfg.max_tries > 0:
+            cand &= tries < cfg.max_tries
         if not cand.any():
             rounds -= 1
             break
         vu = cand.nonzero()
         uv = torch.stack([vu[:, 1], vu[:, 0]], dim=-1)  # [P, 2]
         joined = _grow(ref, srcs, uv, active, depth, normal, offsets, accuracy, cfg, gen)
+        tries[cand] += 1
         ok, d_new, n_new, c_new = joined
         if not ok.any():
             break
