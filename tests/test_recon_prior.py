@@ -256,6 +256,8 @@ def test_triangulated_points_lie_on_the_plane(plane):
     good = sparse.filtered(min_track=3, max_error_px=1.0)
     assert len(good) >= 10
     assert np.median(np.abs(good.xyz[:, 2])) < 0.02
+    again = triangulate(plane, upsample=2)  # seeded and single-threaded: the same points
+    assert np.array_equal(again.xyz, sparse.xyz)
     with pytest.raises(ValueError, match="two views"):
         triangulate(plane, views=[0])
 

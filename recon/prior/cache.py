@@ -25,7 +25,9 @@ from synthetic.dataset import Dataset
 
 __all__ = ["PRIOR_VERSION", "prior_cache_dir", "prior_key", "load_or_build_prior", "mvs_config"]
 
-PRIOR_VERSION = 1  # bump when the prior's construction changes: old entries are then ignored
+# bump when the prior's construction changes: old entries are then ignored. 2: the SfM is
+# seeded and single-threaded (deterministic); version-1 priors came from a random SfM
+PRIOR_VERSION = 2
 # MVSConfig fields added later, at the value that reproduces the prior from before they existed:
 # left out of the key there, so that the priors already cached stay valid
 _KEY_NEUTRAL = {

@@ -101,10 +101,12 @@ def triangulate(
     upsample: int = 2,
     max_ratio: float = 0.9,
     min_inliers: int = 8,
+    seed: int = 0,
 ) -> SparsePoints:
     """SIFT on `views` (default: the training views), exhaustive matching with geometric
     verification, triangulation with the known poses. One camera model per image, so views with
-    different intrinsics are fine. Runs on the CPU; a few seconds for 48 views of 128 px."""
+    different intrinsics are fine. Runs on the CPU, on one thread with `seed` fixed, so that
+    the same views give the same points; about 13 s for 48 views of 128 px."""
     views = list(ds.train_ids if views is None else views)
     if len(views) < 2:
         raise ValueError(f"triangulation needs at least two views, got {len(views)}")
@@ -116,8 +118,12 @@ def triangulate(
         (root / "tri").mkdir()
         names = _write_images(ds, views, root / "images", upsample)
         db_path = root / "database.db"
+        # One thread and a fixed seed at every step. With pycolmap's defaults (all cores, seed
+        # -1), three builds in one process gave 254, 227 and 235 points: three different priors.
+        pycolmap.set_random_seed(seed)
         extraction = pycolmap.FeatureExtractionOptions()
         extraction.sift.peak_threshold = 0.002  # small synthetic images: keep weak corners
+        extraction.num_threads = 1
         pycolmap.extract_features(
             db_path,
             root / "images",
@@ -129,9 +135,12 @@ def triangulate(
         matching = pycolmap.FeatureMatchingOptions()
         matching.sift.max_ratio = max_ratio
         matching.sift.max_distance = 0.9
+        matching.num_threads = 1
         verification = pycolmap.TwoViewGeometryOptions()
         verification.min_num_inliers = min_inliers
         verification.detect_watermark = False  # rendered views share a static background
+        verification.ransac.random_seed = seed
+        verification.ransac.num_threads = 1
         pycolmap.match_exhaustive(
             db_path,
             matching_options=matching,
@@ -139,7 +148,10 @@ def triangulate(
             device=pycolmap.Device.cpu,
         )
         rec = _posed_model(db_path, ds, upsample)
-        rec = pycolmap.triangulate_points(rec, db_path, root / "images", root / "tri")
+        tri = pycolmap.IncrementalPipelineOptions()
+        tri.random_seed = seed
+        tri.num_threads = 1
+        rec = pycolmap.triangulate_points(rec, db_path, root / "images", root / "tri", options=tri)
     pts = list(rec.points3D.values())
     log.info("triangulated %d points from %d views", len(pts), len(views))
     return SparsePoints(
