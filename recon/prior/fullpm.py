@@ -113,11 +113,10 @@ def full_patchmatch_view(
     normal = n0.reshape(h, w, 3)
     cost = plane_cost(ref, srcs, uv_all, d0, n0, cfg).reshape(h, w)
     regions = checkerboard_regions(cfg.strip_samples).to(dev)
-    colour = (uv_all.sum(-1) % 2).reshape(h, w)
+    colour = uv_all.sum(-1) % 2
+    halves = [(uv_all[colour == c], q_all[colour == c]) for c in (0, 1)]  # red, then black
     for k in range(cfg.sweeps):
-        for c in (0, 1):
-            idx = (colour.reshape(-1) == c).nonzero(as_tuple=True)[0]
-            uv, q0 = uv_all[idx], q_all[idx]
+        for uv, q0 in halves:
             _propagate(ref, srcs, uv, q0, regions, depth, normal, cost, cfg)
             _refine(ref, srcs, uv, q0, depth, normal, cost, near, far, k, cfg, gen)
     mask = torch.isfinite(cost) & (cost < cfg.max_cost)
@@ -150,7 +149,7 @@ def _propagate(ref, srcs, uv, q0, regions, depth, normal, cost, cfg) -> None:
     nb = uv[:, None, None, :] + regions[None]  # [P, R, S, 2]
     inside = (nb[..., 0] >= 0) & (nb[..., 0] < w) & (nb[..., 1] >= 0) & (nb[..., 1] < h)
     nu, nv = nb[..., 0].clamp(0, w - 1), nb[..., 1].clamp(0, h - 1)
-    nb_cost = torch.where(inside, cost[nv, nu], torch.full_like(cost[nv, nu], torch.inf))
+    nb_cost = cost[nv, nu].masked_fill(~inside, torch.inf)
     best = nb_cost.argmin(dim=2)  # [P, R]: the cheapest neighbour of each region
     ok = torch.isfinite(nb_cost.gather(2, best[..., None])[..., 0])
     bu = nu.gather(2, best[..., None])[..., 0]
