@@ -15,7 +15,7 @@ from pathlib import Path
 from ablations.matrix import MatrixError, parse_matrix, resolve_matrix_path
 from ablations.runner import LockedError, Summary, format_plan, run_matrix
 from ablations.trainer import TrainerLoadError, load_trainer
-from recon.configtools import ConfigError
+from schema import ConfigError
 
 __all__ = ["main", "build_parser"]
 

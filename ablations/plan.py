@@ -22,7 +22,7 @@ from ablations.matrix import (
     resolve_matrix_path,
 )
 from ablations.trainer import RunSpec, Trainer
-from recon.configtools import ConfigError, config_hash, parse_override_args
+from schema import ConfigError, config_hash, parse_override_args
 
 __all__ = ["Plan", "build_plan", "parse_sets", "run_id"]
 

@@ -62,14 +62,14 @@ class ReconTrainer:
 
     def resolve(self, overrides: dict[str, Any]) -> dict[str, Any]:
         from recon.config import make_config
-        from recon.configtools import to_dict
+        from schema import to_dict
 
         return to_dict(make_config(overrides))
 
     def identity(self, resolved: dict[str, Any]) -> dict[str, Any]:
         """The resolved config without the knobs at their neutral value (the run id's input)."""
         from recon.config import Config
-        from recon.configtools import from_dict, identity_dict
+        from schema import from_dict, identity_dict
 
         return identity_dict(from_dict(Config, resolved))
 

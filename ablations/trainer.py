@@ -76,7 +76,7 @@ class Trainer(Protocol):
         """The fully resolved config as a plain dict (hashed into the run id).
 
         A trainer may also define `identity(resolved) -> dict`, the part of it the run id is
-        hashed from (recon leaves out knobs at their neutral value, recon.configtools.knob), so
+        hashed from (recon leaves out knobs at their neutral value, schema.Neutral), so
         that a new knob that changes nothing keeps the ids of finished runs."""
         ...
 

@@ -55,8 +55,8 @@ def _transform(mode: str, tol: float, seen: dict[str, Any]):
 
 def _row(mode: str, args: argparse.Namespace, dataset: Any, out: Path) -> dict[str, Any]:
     from recon.config import VARIANTS, make_config
-    from recon.configtools import parse_override_args
     from recon.train import train
+    from schema import parse_override_args
 
     common = parse_override_args(args.set)
     over = {**VARIANTS["NG+P" if mode == "none" else args.variant], **common}

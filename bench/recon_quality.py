@@ -68,7 +68,7 @@ def _one(name: str, overrides: dict[str, Any], dataset: Any, out: Path) -> dict[
 def run(argv: list[str]) -> dict[str, Any]:
     import synthetic
     from recon.config import VARIANTS
-    from recon.configtools import parse_override_args
+    from schema import parse_override_args
 
     args = _parser().parse_args(argv)
     scene = synthetic.load_scene(args.scene, parse_override_args(args.scene_set) or None)

@@ -21,10 +21,10 @@ import torch
 import yaml
 
 from recon.config import Config
-from recon.configtools import from_dict
 from recon.fields import Frame
 from recon.model import SurfaceModel
 from recon.schedule import step_state
+from schema import from_dict
 
 __all__ = ["Plane", "parse_plane", "plane_points", "load_trained_sdf", "section_values", "main"]
 

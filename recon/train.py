@@ -26,7 +26,6 @@ from tqdm import tqdm
 from recon import evaluate
 from recon.checkpoint import load_checkpoint, save_checkpoint
 from recon.config import Config
-from recon.configtools import config_hash, to_dict
 from recon.extract import extract_mesh
 from recon.fields import Frame
 from recon.losses import (
@@ -44,6 +43,7 @@ from recon.prior import MVSPrior, load_or_build_prior, mvs_config
 from recon.rays import RayBank, RayBatch
 from recon.sampling import SDFGrid
 from recon.schedule import StepState, step_state
+from schema import config_hash, to_dict
 from synthetic.dataset import Dataset
 
 __all__ = ["PriorTransform", "TrainResult", "train", "resolve_device", "make_optimizer", "run_hash"]

@@ -13,112 +13,100 @@ from __future__ import annotations
 import json
 import os
 import time
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import trimesh
+from pydantic import Field
 
 from ablations.trainer import RunOutcome, RunSpec, Trainer
-from recon.configtools import apply_overrides, knob, to_dict
+from schema import Neutral, StrictModel, apply_overrides, to_dict
 
 SCENES = ["sphere", "csg-object", "thin-rods", "bowl", "textureless-planes"]
 
 
-@dataclass(frozen=True)
-class GradCfg:
-    mode: Literal["numerical", "analytic"] = knob("numerical", "gradient mode")
-    taps: int = knob(4, "numerical taps")
+class GradCfg(StrictModel):
+    mode: Literal["numerical", "analytic"] = Field("numerical", description="gradient mode")
+    taps: int = Field(4, description="numerical taps")
 
 
-@dataclass(frozen=True)
-class ScheduleCfg:
-    progressive: bool = knob(True, "coarse-to-fine levels")
-    curvature_warmup: int = knob(500, "curvature warm-up steps")
+class ScheduleCfg(StrictModel):
+    progressive: bool = Field(True, description="coarse-to-fine levels")
+    curvature_warmup: int = Field(500, description="curvature warm-up steps")
 
 
-@dataclass(frozen=True)
-class LossCfg:
-    curvature_weight: float = knob(5e-4, "curvature loss weight")
+class LossCfg(StrictModel):
+    curvature_weight: float = Field(5e-4, description="curvature loss weight")
 
 
-@dataclass(frozen=True)
-class TrainCfg:
-    steps: int = knob(100, "training steps")
-    rays_per_batch: int = knob(512, "rays per step")
-    log_every: int = knob(25, "log every k steps")
+class TrainCfg(StrictModel):
+    steps: int = Field(100, description="training steps")
+    rays_per_batch: int = Field(512, description="rays per step")
+    log_every: int = Field(25, description="log every k steps")
 
 
-@dataclass(frozen=True)
-class SamplingCfg:
-    mode: str = knob("grid", "sampler")
-    march_steps: int = knob(128, "grid lookups per ray")
-    grid_resolution: int = knob(64, "cached SDF grid resolution")
+class SamplingCfg(StrictModel):
+    mode: str = Field("grid", description="sampler")
+    march_steps: int = Field(128, description="grid lookups per ray")
+    grid_resolution: int = Field(64, description="cached SDF grid resolution")
 
 
-@dataclass(frozen=True)
-class PriorCfg:
-    enabled: bool = knob(False, "MegaSurf's prior")
-    freeze_proposal: bool = knob(False, "frozen proposal in stage 2")
-    nocc_weight: float = knob(1.0, "weight of L_nocc")
+class PriorCfg(StrictModel):
+    enabled: bool = Field(False, description="MegaSurf's prior")
+    freeze_proposal: bool = Field(False, description="frozen proposal in stage 2")
+    nocc_weight: float = Field(1.0, description="weight of L_nocc")
 
 
-@dataclass(frozen=True)
-class ExtractCfg:
-    resolution: int = knob(32, "marching cubes resolution")
+class ExtractCfg(StrictModel):
+    resolution: int = Field(32, description="marching cubes resolution")
 
 
-@dataclass(frozen=True)
-class EvalCfg:
-    geometry_points: int = knob(1_000_000, "points per surface for the geometry metrics")
-    parts_points: int = knob(200_000, "points per surface for the per-part metrics")
+class EvalCfg(StrictModel):
+    geometry_points: int = Field(
+        1_000_000, description="points per surface for the geometry metrics"
+    )
+    parts_points: int = Field(200_000, description="points per surface for the per-part metrics")
 
 
-@dataclass(frozen=True)
-class BehaviourCfg:
-    fail: bool = knob(False, "raise inside run()")
-    diverge: bool = knob(False, "return status diverged")
-    sleep_s: float = knob(0.0, "sleep inside run()")
+class BehaviourCfg(StrictModel):
+    fail: bool = Field(False, description="raise inside run()")
+    diverge: bool = Field(False, description="return status diverged")
+    sleep_s: float = Field(0.0, description="sleep inside run()")
 
 
-@dataclass(frozen=True)
-class StubConfig:
-    seed: int = knob(0, "seed")
-    grad: GradCfg = knob(GradCfg(), "gradients")
-    schedule: ScheduleCfg = knob(ScheduleCfg(), "schedules")
-    loss: LossCfg = knob(LossCfg(), "losses")
-    train: TrainCfg = knob(TrainCfg(), "training")
-    sampling: SamplingCfg = knob(SamplingCfg(), "samples along rays")
-    extract: ExtractCfg = knob(ExtractCfg(), "extraction")
-    eval: EvalCfg = knob(EvalCfg(), "evaluation")
-    prior: PriorCfg = knob(PriorCfg(), "MegaSurf", neutral=PriorCfg())
-    stub: BehaviourCfg = knob(BehaviourCfg(), "stub behaviour")
+class StubConfig(StrictModel):
+    seed: int = Field(0, description="seed")
+    grad: GradCfg = Field(GradCfg(), description="gradients")
+    schedule: ScheduleCfg = Field(ScheduleCfg(), description="schedules")
+    loss: LossCfg = Field(LossCfg(), description="losses")
+    train: TrainCfg = Field(TrainCfg(), description="training")
+    sampling: SamplingCfg = Field(SamplingCfg(), description="samples along rays")
+    extract: ExtractCfg = Field(ExtractCfg(), description="extraction")
+    eval: EvalCfg = Field(EvalCfg(), description="evaluation")
+    prior: Annotated[PriorCfg, Neutral(PriorCfg())] = Field(PriorCfg(), description="MegaSurf")
+    stub: BehaviourCfg = Field(BehaviourCfg(), description="stub behaviour")
 
 
-@dataclass(frozen=True)
-class ImageCfg:
-    width: int = knob(64, "width")
-    height: int = knob(64, "height")
+class ImageCfg(StrictModel):
+    width: int = Field(64, description="width")
+    height: int = Field(64, description="height")
 
 
-@dataclass(frozen=True)
-class CameraCfg:
-    views: int = knob(16, "views")
-    test_views: int = knob(2, "held-out views")
+class CameraCfg(StrictModel):
+    views: int = Field(16, description="views")
+    test_views: int = Field(2, description="held-out views")
 
 
-@dataclass(frozen=True)
-class GtCfg:
-    mesh_resolution: int = knob(512, "GT marching cubes resolution")
-    points: int = knob(100000, "GT surface points")
+class GtCfg(StrictModel):
+    mesh_resolution: int = Field(512, description="GT marching cubes resolution")
+    points: int = Field(100000, description="GT surface points")
 
 
-@dataclass(frozen=True)
-class SceneCfg:
-    seed: int = knob(0, "scene seed")
-    image: ImageCfg = knob(ImageCfg(), "image")
-    cameras: CameraCfg = knob(CameraCfg(), "cameras")
-    gt: GtCfg = knob(GtCfg(), "ground truth")
+class SceneCfg(StrictModel):
+    seed: int = Field(0, description="scene seed")
+    image: ImageCfg = Field(ImageCfg(), description="image")
+    cameras: CameraCfg = Field(CameraCfg(), description="cameras")
+    gt: GtCfg = Field(GtCfg(), description="ground truth")
 
 
 def stub_chamfer(cfg: StubConfig) -> float:

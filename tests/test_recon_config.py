@@ -3,7 +3,7 @@ from __future__ import annotations
 import pytest
 
 from recon.config import VARIANTS, Config, make_config
-from recon.configtools import ConfigError, all_keys, field_help, from_dict, to_dict
+from schema import ConfigError, all_keys, field_help, from_dict, to_dict
 
 PINNED = [
     "seed", "encoding.levels", "encoding.features", "encoding.log2_table_size",

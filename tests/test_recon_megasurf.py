@@ -13,13 +13,13 @@ from torch import nn
 
 import recon.train as rt
 from recon.config import VARIANTS, ConfigError, make_config
-from recon.configtools import identity_dict
 from recon.fields import Frame
 from recon.losses import interlevel_loss, nocc_loss, prop_loss
 from recon.model import SurfaceModel
 from recon.proposal import edges_of, proposal_samples
 from recon.rays import RayBank
 from recon.schedule import step_state
+from schema import identity_dict
 
 MS = {"prior.enabled": True, "sampling.mode": "proposal"}
 

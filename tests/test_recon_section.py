@@ -9,10 +9,10 @@ import yaml
 
 import synthetic
 from recon.config import make_config
-from recon.configtools import to_dict
 from recon.fields import Frame
 from recon.model import SurfaceModel
 from recon.section import load_trained_sdf, main, parse_plane, plane_points, section_values
+from schema import to_dict
 
 
 def test_parse_plane_reads_axis_and_value_and_rejects_the_rest():

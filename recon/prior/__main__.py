@@ -12,9 +12,9 @@ import sys
 from pathlib import Path
 
 from recon.config import make_config
-from recon.configtools import ConfigError
 from recon.prior.cache import load_or_build_prior, mvs_config
 from recon.prior.mvs import prior_stats
+from schema import ConfigError
 
 
 def main(argv: list[str] | None = None) -> int:
