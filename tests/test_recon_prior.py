@@ -265,7 +265,8 @@ def test_triangulated_points_lie_on_the_plane(plane):
 def test_a_runs_mvs_settings_and_the_cache_key():
     from recon.config import make_config
     from recon.prior import mvs_config
-    from recon.prior.cache import _KEY_NEUTRAL, prior_key
+    from recon.prior.cache import prior_key
+    from schema import neutral_values
 
     over = {"prior.mvs_patch": 7, "prior.mvs_dilation": 1, "prior.mvs_sigma_color": 0.2}
     over["prior.mvs_distinct_range"] = 4.0
@@ -278,7 +279,9 @@ def test_a_runs_mvs_settings_and_the_cache_key():
     # leaves out (so those priors stay valid); any other value is a different prior
     ds = _plane_dataset(3)
     base = prior_key(ds, MVSConfig(), [0, 1])
-    for field, neutral in _KEY_NEUTRAL.items():
+    neutral_fields = neutral_values(MVSConfig)
+    assert len(neutral_fields) == 10 and "patch" not in neutral_fields
+    for field, neutral in neutral_fields.items():
         assert getattr(MVSConfig(), field) == neutral
         other = MVSConfig(**{field: "full" if isinstance(neutral, str) else neutral * 2 + 1})
         assert prior_key(ds, other, [0, 1]) != base

@@ -8,7 +8,6 @@ the prior cost (metrics.json cost.prior_s).
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import json
 import os
@@ -21,6 +20,7 @@ import numpy as np
 from recon.prior.mvs import MVSPrior, consistency_filter, mvs_prior
 from recon.prior.patchmatch import MVSConfig
 from recon.prior.sfm import triangulate
+from schema import identity_dict
 from synthetic.dataset import Dataset
 
 __all__ = ["PRIOR_VERSION", "prior_cache_dir", "prior_key", "load_or_build_prior", "mvs_config"]
@@ -28,20 +28,6 @@ __all__ = ["PRIOR_VERSION", "prior_cache_dir", "prior_key", "load_or_build_prior
 # bump when the prior's construction changes: old entries are then ignored. 2: the SfM is
 # seeded and single-threaded (deterministic); version-1 priors came from a random SfM
 PRIOR_VERSION = 2
-# MVSConfig fields added later, at the value that reproduces the prior from before they existed:
-# left out of the key there, so that the priors already cached stay valid
-_KEY_NEUTRAL = {
-    "sigma_color": 0.0,
-    "min_weighted_var": 2e-4,
-    "refine_range": 0.5,
-    "distinct_range": 0.0,
-    "distinct_margin": 0.05,
-    "max_tries": 0,
-    "method": "light",
-    "sweeps": 4,
-    "strip_samples": 11,
-    "perturb_depth": 0.05,
-}
 
 
 def mvs_config(prior: Any) -> MVSConfig:
@@ -69,7 +55,9 @@ def prior_key(ds: Dataset, cfg: MVSConfig, views: list[int]) -> str:
         "version": PRIOR_VERSION,
         "train": train,
         "views": list(views),
-        "mvs": {k: v for k, v in dataclasses.asdict(cfg).items() if _KEY_NEUTRAL.get(k) != v},
+        # MVSConfig fields added later are Neutral at the value that reproduces the prior from
+        # before them: left out there, so that the priors already cached stay valid
+        "mvs": identity_dict(cfg),
         "bbox": np.asarray(ds.bbox, dtype=np.float64).tolist(),
     }
     h.update(json.dumps(meta, sort_keys=True).encode())

@@ -28,11 +28,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Annotated
 
 import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import Tensor
+
+from schema import Neutral
 
 __all__ = [
     "MVSConfig",
@@ -55,7 +58,10 @@ _NBRS = [(1, 0), (-1, 0), (0, 1), (0, -1)]
 
 @dataclass(frozen=True)
 class MVSConfig:
-    """Settings of the lightweight MVS (units: pixels, degrees, world units via `accuracy`)."""
+    """Settings of the lightweight MVS (units: pixels, degrees, world units via `accuracy`).
+
+    A field added after priors were cached is `Neutral` at the value that reproduces the prior
+    from before it existed: the prior cache key leaves it out there (recon/prior/cache.py)."""
 
     sources: int = 6  # source views per reference view, nearest in viewing angle
     min_angle_deg: float = 5.0  # sources closer than this add no parallax
@@ -76,33 +82,39 @@ class MVSConfig:
     # exp(-(I_q - I_c)^2 / 2 sigma_color^2 - |q - c|^2 / 2 sigma_spatial^2), I the reference
     # grey, sigma_spatial the patch radius in px; so a sky pixel beside a rod no longer borrows
     # the rod's texture (the fattening of docs/recon.md, "MegaSurf"). 0 = plain NCC
-    sigma_color: float = 0.0
+    sigma_color: Annotated[float, Neutral(0.0)] = 0.0
     # with bilateral weights, min_texture applies to the plain patch variance (is there texture
     # here at all?) and the weighted variance must exceed this floor (is it on this pixel's side
     # of an edge?): a sky pixel beside a rod has the first, not the second
-    min_weighted_var: float = 2e-4
+    min_weighted_var: Annotated[float, Neutral(2e-4)] = 2e-4
     # depth-uniqueness test of growth (0 = off, as MegaSurf): a candidate joins only when its
     # plane moved by +-distinct_range x accuracy along its ray costs at least distinct_margin
     # more. A straight edge (a shadow on a constant-albedo floor) matches at any shift along
     # itself: where that is near the epipolar line the cost is flat in depth, and the plane
     # that wins is arbitrary (docs/recon.md, "Session 7")
-    distinct_range: float = 0.0
-    distinct_margin: float = 0.05
+    distinct_range: Annotated[float, Neutral(0.0)] = 0.0
+    distinct_margin: Annotated[float, Neutral(0.05)] = 0.05
     refine_sweeps: int = 2  # after growing: sweeps over the active pixels (neighbours' planes,
     # depth perturbations within +-refine_range x accuracy, halved every sweep) that keep a
     # plane only if cheaper
-    refine_range: float = 0.5
+    refine_range: Annotated[float, Neutral(0.5)] = 0.5
     max_rounds: int = 200
     # growth: a candidate that failed is tried again in every later round that activates a pixel
     # within its window (0 = no limit); MegaSurf evaluates a pixel about once (Sec. 3.2)
-    max_tries: int = 0
+    max_tries: Annotated[int, Neutral(0)] = 0
     # the search: "light" = MegaSurf's growth from SfM points (this module); "full" = the heavy
     # PatchMatch baseline (recon/prior/fullpm.py: random start, checkerboard sweeps), which
     # uses the cost settings above and the four below
-    method: str = "light"
-    sweeps: int = 4  # full: sweeps over every pixel (MegaSurf counts four for ACMH)
-    strip_samples: int = 11  # full: pixels per long strip of the checkerboard sampling (3-23 px)
-    perturb_depth: float = 0.05  # full: depth perturbation x (far - near), halved every sweep
+    method: Annotated[str, Neutral("light")] = "light"
+    sweeps: Annotated[int, Neutral(4)] = (
+        4  # full: sweeps over every pixel (MegaSurf counts four for ACMH)
+    )
+    strip_samples: Annotated[int, Neutral(11)] = (
+        11  # full: pixels per long strip of the checkerboard sampling (3-23 px)
+    )
+    perturb_depth: Annotated[float, Neutral(0.05)] = (
+        0.05  # full: depth perturbation x (far - near), halved every sweep
+    )
     chunk: int = 16384  # hypotheses per cost evaluation (memory bound)
 
 
