@@ -9,16 +9,18 @@ place test views half-way between training azimuths; the airborne grid interleav
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import Annotated, Literal
 
 import torch
+from pydantic import Field
 
-from synthetic.schema import at_least, in_range, param, positive
+from schema import AS_TUPLE, Count, NonNegativeInt, Positive, StrictModel, tag_field, tagged_union
 
 __all__ = ["look_at", "intrinsics", "fibonacci_sphere", "RIGS", "Rig", "SphereRig"]
-__all__ += ["HemisphereRig", "RingsRig", "AirborneRig", "held_out_indices"]
+__all__ += ["HemisphereRig", "RingsRig", "AirborneRig", "AnyRig", "held_out_indices"]
 
 Vec3 = tuple[float, float, float]
+_RIG = "the camera rig"
 
 
 def look_at(eye: torch.Tensor, target: torch.Tensor, up: Vec3 = (0.0, 0.0, 1.0)) -> torch.Tensor:
@@ -73,23 +75,30 @@ def _split(poses: torch.Tensor, n_test: int) -> tuple[torch.Tensor, torch.Tensor
     return poses[train], poses[test]
 
 
-@dataclass(frozen=True, kw_only=True)
-class Rig:
-    views: int = param("number of training views", 48, at_least(1))
-    test_views: int = param("number of held-out test views (distinct poses)", 8, at_least(0))
-    fov_deg: float = param("horizontal field of view, degrees", 45.0, in_range(1.0, 170.0))
+class Rig(StrictModel):
+    """Keys shared by every rig."""
+
+    views: Count = Field(48, description="number of training views")
+    test_views: NonNegativeInt = Field(
+        8, description="number of held-out test views (distinct poses)"
+    )
+    fov_deg: Annotated[float, Field(ge=1, le=170)] = Field(
+        45.0, description="horizontal field of view, degrees"
+    )
 
     def poses(self) -> tuple[torch.Tensor, torch.Tensor]:
         """(train c2w [V, 4, 4], test c2w [T, 4, 4]), float64."""
         raise NotImplementedError
 
 
-@dataclass(frozen=True, kw_only=True)
 class SphereRig(Rig):
     """Cameras on a Fibonacci spiral over the whole sphere, looking at the target."""
 
-    radius: float = param("distance of the cameras from the target", 3.0, positive)
-    target: Vec3 = param("point every camera looks at", (0.0, 0.0, 0.0))
+    rig: Literal["sphere"] = tag_field("sphere", _RIG)
+    radius: Positive = Field(3.0, description="distance of the cameras from the target")
+    target: Annotated[Vec3, AS_TUPLE] = Field(
+        (0.0, 0.0, 0.0), description="point every camera looks at"
+    )
 
     def z_min(self) -> float:
         return -1.0
@@ -101,27 +110,29 @@ class SphereRig(Rig):
         return _split(look_at(eyes, target.expand_as(eyes)), self.test_views)
 
 
-@dataclass(frozen=True, kw_only=True)
 class HemisphereRig(SphereRig):
     """Fibonacci spiral over the upper cap: elevation from min_elevation_deg up to 90°."""
 
-    min_elevation_deg: float = param("lowest camera elevation, degrees", 0.0, in_range(-90, 89))
+    rig: Literal["hemisphere"] = tag_field("hemisphere", _RIG)
+    min_elevation_deg: Annotated[float, Field(ge=-90, le=89)] = Field(
+        0.0, description="lowest camera elevation, degrees"
+    )
 
     def z_min(self) -> float:
         return math.sin(math.radians(self.min_elevation_deg))
 
 
-@dataclass(frozen=True, kw_only=True)
 class RingsRig(Rig):
     """Rings of cameras at the given elevations; test views half-way between training azimuths."""
 
-    radius: float = param("distance of the cameras from the target", 3.0, positive)
-    target: Vec3 = param("point every camera looks at", (0.0, 0.0, 0.0))
-    elevations_deg: tuple[float, ...] = param("ring elevations, degrees", (15.0, 45.0))
-
-    def __post_init__(self) -> None:
-        if not self.elevations_deg or any(abs(e) >= 90 for e in self.elevations_deg):
-            raise ValueError("elevations_deg must be a non-empty list of angles in (-90, 90)")
+    rig: Literal["rings"] = tag_field("rings", _RIG)
+    radius: Positive = Field(3.0, description="distance of the cameras from the target")
+    target: Annotated[Vec3, AS_TUPLE] = Field(
+        (0.0, 0.0, 0.0), description="point every camera looks at"
+    )
+    elevations_deg: Annotated[
+        tuple[Annotated[float, Field(gt=-90, lt=90)], ...], AS_TUPLE, Field(min_length=1)
+    ] = Field((15.0, 45.0), description="ring elevations, degrees")
 
     def _ring(self, counts: list[int], shift: float) -> torch.Tensor:
         eyes = []
@@ -144,7 +155,6 @@ class RingsRig(Rig):
         return out[0], out[1]
 
 
-@dataclass(frozen=True, kw_only=True)
 class AirborneRig(Rig):
     """A drone grid over the scene: at each grid point one nadir and four oblique views.
 
@@ -152,15 +162,18 @@ class AirborneRig(Rig):
     as in UrbanScene3D captures) and look at the ground plane z = ground_z.
     """
 
-    height: float = param("flight height above ground_z", 12.0, positive)
-    center: tuple[float, float] = param("centre of the flight grid (x, y)", (0.0, 0.0))
-    area: tuple[float, float] = param(
-        "half extents (x, y) of the flight grid", (6.0, 6.0), positive
+    rig: Literal["airborne"] = tag_field("airborne", _RIG)
+    height: Positive = Field(12.0, description="flight height above ground_z")
+    center: Annotated[tuple[float, float], AS_TUPLE] = Field(
+        (0.0, 0.0), description="centre of the flight grid (x, y)"
     )
-    oblique_deg: float = param(
-        "tilt of the oblique views from nadir, degrees", 35.0, in_range(0, 80)
+    area: Annotated[tuple[Positive, Positive], AS_TUPLE] = Field(
+        (6.0, 6.0), description="half extents (x, y) of the flight grid"
     )
-    ground_z: float = param("height of the ground the cameras look at", 0.0)
+    oblique_deg: Annotated[float, Field(ge=0, le=80)] = Field(
+        35.0, description="tilt of the oblique views from nadir, degrees"
+    )
+    ground_z: float = Field(0.0, description="height of the ground the cameras look at")
 
     def _all_poses(self, n: int) -> torch.Tensor:
         g = max(1, math.ceil(math.sqrt(n / 5)))
@@ -184,9 +197,10 @@ class AirborneRig(Rig):
         return _split(self._all_poses(self.views + self.test_views), self.test_views)
 
 
-RIGS: dict[str, type] = {
+RIGS: dict[str, type[Rig]] = {
     "sphere": SphereRig,
     "hemisphere": HemisphereRig,
     "rings": RingsRig,
     "airborne": AirborneRig,
 }
+AnyRig = tagged_union(tuple(RIGS.values()), "rig")

@@ -8,8 +8,9 @@ from typing import Any
 
 import yaml
 
+from schema import did_you_mean
 from synthetic.scene import Scene, load_scene_file
-from synthetic.schema import SceneError, did_you_mean
+from synthetic.schema import SceneError
 
 __all__ = ["SCENES_DIR", "scene_names", "scene_path", "list_scenes", "load_scene"]
 

@@ -12,35 +12,46 @@ held-out views stay comparable for PSNR.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import Annotated, Literal
 
 import torch
+from pydantic import Field
 
-from synthetic.schema import at_least, non_negative, param, positive, unit_interval
+from schema import (
+    AS_TUPLE,
+    Count,
+    NonNegative,
+    Positive,
+    StrictModel,
+    Unit,
+    tag_field,
+    tagged_union,
+)
 
 __all__ = ["MATERIALS", "BACKGROUNDS", "ConstantMaterial", "CheckerMaterial", "NoiseMaterial"]
 __all__ += ["ConstantBackground", "SkyBackground", "Sun", "Variation", "Lights", "view_lighting"]
+__all__ += ["AnyMaterial", "AnyBackground"]
 
-RGB = tuple[float, float, float]
+RGB = Annotated[tuple[Unit, Unit, Unit], AS_TUPLE]  # each channel in [0, 1]
 
 
-@dataclass(frozen=True)
-class ConstantMaterial:
+class ConstantMaterial(StrictModel):
     """Uniform albedo: a deliberately textureless region."""
 
-    color: RGB = param("albedo RGB in [0, 1]", check=unit_interval)
+    type: Literal["constant"] = tag_field("constant", "the material type")
+    color: RGB = Field(description="albedo RGB in [0, 1]")
 
     def albedo(self, p: torch.Tensor, seed: int) -> torch.Tensor:  # [P, 3] -> [P, 3]
         return torch.as_tensor(self.color, dtype=p.dtype, device=p.device).expand(p.shape[0], 3)
 
 
-@dataclass(frozen=True)
-class CheckerMaterial:
+class CheckerMaterial(StrictModel):
     """3-D checkerboard: colour a where floor(x/s) + floor(y/s) + floor(z/s) is even, else b."""
 
-    color_a: RGB = param("first albedo RGB", check=unit_interval)
-    color_b: RGB = param("second albedo RGB", check=unit_interval)
-    size: float = param("cell edge length (world units)", 0.2, positive)
+    type: Literal["checker"] = tag_field("checker", "the material type")
+    color_a: RGB = Field(description="first albedo RGB")
+    color_b: RGB = Field(description="second albedo RGB")
+    size: Positive = Field(0.2, description="cell edge length (world units)")
 
     def albedo(self, p: torch.Tensor, seed: int) -> torch.Tensor:
         parity = torch.floor(p / self.size).sum(dim=-1).remainder(2.0)  # [P], 0 or 1
@@ -49,19 +60,19 @@ class CheckerMaterial:
         return torch.where(parity[:, None] < 0.5, a, b)
 
 
-@dataclass(frozen=True)
-class NoiseMaterial:
+class NoiseMaterial(StrictModel):
     """Smooth seeded 3-D noise: a sum of random plane waves over octaves, per channel.
 
     n_c(x) = Σ_k Σ_j 2^-k sin(2^k f (u_ckj · x) + φ_ckj) / Z, with random unit u and phase φ from
     the scene seed (plus `seed`), Z normalising to [-1, 1]; a(x) = clamp(color + amp · n(x), 0, 1).
     """
 
-    color: RGB = param("mean albedo RGB", check=unit_interval)
-    amplitude: float = param("half range of the variation around color", 0.3, non_negative)
-    frequency: float = param("base angular frequency (radians per world unit)", 8.0, positive)
-    octaves: int = param("number of octaves (frequency doubles each)", 3, at_least(1))
-    seed: int = param("offset added to the scene seed for this material", 0)
+    type: Literal["noise"] = tag_field("noise", "the material type")
+    color: RGB = Field(description="mean albedo RGB")
+    amplitude: NonNegative = Field(0.3, description="half range of the variation around color")
+    frequency: Positive = Field(8.0, description="base angular frequency (radians per world unit)")
+    octaves: Count = Field(3, description="number of octaves (frequency doubles each)")
+    seed: int = Field(0, description="offset added to the scene seed for this material")
 
     def albedo(self, p: torch.Tensor, seed: int) -> torch.Tensor:
         waves = 3  # plane waves per octave and channel: enough to avoid visible stripes
@@ -80,32 +91,35 @@ class NoiseMaterial:
         return (base + self.amplitude * noise).clamp(0.0, 1.0)
 
 
-MATERIALS: dict[str, type] = {
+AnyMaterial = tagged_union((ConstantMaterial, CheckerMaterial, NoiseMaterial), "type")
+MATERIALS: dict[str, type[StrictModel]] = {
     "constant": ConstantMaterial,
     "checker": CheckerMaterial,
     "noise": NoiseMaterial,
 }
 
 
-@dataclass(frozen=True)
-class ConstantBackground:
-    color: RGB = param("background RGB", (1.0, 1.0, 1.0), unit_interval)
+class ConstantBackground(StrictModel):
+    """One colour in every direction."""
+
+    type: Literal["constant"] = tag_field("constant", "the background type")
+    color: RGB = Field((1.0, 1.0, 1.0), description="background RGB")
 
     def radiance(self, d: torch.Tensor) -> torch.Tensor:  # [P, 3] directions -> [P, 3]
         return torch.as_tensor(self.color, dtype=d.dtype, device=d.device).expand(d.shape[0], 3)
 
 
-@dataclass(frozen=True)
-class SkyBackground:
+class SkyBackground(StrictModel):
     """Gradient by ray direction: horizon → zenith for d_z >= 0, horizon → ground below.
 
     c(d) = horizon + (zenith - horizon) sqrt(d_z) if d_z >= 0, else horizon + (ground - horizon)
     sqrt(-d_z).
     """
 
-    zenith: RGB = param("sky colour straight up", (0.35, 0.55, 0.9), unit_interval)
-    horizon: RGB = param("sky colour at the horizon", (0.85, 0.9, 0.95), unit_interval)
-    ground: RGB = param("colour straight down", (0.4, 0.37, 0.33), unit_interval)
+    type: Literal["sky"] = tag_field("sky", "the background type")
+    zenith: RGB = Field((0.35, 0.55, 0.9), description="sky colour straight up")
+    horizon: RGB = Field((0.85, 0.9, 0.95), description="sky colour at the horizon")
+    ground: RGB = Field((0.4, 0.37, 0.33), description="colour straight down")
 
     def radiance(self, d: torch.Tensor) -> torch.Tensor:
         def rgb(c: RGB) -> torch.Tensor:
@@ -117,15 +131,19 @@ class SkyBackground:
         return torch.where(z >= 0, up, down)
 
 
-BACKGROUNDS: dict[str, type] = {"constant": ConstantBackground, "sky": SkyBackground}
+AnyBackground = tagged_union((ConstantBackground, SkyBackground), "type")
+BACKGROUNDS: dict[str, type[StrictModel]] = {"constant": ConstantBackground, "sky": SkyBackground}
 
 
-@dataclass(frozen=True)
-class Sun:
-    azimuth_deg: float = param("sun azimuth, degrees from +x towards +y", 45.0)
-    elevation_deg: float = param("sun elevation above the xy plane, degrees", 50.0)
-    intensity: float = param("sun intensity k_s", 0.75, non_negative)
-    shadows: bool = param("trace hard shadows towards the sun", True)
+class Sun(StrictModel):
+    """The directional light."""
+
+    azimuth_deg: float = Field(45.0, description="sun azimuth, degrees from +x towards +y")
+    elevation_deg: Annotated[float, Field(ge=-90, le=90)] = Field(
+        50.0, description="sun elevation above the xy plane, degrees"
+    )
+    intensity: NonNegative = Field(0.75, description="sun intensity k_s")
+    shadows: bool = Field(True, description="trace hard shadows towards the sun")
 
     def direction(self) -> tuple[float, float, float]:
         """Unit vector from the surface towards the sun (z up)."""
@@ -133,23 +151,23 @@ class Sun:
         return (math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el))
 
 
-@dataclass(frozen=True)
-class Variation:
+class Variation(StrictModel):
     """Seeded per-training-view illumination changes (airborne conditions, MegaSurf)."""
 
-    exposure_std: float = param(
-        "std of log exposure per training view (0: none)", 0.0, non_negative
+    exposure_std: NonNegative = Field(
+        0.0, description="std of log exposure per training view (0: none)"
     )
-    sun_jitter_deg: float = param(
-        "std of the sun direction jitter per training view", 0.0, non_negative
+    sun_jitter_deg: NonNegative = Field(
+        0.0, description="std of the sun direction jitter per training view"
     )
 
 
-@dataclass(frozen=True)
-class Lights:
-    ambient: float = param("ambient term k_a", 0.3, non_negative)
-    sun: Sun = param("the directional light", Sun())
-    variation: Variation = param("per-view exposure / sun changes", Variation())
+class Lights(StrictModel):
+    """Ambient light and one sun, with seeded per-view changes."""
+
+    ambient: NonNegative = Field(0.3, description="ambient term k_a")
+    sun: Sun = Field(Sun(), description="the directional light")
+    variation: Variation = Field(Variation(), description="per-view exposure / sun changes")
 
 
 def view_lighting(

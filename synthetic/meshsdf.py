@@ -1,5 +1,8 @@
 """Mesh-backed shapes: the signed distance to a triangle mesh (e.g. the Stanford Bunny scan).
 
+The scene-file node is `synthetic.shapes.MeshShape` (`type: mesh`); this module holds what it
+computes with.
+
 The mesh is normalised into [-1, 1]^3 with a margin (centre of its bounding box at the origin,
 largest half extent 1 - margin). The unsigned distance is open3d's exact closest-point distance
 (RaycastingScene.compute_closest_points). The sign comes from ray parity voted over several fixed
@@ -18,7 +21,6 @@ from __future__ import annotations
 import hashlib
 import math
 import os
-from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -26,11 +28,10 @@ from typing import Any
 import numpy as np
 import torch
 
-from synthetic.schema import at_least, in_range, param
-from synthetic.shapes import Shape, register
+from synthetic.shapes import MeshShape
 
 __all__ = ["MeshShape", "MeshSdf", "resolve_data_path", "data_roots", "load_normalised_mesh"]
-__all__ += ["mesh_ray_caster"]
+__all__ += ["mesh_ray_caster", "mesh_engine", "mesh_distance", "file_digest"]
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 
@@ -148,55 +149,20 @@ class _MeshDistance(torch.autograd.Function):
         return grad_out[:, None] * g, None
 
 
-@register("mesh")
-@dataclass(frozen=True, kw_only=True)
-class MeshShape(Shape):
-    """A triangle mesh file (resolved under the data roots), normalised into [-1, 1]^3."""
-
-    path: str = param("mesh file, relative to SURFBENCH_DATA / ../shared/data / shared/data")
-    normalize: bool = param("centre and scale the mesh into [-(1-margin), 1-margin]^3", True)
-    margin: float = param("free margin inside [-1, 1]^3 after normalising", 0.1, in_range(0, 0.9))
-    sign_rays: int = param("parity rays voted for the inside test (odd)", 7, at_least(1))
-    resolved: Path = field(init=False, repr=False, compare=False)
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        if self.sign_rays % 2 == 0:
-            raise ValueError(f"sign_rays must be odd (a majority vote), got {self.sign_rays}")
-        object.__setattr__(self, "resolved", resolve_data_path(self.path))
-
-    @property
-    def mesh(self) -> Any:
-        return load_normalised_mesh(str(self.resolved), self.normalize, self.margin)
-
-    @property
-    def engine(self) -> MeshSdf:
-        return _engine(str(self.resolved), self.normalize, self.margin, self.sign_rays)
-
-    def local(self, p: torch.Tensor) -> torch.Tensor:
-        if p.shape[0] == 0:
-            return p.new_zeros(0)
-        return _MeshDistance.apply(p, self.engine)
-
-    def world_mesh(self) -> Any:
-        """The normalised mesh placed in the world: x = s R x_local + t."""
-        import trimesh
-
-        rot = self._rot.numpy()
-        verts = self.scale * np.asarray(self.mesh.vertices) @ rot.T + np.asarray(self.translate)
-        return trimesh.Trimesh(verts, np.asarray(self.mesh.faces), process=False)
-
-    def file_digest(self) -> str:
-        return _file_digest(str(self.resolved))
-
-
 @lru_cache(maxsize=8)
-def _engine(path: str, normalize: bool, margin: float, sign_rays: int) -> MeshSdf:
+def mesh_engine(path: str, normalize: bool, margin: float, sign_rays: int) -> MeshSdf:
+    """The signed-distance engine of a mesh file, built once per file and settings."""
     return MeshSdf(load_normalised_mesh(path, normalize, margin), sign_rays)
 
 
+def mesh_distance(p: torch.Tensor, engine: MeshSdf) -> torch.Tensor:
+    """f(p) [P] at p [P, 3], differentiable with the exact distance gradient."""
+    return _MeshDistance.apply(p, engine)
+
+
 @lru_cache(maxsize=16)
-def _file_digest(path: str) -> str:
+def file_digest(path: str) -> str:
+    """16 hex digits of the file's sha256 (the GT cache key's part of a mesh shape)."""
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
 
 

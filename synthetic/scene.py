@@ -12,81 +12,152 @@ import hashlib
 import json
 import re
 from collections.abc import Mapping
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import torch
 import yaml
+from pydantic import AfterValidator, Field, PrivateAttr, field_validator, model_validator
 
-from synthetic import meshsdf  # noqa: F401 - registers the `mesh` shape type
-from synthetic.cameras import RIGS, Rig
-from synthetic.materials import BACKGROUNDS, MATERIALS, Lights
-from synthetic.schema import SceneError, at_least, build, build_tagged, did_you_mean, param
-from synthetic.shapes import SHAPES, Shape
+from schema import (
+    AS_TUPLE,
+    Count,
+    Inline,
+    NonNegativeInt,
+    StrictModel,
+    did_you_mean,
+    located,
+    parse_override_args,
+    parse_value,
+)
+from synthetic.cameras import AnyRig
+from synthetic.materials import AnyBackground, AnyMaterial, Lights, SkyBackground
+from synthetic.schema import SceneError, validate
+from synthetic.shapes import AnyShape
 
 __all__ = ["Scene", "SceneObject", "ImageSpec", "GtSpec", "RenderSpec", "parse_scene"]
 __all__ += ["load_scene_file", "apply_yaml_overrides", "TOP_KEYS"]
 
-TOP_KEYS = ("name", "description", "seed", "image", "cameras", "lights", "background")
-TOP_KEYS += ("materials", "objects", "bbox", "gt", "render")
+Vec3 = Annotated[tuple[float, float, float], AS_TUPLE]
 
 
-@dataclass(frozen=True)
-class ImageSpec:
-    width: int = param("image width in pixels", 128, at_least(1))
-    height: int = param("image height in pixels", 128, at_least(1))
+def _non_empty(text: str) -> str:
+    if not text.strip():
+        raise ValueError("expected a non-empty string")
+    return text
 
 
-@dataclass(frozen=True)
-class GtSpec:
-    mesh_resolution: int = param(
-        "marching-cubes grid of the GT mesh (cells per axis)", 512, at_least(8)
+NonEmptyStr = Annotated[str, AfterValidator(_non_empty)]
+
+
+class ImageSpec(StrictModel):
+    """The size of every rendered image."""
+
+    width: Count = Field(128, description="image width in pixels")
+    height: Count = Field(128, description="image height in pixels")
+
+
+class GtSpec(StrictModel):
+    """The ground truth: the GT mesh and the GT surface points."""
+
+    mesh_resolution: Annotated[int, Field(ge=8)] = Field(
+        512, description="marching-cubes grid of the GT mesh (cells per axis)"
     )
-    points: int = param("number of GT surface points", 100_000, at_least(0))
-    newton_steps: int = param("Newton steps projecting GT points onto f = 0", 10, at_least(1))
+    points: NonNegativeInt = Field(100_000, description="number of GT surface points")
+    newton_steps: Count = Field(10, description="Newton steps projecting GT points onto f = 0")
 
 
-@dataclass(frozen=True)
-class RenderSpec:
-    max_steps: int = param("sphere-tracing step limit per ray", 256, at_least(1))
-    step_scale: float = param("safety factor on each step (CSG gives bounds)", 0.95)
-    hit_eps: float = param("hit when f < hit_eps × bbox half-diagonal", 1e-5)
-    refine_steps: int = param("Newton steps along the ray after a hit", 1, at_least(0))
-    shadow_bias: float = param("shadow-ray start offset × bbox half-diagonal", 2e-3)
+class RenderSpec(StrictModel):
+    """Sphere tracing."""
 
-    def __post_init__(self) -> None:
-        if not 0 < self.step_scale <= 1:
-            raise ValueError(f"render.step_scale {self.step_scale} must be in (0, 1]")
-        if not 0 < self.hit_eps < 0.1 or not 0 < self.shadow_bias < 0.1:
-            raise ValueError("render.hit_eps and render.shadow_bias must be in (0, 0.1)")
-
-
-@dataclass(frozen=True)
-class SceneObject:
-    shape: Shape
-    material: str
+    max_steps: Count = Field(256, description="sphere-tracing step limit per ray")
+    step_scale: Annotated[float, Field(gt=0, le=1)] = Field(
+        0.95, description="safety factor on each step (CSG gives bounds)"
+    )
+    hit_eps: Annotated[float, Field(gt=0, lt=0.1)] = Field(
+        1e-5, description="hit when f < hit_eps × bbox half-diagonal"
+    )
+    refine_steps: NonNegativeInt = Field(1, description="Newton steps along the ray after a hit")
+    shadow_bias: Annotated[float, Field(gt=0, lt=0.1)] = Field(
+        2e-3, description="shadow-ray start offset × bbox half-diagonal"
+    )
 
 
-@dataclass(frozen=True)
-class Scene:
-    """A parsed scene. `sdf` is the exact signed distance of the union of its objects."""
+class SceneObject(StrictModel):
+    """A top-level object: the keys of one shape (by `type`) and its `material`."""
 
-    name: str
-    description: str
-    seed: int
-    image: ImageSpec
-    cameras: Rig
-    lights: Lights
-    background: Any
-    materials: dict[str, Any]
-    objects: tuple[SceneObject, ...]
-    bbox: tuple[tuple[float, float, float], tuple[float, float, float]]
-    gt: GtSpec
-    render: RenderSpec
-    source: str = ""
-    file_hash: str = ""
-    data: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
+    shape: Annotated[AnyShape, Inline()] = Field(description="the shape type")
+    material: str = Field(description="the name of one of the scene's `materials`")
+
+
+class Scene(StrictModel):
+    """A scene file (synthetic/scenes/*.yaml, or a user's): shapes, materials, lights, cameras,
+    image size and GT settings. `sdf` is the exact signed distance of the union of its objects."""
+
+    name: NonEmptyStr = Field(description="the scene's name (a bundled scene: its file name)")
+    description: NonEmptyStr = Field(description="what the scene tests, one line in `synth list`")
+    seed: NonNegativeInt = Field(
+        0, description="seeds the noise textures and the per-view lighting changes"
+    )
+    image: ImageSpec = Field(ImageSpec(), description="image size")
+    cameras: AnyRig = Field(description="the camera rig (by `rig`)")
+    lights: Lights = Field(Lights(), description="ambient light and the sun")
+    background: AnyBackground = Field(SkyBackground(), description="what rays that miss see")
+    materials: Annotated[dict[str, AnyMaterial], Field(min_length=1)] = Field(
+        description="named materials (by `type`) that the objects refer to"
+    )
+    objects: Annotated[tuple[SceneObject, ...], AS_TUPLE, Field(min_length=1)] = Field(
+        description="the shapes; at a surface point the nearest object's material applies"
+    )
+    bbox: Annotated[tuple[Vec3, Vec3], AS_TUPLE] = Field(
+        ((-1.0, -1.0, -1.0), (1.0, 1.0, 1.0)),
+        description="the box that holds the surface: [[xmin, ymin, zmin], [xmax, ymax, zmax]]",
+    )
+    gt: GtSpec = Field(GtSpec(), description="ground-truth settings")
+    render: RenderSpec = Field(RenderSpec(), description="sphere-tracing settings")
+    _source: str = PrivateAttr("")
+    _file_hash: str = PrivateAttr("")
+    _data: dict[str, Any] = PrivateAttr(default_factory=dict)
+
+    @field_validator("description")
+    @classmethod
+    def _one_line(cls, text: str) -> str:
+        return " ".join(text.split())
+
+    @field_validator("bbox")
+    @classmethod
+    def _ordered(cls, bbox: tuple[Vec3, Vec3]) -> tuple[Vec3, Vec3]:
+        lo, hi = bbox
+        if not all(a < b for a, b in zip(lo, hi)):
+            raise ValueError(f"min corner {lo} must be below max corner {hi}")
+        return bbox
+
+    @model_validator(mode="after")
+    def _known_materials(self) -> Scene:
+        for i, obj in enumerate(self.objects):
+            if obj.material not in self.materials:
+                names = list(self.materials)
+                raise located(
+                    ("objects", i, "material"),
+                    f"{obj.material!r} is not a material of this scene ({names})."
+                    f"{did_you_mean(obj.material, names)}",
+                )
+        return self
+
+    @property
+    def source(self) -> str:
+        """The scene file it was read from ("" when built in Python)."""
+        return self._source
+
+    @property
+    def file_hash(self) -> str:
+        """16 hex digits of the file's bytes."""
+        return self._file_hash
+
+    @property
+    def data(self) -> dict[str, Any]:
+        """The YAML document (file plus overrides) it was validated from."""
+        return self._data
 
     def sdf(self, points: torch.Tensor) -> torch.Tensor:
         """f(p) = min_i f_i(p) over the objects.  points: [P, 3] -> [P]; negative inside."""
@@ -114,7 +185,9 @@ class Scene:
         return 0.5 * sum((b - a) ** 2 for a, b in zip(lo, hi)) ** 0.5
 
     def geometry_key(self) -> str:
-        """Hash of the geometry (shapes, bbox, GT settings, mesh file digests): the GT cache key."""
+        """Hash of the geometry (shapes, bbox, GT settings, mesh file digests): the GT cache key
+        and the seed of the GT point sampling. It hashes the nodes' repr, so a shape's repr (its
+        fields in order, the `type` tag left out) must not change."""
         digests = [
             leaf.file_digest()
             for o in self.objects
@@ -130,84 +203,15 @@ class Scene:
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def _parse_objects(data: Any, materials: Mapping[str, Any], where: str) -> tuple[SceneObject, ...]:
-    if not isinstance(data, list) or not data:
-        raise SceneError(f"{where}: objects: expected a non-empty list of shapes")
-    out = []
-    for i, item in enumerate(data):
-        path = f"objects[{i}]"
-        if not isinstance(item, Mapping):
-            raise SceneError(f"{where}: {path}: expected a mapping with a 'type' key")
-        mat = item.get("material")
-        if mat is None:
-            raise SceneError(
-                f"{where}: {path}.material: missing required key; one of {list(materials)}"
-            )
-        if mat not in materials:
-            hint = did_you_mean(str(mat), list(materials))
-            raise SceneError(
-                f"{where}: {path}.material: {mat!r} is not a material of this scene "
-                f"({list(materials)}).{hint}"
-            )
-        body = {k: v for k, v in item.items() if k != "material"}
-        out.append(SceneObject(build_tagged(SHAPES, body, path, where), mat))
-    return tuple(out)
-
-
-def _parse_bbox(data: Any, where: str) -> tuple:
-    ok = isinstance(data, list) and len(data) == 2
-    ok = ok and all(isinstance(c, list) and len(c) == 3 for c in data)
-    if not ok or not all(isinstance(x, (int, float)) for c in data for x in c):
-        raise SceneError(f"{where}: bbox: expected [[xmin, ymin, zmin], [xmax, ymax, zmax]]")
-    lo, hi = (tuple(float(x) for x in c) for c in data)
-    if not all(a < b for a, b in zip(lo, hi)):
-        raise SceneError(f"{where}: bbox: min corner {lo} must be below max corner {hi}")
-    return lo, hi
-
-
-def _parse_materials(data: Any, where: str) -> dict[str, Any]:
-    if not isinstance(data, Mapping) or not data:
-        raise SceneError(f"{where}: materials: expected a mapping name -> {{type: ..., ...}}")
-    return {str(k): build_tagged(MATERIALS, v, f"materials.{k}", where) for k, v in data.items()}
+TOP_KEYS = tuple(Scene.model_fields)
 
 
 def parse_scene(data: Any, where: str, file_hash: str = "", source: str = "") -> Scene:
     """Validate a scene mapping (the YAML document) and build the Scene."""
-    if not isinstance(data, Mapping):
-        raise SceneError(f"{where}: expected a mapping at the top level, got {type(data).__name__}")
-    for key in data:
-        if key not in TOP_KEYS:
-            hint = did_you_mean(str(key), list(TOP_KEYS))
-            raise SceneError(f"{where}: {key}: unknown key.{hint} Allowed: {', '.join(TOP_KEYS)}.")
-    for key in ("name", "description", "cameras", "materials", "objects"):
-        if key not in data:
-            raise SceneError(f"{where}: {key}: missing required key (see docs/scenes.md)")
-    for key in ("name", "description"):
-        if not isinstance(data[key], str) or not data[key].strip():
-            raise SceneError(f"{where}: {key}: expected a non-empty string")
-    seed = data.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, int):
-        raise SceneError(f"{where}: seed: expected an integer, got {seed!r}")
-    materials = _parse_materials(data["materials"], where)
-    return Scene(
-        name=data["name"],
-        description=" ".join(data["description"].split()),
-        seed=seed,
-        image=build(ImageSpec, data.get("image", {}), "image", where),
-        cameras=build_tagged(RIGS, data["cameras"], "cameras", where, tag="rig"),
-        lights=build(Lights, data.get("lights", {}), "lights", where),
-        background=build_tagged(
-            BACKGROUNDS, data.get("background", {"type": "sky"}), "background", where
-        ),
-        materials=materials,
-        objects=_parse_objects(data["objects"], materials, where),
-        bbox=_parse_bbox(data.get("bbox", [[-1, -1, -1], [1, 1, 1]]), where),
-        gt=build(GtSpec, data.get("gt", {}), "gt", where),
-        render=build(RenderSpec, data.get("render", {}), "render", where),
-        source=source,
-        file_hash=file_hash,
-        data=copy.deepcopy(dict(data)),
-    )
+    scene = validate(Scene, data, where)
+    scene._source, scene._file_hash = source, file_hash
+    scene._data = copy.deepcopy(dict(data))
+    return scene
 
 
 _INDEX = re.compile(r"^(\w[\w-]*)\[(\d+)\]$")
@@ -229,27 +233,12 @@ def _split_key(key: str) -> list[str | int]:
     return parts
 
 
-def _parse_value(value: Any) -> Any:
-    if not isinstance(value, str):
-        return value
-    try:
-        return yaml.safe_load(value)
-    except yaml.YAMLError:
-        return value
-
-
 def apply_yaml_overrides(data: dict, overrides: Mapping[str, Any] | list[str] | None) -> dict:
     """Set dotted keys in a copy of the YAML document; the result is validated like a file."""
     if not overrides:
         return data
     if not isinstance(overrides, Mapping):
-        pairs = {}
-        for item in overrides:
-            if "=" not in str(item):
-                raise SceneError(f"override {item!r} needs the form key=value, e.g. image.width=64")
-            k, v = str(item).split("=", 1)
-            pairs[k.strip()] = v.strip()
-        overrides = pairs
+        overrides = parse_override_args(overrides, SceneError, "image.width=64")
     out = copy.deepcopy(data)
     for key, value in overrides.items():
         parts = _split_key(str(key))
@@ -272,7 +261,7 @@ def apply_yaml_overrides(data: dict, overrides: Mapping[str, Any] | list[str] | 
                 raise SceneError(f"override {key!r}: no list item {last} to set")
         elif not isinstance(node, dict):
             raise SceneError(f"override {key!r}: its parent is not a section")
-        node[last] = _parse_value(value)
+        node[last] = parse_value(value) if isinstance(value, str) else value
     return out
 
 

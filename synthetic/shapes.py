@@ -1,55 +1,52 @@
 """Shape nodes: the scene-file vocabulary of primitives and CSG operations as callables.
 
-Each node is a frozen dataclass parsed from one YAML mapping (`type: sphere`, `radius: 0.5`, ...)
+Each node is a frozen model parsed from one YAML mapping (`type: sphere`, `radius: 0.5`, ...)
 and called as `node(points)  # [P, 3] -> [P]`. Every node may carry a placement
 (`translate`, `rotate` as XYZ Euler degrees, uniform `scale`): x_world = s R x_local + t, and the
 distance is s · f_local(x_local), which keeps exact distances exact (see synthetic/sdf.py).
+`AnyShape` is the tagged union of them all (by `type`); docs/config.md lists every key.
 """
 
 from __future__ import annotations
 
-import dataclasses
-from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Annotated, Any, Literal
 
 import torch
+from pydantic import Field, PrivateAttr, field_validator, model_validator
 
+from schema import AS_TUPLE, Count, NonNegative, Positive, StrictModel, tag_field, tagged_union
 from synthetic import sdf
-from synthetic.schema import param, positive
 
-__all__ = ["Shape", "SHAPES", "Sphere", "Box", "RoundedBox", "Torus", "Capsule", "Cylinder"]
-__all__ += ["Cone", "Plane", "Union", "Intersection", "Subtraction", "SmoothUnion", "register"]
+__all__ = ["Shape", "AnyShape", "SHAPES", "Sphere", "Box", "RoundedBox", "Torus", "Capsule"]
+__all__ += ["Cylinder", "Cone", "Plane", "MeshShape", "Union", "Intersection", "Subtraction"]
+__all__ += ["SmoothUnion"]
 
-Vec3 = tuple[float, float, float]
-SHAPES: dict[str, type] = {}
-
-
-def register(name: str):
-    """Class decorator: make a Shape available as `type: name` in scene files."""
-
-    def deco(cls: type) -> type:
-        cls.type_name = name
-        SHAPES[name] = cls
-        return cls
-
-    return deco
+Vec3 = Annotated[tuple[float, float, float], AS_TUPLE]
+PositiveVec3 = Annotated[tuple[Positive, Positive, Positive], AS_TUPLE]
+_TYPE = "the shape type"
 
 
-@dataclass(frozen=True, kw_only=True)
-class Shape:
+class Shape(StrictModel):
     """Base node: placement fields shared by every shape and operation."""
 
-    translate: Vec3 = param("translation t of the shape (world units)", (0.0, 0.0, 0.0))
-    rotate: Vec3 = param("rotation as XYZ Euler angles in degrees (x first)", (0.0, 0.0, 0.0))
-    scale: float = param("uniform scale s > 0 (distances scale by s)", 1.0, positive)
-    _rot: torch.Tensor = field(init=False, repr=False, compare=False)
-    _placed: bool = field(init=False, repr=False, compare=False)
-    _consts: dict = field(init=False, repr=False, compare=False)
+    translate: Vec3 = Field((0.0, 0.0, 0.0), description="translation t of the shape (world units)")
+    rotate: Vec3 = Field(
+        (0.0, 0.0, 0.0), description="rotation as XYZ Euler angles in degrees (x first)"
+    )
+    scale: Positive = Field(1.0, description="uniform scale s > 0 (distances scale by s)")
+    _rot: torch.Tensor = PrivateAttr()
+    _placed: bool = PrivateAttr()
+    _consts: dict = PrivateAttr(default_factory=dict)
 
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "_rot", sdf.rotation_matrix(self.rotate))
-        moved = any(self.translate) or any(self.rotate) or self.scale != 1.0
-        object.__setattr__(self, "_placed", moved)
-        object.__setattr__(self, "_consts", {})
+    def model_post_init(self, context: Any) -> None:
+        self._rot = sdf.rotation_matrix(self.rotate)
+        self._placed = any(self.translate) or any(self.rotate) or self.scale != 1.0
+
+    @property
+    def type_name(self) -> str:
+        """The `type` of the node in a scene file ('sphere', 'union', ...)."""
+        return self.type  # every concrete node has its tag field
 
     def _placement(self, p: torch.Tensor) -> tuple[torch.Tensor | None, torch.Tensor | None]:
         """Translation [3] and rotation [3, 3] in p's dtype/device (cached; None if identity)."""
@@ -81,123 +78,190 @@ class Shape:
         return [self]
 
 
-# The polymorphic YAML builder (schema._coerce) builds `Shape` fields through this registry.
-Shape._tagged_registry = SHAPES
-
-
-@register("sphere")
-@dataclass(frozen=True, kw_only=True)
 class Sphere(Shape):
-    radius: float = param("radius", check=positive)
+    type: Literal["sphere"] = tag_field("sphere", _TYPE)
+    radius: Positive = Field(description="radius")
 
     def local(self, p: torch.Tensor) -> torch.Tensor:
         return sdf.sphere(p, self.radius)
 
 
-@register("box")
-@dataclass(frozen=True, kw_only=True)
 class Box(Shape):
-    half_size: Vec3 = param("half extents along x, y, z", check=positive)
+    type: Literal["box"] = tag_field("box", _TYPE)
+    half_size: PositiveVec3 = Field(description="half extents along x, y, z")
 
     def local(self, p: torch.Tensor) -> torch.Tensor:
         return sdf.box(p, self.half_size)
 
 
-@register("rounded_box")
-@dataclass(frozen=True, kw_only=True)
 class RoundedBox(Shape):
-    half_size: Vec3 = param("outer half extents along x, y, z", check=positive)
-    radius: float = param("edge rounding radius, <= the smallest half extent", check=positive)
+    type: Literal["rounded_box"] = tag_field("rounded_box", _TYPE)
+    half_size: PositiveVec3 = Field(description="outer half extents along x, y, z")
+    radius: Positive = Field(description="edge rounding radius, <= the smallest half extent")
 
-    def __post_init__(self) -> None:
-        super().__post_init__()
+    @model_validator(mode="after")
+    def _radius_fits(self) -> RoundedBox:
         if self.radius > min(self.half_size):
             raise ValueError(
                 f"radius {self.radius} exceeds the smallest half_size {min(self.half_size)}; "
                 "lower radius or enlarge half_size"
             )
+        return self
 
     def local(self, p: torch.Tensor) -> torch.Tensor:
         return sdf.rounded_box(p, self.half_size, self.radius)
 
 
-@register("torus")
-@dataclass(frozen=True, kw_only=True)
 class Torus(Shape):
-    major_radius: float = param("radius of the centre circle (in the xy plane)", check=positive)
-    minor_radius: float = param("radius of the tube", check=positive)
+    type: Literal["torus"] = tag_field("torus", _TYPE)
+    major_radius: Positive = Field(description="radius of the centre circle (in the xy plane)")
+    minor_radius: Positive = Field(description="radius of the tube")
 
     def local(self, p: torch.Tensor) -> torch.Tensor:
         return sdf.torus(p, self.major_radius, self.minor_radius)
 
 
-@register("capsule")
-@dataclass(frozen=True, kw_only=True)
 class Capsule(Shape):
-    a: Vec3 = param("first end point of the axis segment")
-    b: Vec3 = param("second end point of the axis segment")
-    radius: float = param("radius", check=positive)
+    type: Literal["capsule"] = tag_field("capsule", _TYPE)
+    a: Vec3 = Field(description="first end point of the axis segment")
+    b: Vec3 = Field(description="second end point of the axis segment")
+    radius: Positive = Field(description="radius")
 
-    def __post_init__(self) -> None:
-        super().__post_init__()
+    @model_validator(mode="after")
+    def _two_ends(self) -> Capsule:
         if tuple(self.a) == tuple(self.b):
             raise ValueError("a and b are the same point; use a sphere or move b")
+        return self
 
     def local(self, p: torch.Tensor) -> torch.Tensor:
         return sdf.capsule(p, self.a, self.b, self.radius)
 
 
-@register("cylinder")
-@dataclass(frozen=True, kw_only=True)
 class Cylinder(Shape):
-    radius: float = param("radius", check=positive)
-    height: float = param("full height along z (centred at 0)", check=positive)
+    type: Literal["cylinder"] = tag_field("cylinder", _TYPE)
+    radius: Positive = Field(description="radius")
+    height: Positive = Field(description="full height along z (centred at 0)")
 
     def local(self, p: torch.Tensor) -> torch.Tensor:
         return sdf.cylinder(p, self.radius, 0.5 * self.height)
 
 
-@register("cone")
-@dataclass(frozen=True, kw_only=True)
 class Cone(Shape):
-    radius_bottom: float = param("radius at z = -height/2 (>= 0)")
-    radius_top: float = param("radius at z = +height/2 (>= 0)")
-    height: float = param("full height along z (centred at 0)", check=positive)
+    type: Literal["cone"] = tag_field("cone", _TYPE)
+    radius_bottom: NonNegative = Field(description="radius at z = -height/2 (>= 0)")
+    radius_top: NonNegative = Field(description="radius at z = +height/2 (>= 0)")
+    height: Positive = Field(description="full height along z (centred at 0)")
 
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        if min(self.radius_bottom, self.radius_top) < 0 or self.radius_bottom == self.radius_top:
+    @model_validator(mode="after")
+    def _radii_differ(self) -> Cone:
+        if self.radius_bottom == self.radius_top:
             raise ValueError(
                 "radius_bottom and radius_top must be >= 0 and differ (equal radii: use cylinder)"
             )
+        return self
 
     def local(self, p: torch.Tensor) -> torch.Tensor:
         return sdf.cone(p, self.radius_bottom, self.radius_top, 0.5 * self.height)
 
 
-@register("plane")
-@dataclass(frozen=True, kw_only=True)
 class Plane(Shape):
-    normal: Vec3 = param("outward normal (normalised); solid on the other side", (0.0, 0.0, 1.0))
-    offset: float = param("plane n·x = offset", 0.0)
+    type: Literal["plane"] = tag_field("plane", _TYPE)
+    normal: Vec3 = Field(
+        (0.0, 0.0, 1.0), description="outward normal (normalised); solid on the other side"
+    )
+    offset: float = Field(0.0, description="plane n·x = offset")
 
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        if not any(self.normal):
-            raise ValueError("normal is the zero vector; give a direction such as [0, 0, 1]")
+    @field_validator("normal")
+    @classmethod
+    def _not_zero(cls, normal: tuple[float, float, float]) -> tuple[float, float, float]:
+        if not any(normal):
+            raise ValueError("is the zero vector; give a direction such as [0, 0, 1]")
+        return normal
 
     def local(self, p: torch.Tensor) -> torch.Tensor:
         return sdf.plane(p, self.normal, self.offset)
 
 
-@dataclass(frozen=True, kw_only=True)
-class _Op(Shape):
-    children: tuple[Shape, ...] = param("the operand shapes (a list of shape mappings)")
+class MeshShape(Shape):
+    """A triangle mesh file (resolved under the data roots), normalised into [-1, 1]^3; its
+    signed distance, normalisation and ray casting are in synthetic/meshsdf.py."""
 
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        if len(self.children) < 1:
-            raise ValueError("children is empty; give at least one shape")
+    type: Literal["mesh"] = tag_field("mesh", _TYPE)
+    path: str = Field(
+        description="mesh file, relative to SURFBENCH_DATA / ../shared/data / shared/data"
+    )
+    normalize: bool = Field(
+        True, description="centre and scale the mesh into [-(1-margin), 1-margin]^3"
+    )
+    margin: Annotated[float, Field(ge=0, le=0.9)] = Field(
+        0.1, description="free margin inside [-1, 1]^3 after normalising"
+    )
+    sign_rays: Count = Field(7, description="parity rays voted for the inside test (odd)")
+    _resolved: Path = PrivateAttr()
+
+    @field_validator("path")
+    @classmethod
+    def _exists(cls, path: str) -> str:
+        from synthetic.meshsdf import resolve_data_path
+
+        resolve_data_path(path)  # a ValueError that names the roots searched
+        return path
+
+    @field_validator("sign_rays")
+    @classmethod
+    def _odd(cls, sign_rays: int) -> int:
+        if sign_rays % 2 == 0:
+            raise ValueError(f"sign_rays must be odd (a majority vote), got {sign_rays}")
+        return sign_rays
+
+    def model_post_init(self, context: Any) -> None:
+        from synthetic.meshsdf import resolve_data_path
+
+        super().model_post_init(context)
+        self._resolved = resolve_data_path(self.path)
+
+    @property
+    def resolved(self) -> Path:
+        return self._resolved
+
+    @property
+    def mesh(self) -> Any:
+        from synthetic.meshsdf import load_normalised_mesh
+
+        return load_normalised_mesh(str(self.resolved), self.normalize, self.margin)
+
+    @property
+    def engine(self) -> Any:
+        from synthetic.meshsdf import mesh_engine
+
+        return mesh_engine(str(self.resolved), self.normalize, self.margin, self.sign_rays)
+
+    def local(self, p: torch.Tensor) -> torch.Tensor:
+        from synthetic.meshsdf import mesh_distance
+
+        if p.shape[0] == 0:
+            return p.new_zeros(0)
+        return mesh_distance(p, self.engine)
+
+    def world_mesh(self) -> Any:
+        """The normalised mesh placed in the world: x = s R x_local + t."""
+        import numpy as np
+        import trimesh
+
+        rot = self._rot.numpy()
+        verts = self.scale * np.asarray(self.mesh.vertices) @ rot.T + np.asarray(self.translate)
+        return trimesh.Trimesh(verts, np.asarray(self.mesh.faces), process=False)
+
+    def file_digest(self) -> str:
+        from synthetic.meshsdf import file_digest
+
+        return file_digest(str(self.resolved))
+
+
+class _Op(Shape):
+    children: Annotated[tuple[AnyShape, ...], AS_TUPLE, Field(min_length=1)] = Field(
+        description="the operand shapes (a list of shape mappings)"
+    )
 
     def leaves(self) -> list[Shape]:
         return [leaf for c in self.children for leaf in c.leaves()]
@@ -212,40 +276,40 @@ class _Op(Shape):
         raise NotImplementedError
 
 
-@register("union")
-@dataclass(frozen=True, kw_only=True)
 class Union(_Op):
+    type: Literal["union"] = tag_field("union", _TYPE)
+
     def combine(self, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
         return sdf.union(a, b)
 
 
-@register("intersection")
-@dataclass(frozen=True, kw_only=True)
 class Intersection(_Op):
+    type: Literal["intersection"] = tag_field("intersection", _TYPE)
+
     def combine(self, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
         return sdf.intersection(a, b)
 
 
-@register("subtraction")
-@dataclass(frozen=True, kw_only=True)
 class Subtraction(_Op):
     """The first child minus every later child."""
+
+    type: Literal["subtraction"] = tag_field("subtraction", _TYPE)
 
     def combine(self, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
         return sdf.subtraction(a, b)
 
 
-@register("smooth_union")
-@dataclass(frozen=True, kw_only=True)
 class SmoothUnion(_Op):
-    k: float = param("blend radius of the polynomial smooth minimum", check=positive)
+    type: Literal["smooth_union"] = tag_field("smooth_union", _TYPE)
+    k: Positive = Field(description="blend radius of the polynomial smooth minimum")
 
     def combine(self, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
         return sdf.smooth_union(a, b, self.k)
 
 
-def shape_fields(cls: type) -> list[dataclasses.Field]:
-    """The YAML keys of a shape class (for docs and did-you-mean), placement last."""
-    own = [f for f in dataclasses.fields(cls) if f.init and f.name not in Shape.__annotations__]
-    base = [f for f in dataclasses.fields(cls) if f.init and f.name in Shape.__annotations__]
-    return own + base
+_MEMBERS = (Sphere, Box, RoundedBox, Torus, Capsule, Cylinder, Cone, Plane, MeshShape)
+_MEMBERS += (Union, Intersection, Subtraction, SmoothUnion)
+AnyShape = tagged_union(_MEMBERS, "type")
+SHAPES: dict[str, type[Shape]] = {m.model_fields["type"].default: m for m in _MEMBERS}
+for _op in (_Op, Union, Intersection, Subtraction, SmoothUnion):
+    _op.model_rebuild()  # `children` refers to AnyShape, defined only now
