@@ -10,20 +10,24 @@ all at once, before anything runs. Checks that need the trainer (config keys, sc
 
 from __future__ import annotations
 
-import difflib
 import hashlib
 import json
 import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, Literal
 
 import yaml
+from pydantic import AfterValidator, BeforeValidator, Field, ValidationInfo, field_validator
+from pydantic import ValidationError as _PydanticError
 
 from eval.metadata import COST_METRICS, METRICS
+from schema import AS_TUPLE, Explain, Positive, StrictModel, did_you_mean, flatten, located
+from schema import problems as _problems
 
 __all__ = [
     "MatrixError",
+    "MatrixFile",
     "Variant",
     "SceneEntry",
     "TableSpec",
@@ -42,12 +46,9 @@ __all__ = [
 BUNDLED_DIR = Path(__file__).parent / "matrices"
 PLOTS = ("time", "params", "seeds", "curves")
 DEFAULT_COST = ("train_s", "extract_s", "steps_per_s", "params", "peak_mem_mb")
-_TOP_KEYS = (
-    "name", "description", "base", "variants", "reference", "scenes", "seeds", "metrics",
-    "timeout_s", "tables", "charts", "pictures",
-)  # fmt: skip
 _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.\-]*$")
 _ID_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9+_.\-]*$")
+flatten_overrides = flatten  # {"a": {"b": 1}, "c.d": 2} -> {"a.b": 1, "c.d": 2}
 
 
 class MatrixError(ValueError):
@@ -57,6 +58,277 @@ class MatrixError(ValueError):
         self.file = file
         self.problems = list(problems)
         super().__init__("\n".join(f"{file}: {p}" for p in self.problems))
+
+
+# --- the file's schema: docs/config.md lists it; validation reports every problem at once ---
+
+
+def _none_as_empty(v: Any) -> Any:
+    return {} if v is None else v  # `base:` with nothing after it is an empty mapping
+
+
+def _no_seed(overrides: dict[str, Any]) -> dict[str, Any]:
+    flat = flatten(overrides)
+    if "seed" in flat:
+        raise ValueError("'seed' comes from the matrix's `seeds` list; remove it here")
+    return flat
+
+
+Overrides = Annotated[dict[str, Any], BeforeValidator(_none_as_empty), AfterValidator(_no_seed)]
+
+
+def _folder_name(name: str) -> str:
+    if not _NAME_RE.match(name):
+        raise ValueError(
+            f"{name!r} must be a word of letters, digits, '_', '.', '-' (a folder name)"
+        )
+    return name
+
+
+def _variant_id(vid: str) -> str:
+    if not _ID_RE.match(vid):
+        raise ValueError(f"{vid!r}: needs an id of letters, digits, '+', '_', '.', '-'")
+    return vid
+
+
+def _table_name(name: str) -> str:
+    if not _NAME_RE.match(name):
+        raise ValueError(f"{name!r}: needs a unique file-name-safe name")
+    return name
+
+
+def _label(label: str) -> str:
+    if not label.strip():
+        raise ValueError(f"expected a non-empty string, got {label!r}")
+    return label
+
+
+def _known(names: dict | tuple, what: str) -> AfterValidator:
+    def check(name: str) -> str:
+        if name not in names:
+            raise ValueError(f"unknown {what} {name!r}.{did_you_mean(name, list(names))}")
+        return name
+
+    return AfterValidator(check)
+
+
+Metric = Annotated[str, _known({**METRICS, **COST_METRICS}, "metric")]
+
+
+def _nonzero(vec: tuple[float, float, float]) -> tuple[float, float, float]:
+    if not any(vec):
+        raise ValueError(f"expected three numbers, not all zero, got {list(vec)}")
+    return vec
+
+
+Direction = Annotated[
+    tuple[float, float, float],
+    AS_TUPLE,
+    Explain("expected three numbers, not all zero"),
+    AfterValidator(_nonzero),
+]
+
+
+class VariantEntry(StrictModel):
+    """One row of the tables: a variant of the method, as config overrides."""
+
+    id: Annotated[str, AfterValidator(_variant_id)] = Field(
+        description="unique; used by --only and the charts ([A-Za-z0-9+_.-])"
+    )
+    label: Annotated[str, AfterValidator(_label)] | None = Field(
+        None, description="table row name (default: the id)"
+    )
+    overrides: Overrides = Field({}, description="this variant's config overrides (dotted keys)")
+
+
+def _scene_name_only(v: Any) -> Any:
+    return {"name": v} if isinstance(v, str) else v  # `- csg-object` is {name: csg-object}
+
+
+class SceneItem(StrictModel):
+    """A scene: a bundled scene name, or this mapping."""
+
+    name: str = Field(description="a bundled scene name (`synth list`)")
+    overrides: Overrides = Field(
+        {}, description="scene overrides (dotted keys), e.g. {image.width: 64}"
+    )
+    label: str | None = Field(
+        None, description="display name (default: the name, or its key when two share it)"
+    )
+
+
+class TableEntry(StrictModel):
+    """One table of the report."""
+
+    name: Annotated[str, AfterValidator(_table_name)] = Field(
+        description="unique, file-name-safe: tables/NAME.md, .tex, .csv"
+    )
+    kind: Literal["metrics", "cost"] = Field(
+        "metrics", description="accuracy metrics, or cost figures"
+    )
+    metrics: (
+        Annotated[
+            tuple[Metric, ...],
+            AS_TUPLE,
+            Explain("expected a non-empty list of metrics"),
+            Field(min_length=1),
+        ]
+        | None
+    ) = Field(
+        None,
+        description="its columns (default: the matrix's metrics; kind cost: train_s, extract_s, "
+        "steps_per_s, params, peak_mem_mb)",
+    )
+    delta: Annotated[tuple[str, ...], AS_TUPLE] | None = Field(
+        None,
+        description="metrics with a Δ-vs-reference column (default: the first metric; kind "
+        "cost: none)",
+    )
+
+
+class ChartsEntry(StrictModel):
+    """The charts."""
+
+    metric: Annotated[str, _known(METRICS, "metric")] | None = Field(
+        None, description="y axis (default: the first geometry or image metric of `metrics`)"
+    )
+    plots: Annotated[tuple[Annotated[str, _known(PLOTS, "plot")], ...], AS_TUPLE] | None = Field(
+        None, description="which charts (default: time, params, seeds, curves; [] for none)"
+    )
+
+
+class PicturesEntry(StrictModel):
+    """The side-by-side pictures of the meshes."""
+
+    size: Annotated[int, Field(ge=16, le=2048), Explain("expected an integer in [16, 2048]")] = (
+        Field(256, description="pixels per panel (square)")
+    )
+    direction: Direction = Field(
+        (1.0, -1.2, 0.8), description="from the object centre towards the camera"
+    )
+    up: Direction = Field((0.0, 0.0, 1.0), description="the camera's up direction")
+
+
+class MatrixFile(StrictModel):
+    """An ablation matrix file (ablations/matrices/*.yaml): variants × scenes × seeds, and what
+    the report shows."""
+
+    name: Annotated[str, AfterValidator(_folder_name)] = Field(
+        description="a folder name ([A-Za-z0-9_.-]): the default output is reports/NAME/"
+    )
+    description: str | None = Field(None, description="shown in the report")
+    base: Overrides = Field({}, description="config overrides for every variant (dotted keys)")
+    variants: Annotated[
+        tuple[Annotated[VariantEntry, BeforeValidator(_none_as_empty)], ...],
+        AS_TUPLE,
+        Field(min_length=1),
+        Explain("expected a non-empty list of {id, label, overrides}"),
+    ] = Field(description="the rows of the tables")
+    reference: str | None = Field(None, description="the Δ row's id (default: the first variant)")
+    scenes: Annotated[
+        tuple[Annotated[SceneItem, BeforeValidator(_scene_name_only)], ...],
+        AS_TUPLE,
+        Field(min_length=1),
+        Explain("expected a non-empty list of scene names or {name, overrides}"),
+    ] = Field(description="scene names, or {name, overrides, label}")
+    seeds: Annotated[
+        tuple[Annotated[int, Field(ge=0)], ...],
+        AS_TUPLE,
+        Field(min_length=1),
+        Explain("expected a non-empty list of integers >= 0"),
+    ] = Field(description="distinct integers: each run's `seed`")
+    metrics: Annotated[
+        tuple[Metric, ...],
+        AS_TUPLE,
+        Field(min_length=1),
+        Explain("expected a non-empty list of metrics"),
+    ] = Field(description="names of eval/metadata.py METRICS or COST_METRICS")
+    timeout_s: Annotated[
+        Positive | None, Explain("expected a positive number of seconds (or null)")
+    ] = Field(None, description="per run (null: none)")
+    tables: (
+        Annotated[
+            tuple[TableEntry, ...],
+            AS_TUPLE,
+            Field(min_length=1),
+            Explain("expected a non-empty list of {name, kind, metrics, delta}"),
+        ]
+        | None
+    ) = Field(None, description="default: [{name: main, kind: metrics}, {name: cost, kind: cost}]")
+    charts: Annotated[ChartsEntry, BeforeValidator(_none_as_empty)] = Field(
+        ChartsEntry(), description="the charts"
+    )
+    pictures: Annotated[PicturesEntry, BeforeValidator(_none_as_empty)] = Field(
+        PicturesEntry(), description="the pictures"
+    )
+
+    @field_validator("variants")
+    @classmethod
+    def _unique_ids(cls, variants: tuple[VariantEntry, ...]) -> tuple[VariantEntry, ...]:
+        seen: dict[str, int] = {}
+        for i, v in enumerate(variants):
+            if v.id in seen:
+                raise located((i, "id"), f"duplicate id {v.id!r} (also variants[{seen[v.id]}])")
+            seen[v.id] = i
+        return variants
+
+    @field_validator("reference")
+    @classmethod
+    def _names_a_variant(cls, ref: str | None, info: ValidationInfo) -> str | None:
+        ids = [v.id for v in info.data.get("variants", ())]
+        if ref is not None and ids and ref not in ids:
+            raise ValueError(f"no variant has the id {ref!r}.{did_you_mean(ref, ids)}")
+        return ref
+
+    @field_validator("scenes")
+    @classmethod
+    def _unique_scenes(cls, scenes: tuple[SceneItem, ...]) -> tuple[SceneItem, ...]:
+        keys: dict[str, int] = {}
+        for j, s in enumerate(scenes):
+            key = _scene_key(s.name, s.overrides)
+            if key in keys:
+                raise located(
+                    (j,), f"duplicate of scenes[{keys[key]}] ({s.name!r}, same overrides)"
+                )
+            keys[key] = j
+        return scenes
+
+    @field_validator("seeds")
+    @classmethod
+    def _distinct(cls, seeds: tuple[int, ...]) -> tuple[int, ...]:
+        if len(set(seeds)) != len(seeds):
+            raise ValueError(f"duplicate seeds in {list(seeds)}")
+        return seeds
+
+    @field_validator("tables")
+    @classmethod
+    def _tables(cls, tables: tuple[TableEntry, ...] | None, info: ValidationInfo) -> Any:
+        names: set[str] = set()
+        for i, t in enumerate(tables or ()):
+            if t.name in names:
+                raise located((i, "name"), f"{t.name!r}: needs a unique file-name-safe name")
+            names.add(t.name)
+            cols = _table_columns(t, info.data.get("metrics"))
+            if cols is not None and t.delta is not None and any(m not in cols for m in t.delta):
+                raise located(
+                    (i, "delta"),
+                    f"{list(t.delta)!r}: expected a list of this table's metrics {cols}",
+                )
+        return tables
+
+
+def _table_columns(t: TableEntry, metrics: tuple[str, ...] | None) -> tuple[str, ...] | None:
+    """A table's metrics (None while the matrix's own metrics are not valid)."""
+    if t.metrics is not None:
+        return t.metrics
+    return (
+        (metrics if t.kind == "metrics" else DEFAULT_COST)
+        if metrics is not None or t.kind == "cost"
+        else None
+    )
+
+
+# --- what the rest of the harness reads ---
 
 
 @dataclass(frozen=True)
@@ -119,11 +391,6 @@ class Matrix:
         return next(v for v in self.variants if v.id == vid)
 
 
-def did_you_mean(word: str, choices: list[str] | tuple[str, ...]) -> str:
-    close = difflib.get_close_matches(word, list(choices), n=3, cutoff=0.5)
-    return f" Did you mean {', '.join(repr(c) for c in close)}?" if close else ""
-
-
 def bundled_matrices() -> list[str]:
     return sorted(p.stem for p in BUNDLED_DIR.glob("*.yaml"))
 
@@ -141,18 +408,6 @@ def resolve_matrix_path(arg: str | Path) -> Path:
     raise MatrixError(str(arg), [f"no such matrix file; bundled matrices: {known}"])
 
 
-def flatten_overrides(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    """{"a": {"b": 1}, "c.d": 2} -> {"a.b": 1, "c.d": 2} (nested sections become dotted keys)."""
-    out: dict[str, Any] = {}
-    for k, v in d.items():
-        key = f"{prefix}{k}"
-        if isinstance(v, dict):
-            out.update(flatten_overrides(v, key + "."))
-        else:
-            out[key] = v
-    return out
-
-
 def _scene_key(name: str, overrides: dict[str, Any]) -> str:
     if not overrides:
         return name
@@ -160,39 +415,13 @@ def _scene_key(name: str, overrides: dict[str, Any]) -> str:
     return f"{name}-{hashlib.sha256(blob).hexdigest()[:8]}"
 
 
-class _Parser:
-    """Collects every problem with its YAML path instead of stopping at the first."""
-
-    def __init__(self, file: str):
-        self.file = file
-        self.problems: list[str] = []
-
-    def err(self, path: str, msg: str) -> None:
-        self.problems.append(f"{path}: {msg}")
-
-    def keys(self, d: dict, allowed: tuple[str, ...], path: str) -> None:
-        for k in d:
-            if k not in allowed:
-                where = f"{path}." if path else ""
-                self.err(f"{where}{k}", f"unknown key {k!r}.{did_you_mean(str(k), allowed)}")
-
-    def mapping(self, v: Any, path: str, default: dict | None = None) -> dict | None:
-        if v is None and default is not None:
-            return default
-        if not isinstance(v, dict):
-            self.err(path, f"expected a mapping, got {type(v).__name__} {v!r}")
-            return None
-        return v
-
-    def str_list(self, v: Any, path: str, allowed: dict | tuple, what: str) -> tuple[str, ...]:
-        if not isinstance(v, list) or not v:
-            self.err(path, f"expected a non-empty list of {what}")
-            return ()
-        for i, name in enumerate(v):
-            if name not in allowed:
-                hint = did_you_mean(str(name), list(allowed))
-                self.err(f"{path}[{i}]", f"unknown {what[:-1]} {name!r}.{hint}")
-        return tuple(str(x) for x in v)
+def _problem_line(p: Any) -> str:
+    path = p.path or "(top level)"
+    if p.kind == "unknown":
+        return f"{path}: unknown key {p.key!r}.{did_you_mean(p.key, p.choices)}"
+    if p.kind == "missing":
+        return f"{path}: missing (required)"
+    return f"{path}: {p.text}"
 
 
 def parse_matrix(path: Path) -> Matrix:
@@ -205,211 +434,43 @@ def parse_matrix(path: Path) -> Matrix:
         data = yaml.safe_load(text)
     except yaml.YAMLError as e:
         raise MatrixError(str(path), [f"not valid YAML: {e}".replace("\n", " ")]) from e
-    p = _Parser(str(path))
-    data = p.mapping(data, "(top level)")
-    if data is None:
-        raise MatrixError(p.file, p.problems)
-    p.keys(data, _TOP_KEYS, "")
-    for req in ("name", "variants", "scenes", "seeds", "metrics"):
-        if req not in data:
-            p.err(req, "missing (required)")
-    name = _parse_name(p, data.get("name"))
-    base = _parse_overrides(p, data.get("base"), "base")
-    variants = _parse_variants(p, data.get("variants"))
-    reference = _parse_reference(p, data.get("reference"), variants)
-    scenes = _parse_scenes(p, data.get("scenes"))
-    seeds = _parse_seeds(p, data.get("seeds"))
-    metrics = p.str_list(data.get("metrics"), "metrics", {**METRICS, **COST_METRICS}, "metrics")
-    timeout_s = _parse_timeout(p, data.get("timeout_s"))
-    tables = _parse_tables(p, data.get("tables"), metrics)
-    charts = _parse_charts(p, data.get("charts"), metrics)
-    pictures = _parse_pictures(p, data.get("pictures"))
-    if p.problems:
-        raise MatrixError(p.file, p.problems)
+    try:
+        f = MatrixFile.model_validate(data)
+    except _PydanticError as e:
+        raise MatrixError(
+            str(path), [_problem_line(p) for p in _problems(e, MatrixFile, data)]
+        ) from None
+    names = [s.name for s in f.scenes]
+    scenes = []
+    for j, s in enumerate(f.scenes):
+        key = _scene_key(s.name, s.overrides)
+        label = s.label if s.label is not None else (s.name if names.count(s.name) == 1 else key)
+        scenes.append(SceneEntry(s.name, s.overrides, key, label, j))
     return Matrix(
-        path=path, text=text, hash=hashlib.sha256(text.encode()).hexdigest()[:16], name=name,
-        description=str(data.get("description") or ""), base=base, variants=variants,
-        reference=reference, scenes=scenes, seeds=seeds, metrics=metrics, timeout_s=timeout_s,
-        tables=tables, charts=charts, pictures=pictures,
+        path=path, text=text, hash=hashlib.sha256(text.encode()).hexdigest()[:16], name=f.name,
+        description=f.description or "", base=f.base,
+        variants=tuple(
+            Variant(v.id, v.label or v.id, v.overrides, i) for i, v in enumerate(f.variants)
+        ),
+        reference=f.reference or f.variants[0].id, scenes=tuple(scenes), seeds=f.seeds,
+        metrics=f.metrics, timeout_s=f.timeout_s, tables=_tables(f), charts=_charts(f),
+        pictures=PictureSpec(f.pictures.size, f.pictures.direction, f.pictures.up),
     )  # fmt: skip
 
 
-def _parse_name(p: _Parser, v: Any) -> str:
-    if v is not None and not (isinstance(v, str) and _NAME_RE.match(v)):
-        p.err("name", f"{v!r} must be a word of letters, digits, '_', '.', '-' (a folder name)")
-    return str(v or "")
-
-
-def _parse_overrides(p: _Parser, v: Any, path: str) -> dict[str, Any]:
-    d = p.mapping(v, path, default={})
-    if d is None:
-        return {}
-    flat = flatten_overrides(d)
-    if "seed" in flat:
-        p.err(path, "'seed' comes from the matrix's `seeds` list; remove it here")
-    return flat
-
-
-def _parse_variants(p: _Parser, v: Any) -> tuple[Variant, ...]:
-    if not isinstance(v, list) or not v:
-        if v is not None:
-            p.err("variants", "expected a non-empty list of {id, label, overrides}")
-        return ()
-    out: list[Variant] = []
-    seen: dict[str, int] = {}
-    for i, item in enumerate(v):
-        path = f"variants[{i}]"
-        d = p.mapping(item, path)
-        if d is None:
-            continue
-        p.keys(d, ("id", "label", "overrides"), path)
-        vid = d.get("id")
-        if not (isinstance(vid, str) and _ID_RE.match(vid)):
-            p.err(f"{path}.id", f"{vid!r}: needs an id of letters, digits, '+', '_', '.', '-'")
-            continue
-        if vid in seen:
-            p.err(f"{path}.id", f"duplicate id {vid!r} (also variants[{seen[vid]}])")
-            continue
-        seen[vid] = i
-        label = d.get("label", vid)
-        if not isinstance(label, str) or not label.strip():
-            p.err(f"{path}.label", f"expected a non-empty string, got {label!r}")
-            label = vid
-        out.append(
-            Variant(vid, label, _parse_overrides(p, d.get("overrides"), f"{path}.overrides"), i)
-        )
-    return tuple(out)
-
-
-def _parse_reference(p: _Parser, v: Any, variants: tuple[Variant, ...]) -> str:
-    ids = [x.id for x in variants]
-    if v is None:
-        return ids[0] if ids else ""
-    if v not in ids:
-        p.err("reference", f"no variant has the id {v!r}.{did_you_mean(str(v), ids)}")
-    return str(v)
-
-
-def _parse_scenes(p: _Parser, v: Any) -> tuple[SceneEntry, ...]:
-    if not isinstance(v, list) or not v:
-        if v is not None:
-            p.err("scenes", "expected a non-empty list of scene names or {name, overrides}")
-        return ()
-    raw: list[tuple[int, str, dict, str | None]] = []
-    for j, item in enumerate(v):
-        path = f"scenes[{j}]"
-        if isinstance(item, str):
-            raw.append((j, item, {}, None))
-            continue
-        d = p.mapping(item, path)
-        if d is None:
-            continue
-        p.keys(d, ("name", "overrides", "label"), path)
-        if not isinstance(d.get("name"), str):
-            p.err(f"{path}.name", "missing (a scene name)")
-            continue
-        so = p.mapping(d.get("overrides"), f"{path}.overrides", default={}) or {}
-        raw.append((j, d["name"], flatten_overrides(so), d.get("label")))
-    names = [r[1] for r in raw]
-    out: list[SceneEntry] = []
-    keys: dict[str, int] = {}
-    for j, name, so, label in raw:
-        key = _scene_key(name, so)
-        if key in keys:
-            p.err(f"scenes[{j}]", f"duplicate of scenes[{keys[key]}] ({name!r}, same overrides)")
-            continue
-        keys[key] = j
-        shown = label if isinstance(label, str) else (name if names.count(name) == 1 else key)
-        out.append(SceneEntry(name, so, key, shown, j))
-    return tuple(out)
-
-
-def _parse_seeds(p: _Parser, v: Any) -> tuple[int, ...]:
-    if v is None:
-        return ()
-    ok = (
-        isinstance(v, list) and v and all(isinstance(s, int) and not isinstance(s, bool) for s in v)
-    )
-    if not ok:
-        p.err("seeds", f"expected a non-empty list of integers, got {v!r}")
-        return ()
-    if len(set(v)) != len(v):
-        p.err("seeds", f"duplicate seeds in {v}")
-    return tuple(v)
-
-
-def _parse_timeout(p: _Parser, v: Any) -> float | None:
-    if v is None:
-        return None
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or v <= 0:
-        p.err("timeout_s", f"expected a positive number of seconds (or null), got {v!r}")
-        return None
-    return float(v)
-
-
-def _parse_tables(p: _Parser, v: Any, metrics: tuple[str, ...]) -> tuple[TableSpec, ...]:
-    if v is None:
-        main = TableSpec("main", "metrics", metrics, metrics[:1])
+def _tables(f: MatrixFile) -> tuple[TableSpec, ...]:
+    if f.tables is None:
+        main = TableSpec("main", "metrics", f.metrics, f.metrics[:1])
         return (main, TableSpec("cost", "cost", DEFAULT_COST, ()))
-    if not isinstance(v, list) or not v:
-        p.err("tables", "expected a non-empty list of {name, kind, metrics, delta}")
-        return ()
-    out: list[TableSpec] = []
-    names: set[str] = set()
-    allowed = {**METRICS, **COST_METRICS}
-    for i, item in enumerate(v):
-        path = f"tables[{i}]"
-        d = p.mapping(item, path)
-        if d is None:
-            continue
-        p.keys(d, ("name", "kind", "metrics", "delta"), path)
-        name = d.get("name")
-        if not (isinstance(name, str) and _NAME_RE.match(name)) or name in names:
-            p.err(f"{path}.name", f"{name!r}: needs a unique file-name-safe name")
-            continue
-        names.add(name)
-        kind = d.get("kind", "metrics")
-        if kind not in ("metrics", "cost"):
-            p.err(f"{path}.kind", f"{kind!r} is not one of ['metrics', 'cost']")
-            continue
-        default = metrics if kind == "metrics" else DEFAULT_COST
-        cols = p.str_list(d.get("metrics", list(default)), f"{path}.metrics", allowed, "metrics")
-        delta = d.get("delta", list(cols[:1]) if kind == "metrics" else [])
-        if not isinstance(delta, list) or any(m not in cols for m in delta):
-            p.err(f"{path}.delta", f"{delta!r}: expected a list of this table's metrics {cols}")
-            delta = []
-        out.append(TableSpec(name, kind, cols, tuple(delta)))
+    out = []
+    for t in f.tables:
+        cols = _table_columns(t, f.metrics)
+        delta = t.delta if t.delta is not None else (cols[:1] if t.kind == "metrics" else ())
+        out.append(TableSpec(t.name, t.kind, cols, tuple(delta)))
     return tuple(out)
 
 
-def _parse_charts(p: _Parser, v: Any, metrics: tuple[str, ...]) -> ChartSpec:
-    default_metric = next((m for m in metrics if m in METRICS), "chamfer")
-    d = p.mapping(v, "charts", default={}) or {}
-    p.keys(d, ("metric", "plots"), "charts")
-    metric = d.get("metric", default_metric)
-    if metric not in METRICS:
-        p.err(
-            "charts.metric", f"unknown metric {metric!r}.{did_you_mean(str(metric), list(METRICS))}"
-        )
-    plots = d.get("plots", list(PLOTS))
-    if plots == []:
-        return ChartSpec(str(metric), ())
-    return ChartSpec(str(metric), p.str_list(plots, "charts.plots", PLOTS, "plots"))
-
-
-def _parse_pictures(p: _Parser, v: Any) -> PictureSpec:
-    d = p.mapping(v, "pictures", default={}) or {}
-    p.keys(d, ("size", "direction", "up"), "pictures")
-    size = d.get("size", 256)
-    if isinstance(size, bool) or not isinstance(size, int) or not 16 <= size <= 2048:
-        p.err("pictures.size", f"expected an integer in [16, 2048], got {size!r}")
-        size = 256
-    vecs = []
-    for key, default in (("direction", (1.0, -1.2, 0.8)), ("up", (0.0, 0.0, 1.0))):
-        vec = d.get(key, list(default))
-        good = isinstance(vec, list) and len(vec) == 3
-        if not good or not all(isinstance(x, (int, float)) for x in vec) or not any(vec):
-            p.err(f"pictures.{key}", f"expected three numbers, not all zero, got {vec!r}")
-            vec = list(default)
-        vecs.append(tuple(float(x) for x in vec))
-    return PictureSpec(size, vecs[0], vecs[1])
+def _charts(f: MatrixFile) -> ChartSpec:
+    metric = f.charts.metric or next((m for m in f.metrics if m in METRICS), "chamfer")
+    plots = f.charts.plots if f.charts.plots is not None else PLOTS
+    return ChartSpec(metric, tuple(plots))
