@@ -5,34 +5,31 @@
 
 `--param` passes a protocol parameter (values parsed as JSON, else kept as a string), e.g.
 `--param obs_mask=ObsMask24_10.mat --param plane=Plane24.mat` (dtu) or
-`--param crop=[[0,0,0],[1,1,1]]` (tnt). A degenerate mesh is a result (status "failed", exit 0);
-bad paths, unreadable files and bad values exit 2 with a one-line message.
+`--param crop=[[0,0,0],[1,1,1]]` (tnt). A degenerate mesh is a result (status "failed", exit 0).
+A user error (a bad option or parameter, a missing or unreadable file, unusable ground truth, a
+closed stdout) exits 2 with a one-line message; the inputs are checked before the evaluation,
+so an error inside it is a bug and shows its traceback.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import sys
 from typing import Any
 
+from eval import protocols
 from eval.geometry import evaluate_mesh, record_to_json
+from eval.meshio import as_gt, load_mesh
 from eval.protocols import PROTOCOLS
+from schema.console import OneLineParser, UsageError, user_error, write_stdout
 
 __all__ = ["main", "build_parser"]
 
-
-class _UsageError(Exception):
-    pass
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line instead of usage + message
-        raise _UsageError(message)
+PROG = "recon-eval"
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="recon-eval", description="Geometry metrics of a mesh against ground truth.")
+    p = OneLineParser(prog=PROG, description="Geometry metrics of a mesh against ground truth.")
     p.add_argument("--mesh", required=True, help="reconstructed mesh (.ply, .obj, .stl, ...)")
     p.add_argument("--gt", required=True, help="ground-truth mesh or point cloud")
     p.add_argument("--protocol", default="synthetic", choices=list(PROTOCOLS))
@@ -52,7 +49,7 @@ def _params(items: list[str]) -> dict[str, Any]:
     for item in items:
         key, sep, raw = item.partition("=")
         if not sep or not key:
-            raise ValueError(f"--param {item!r}: expected KEY=VALUE, e.g. max_dist=20")
+            raise UsageError(f"--param {item!r}: expected KEY=VALUE, e.g. max_dist=20")
         try:
             out[key] = json.loads(raw)
         except json.JSONDecodeError:
@@ -63,15 +60,20 @@ def _params(items: list[str]) -> dict[str, Any]:
 def main(argv: list[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
-        record = evaluate_mesh(
-            args.mesh, args.gt, protocol=args.protocol, taus=args.tau, n_points=args.points,
-            seed=args.seed, percentiles=args.percentiles, **_params(args.param),
-        )  # fmt: skip
-    except (_UsageError, ValueError, OSError) as exc:
-        print(f"recon-eval: error: {exc}", file=sys.stderr)
-        return 2
-    print(record_to_json(record))
-    return 0
+        params = _params(args.param)
+    except UsageError as e:
+        return user_error(PROG, e)
+    try:  # the user's inputs, checked (and read) before anything is computed
+        protocols.resolve(args.protocol, args.tau, args.points, args.seed, **params)
+        mesh = load_mesh(args.mesh)
+        gt = as_gt(args.gt)
+    except (ValueError, OSError) as e:  # eval names the parameter, the file or the problem
+        return user_error(PROG, e)
+    record = evaluate_mesh(
+        mesh, gt, protocol=args.protocol, taus=args.tau, n_points=args.points, seed=args.seed,
+        percentiles=args.percentiles, **params,
+    )  # fmt: skip
+    return 0 if write_stdout(record_to_json(record)) else user_error(PROG, "stdout was closed")
 
 
 if __name__ == "__main__":

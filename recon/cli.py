@@ -4,45 +4,59 @@
                 [--set key=value ...] [--device auto|cpu|cuda] [--quiet] --out DIR
 
 Writes mesh.ply, metrics.json, config.yaml and log.jsonl into --out (see recon/train.py) and
-prints the status and the headline figures. User errors (unknown scene or key, wrong type, bad
-path) exit 2 with a one-line message; a diverged run exits 1.
+prints the status and the headline figures. `--help` lists every config key. A user error (an
+unknown scene or key, a wrong type, a missing file, an --out that cannot be made, a checkpoint of
+another config, a closed stdout) exits 2 with a one-line message; a diverged run exits 1; a bug
+shows its traceback.
 """
 
 from __future__ import annotations
 
 import argparse
-import sys
 from typing import Any
 
-from recon.config import make_config
-from recon.configtools import field_help, parse_override_args
+from recon.checkpoint import CheckpointMismatch
+from recon.config import Config, ConfigError, make_config
+from schema import parse_override_args
+from schema.console import OneLineParser, UsageError, out_dir_problem, user_error, write_stdout
+from schema.docs import help_text
 
 __all__ = ["main", "build_parser"]
 
+PROG = "recon-train"
+
+
+class _UserError(Exception):
+    """A bad combination of options or paths, found before anything runs."""
+
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="recon-train",
+    p = OneLineParser(
+        prog=PROG,
         description="Reconstruct a surface (Neuralangelo NG+P by default) and evaluate it.",
-        epilog="config keys (--set): " + ", ".join(field_help(type(make_config()))),
+        epilog="config keys (--set KEY=VALUE; docs/config.md has the same list):\n"
+        + help_text(Config),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--scene", help="a bundled scene name (see `synth list`)")
-    src.add_argument("--scene-file", help="a scene YAML file")
+    src.add_argument("--scene-file", help="a scene YAML file (docs/scenes.md)")
     src.add_argument("--data", help="a dataset folder (idr, nerf or colmap format)")
     p.add_argument(
         "--scene-set",
-        action="append",
+        action="extend",
+        nargs="+",
         default=[],
         metavar="KEY=VALUE",
-        help="scene override, e.g. image.width=64 (repeatable)",
+        help="scene overrides, e.g. image.width=64 (repeatable)",
     )
     p.add_argument(
         "--set",
-        action="append",
+        action="extend",
+        nargs="+",
         default=[],
         metavar="KEY=VALUE",
-        help="config override, e.g. grad.mode=analytic (repeatable)",
+        help="config overrides, e.g. grad.mode=analytic (repeatable; keys below)",
     )
     p.add_argument(
         "--device",
@@ -60,9 +74,9 @@ def _dataset(args: argparse.Namespace) -> Any:
 
     if args.data is not None:
         if args.scene_set:
-            raise ValueError("--scene-set applies to --scene / --scene-file, not to --data")
+            raise _UserError("--scene-set applies to --scene / --scene-file, not to --data")
         return synthetic.load_dataset(args.data)
-    scene_overrides = parse_override_args(args.scene_set)
+    scene_overrides = parse_override_args(args.scene_set, synthetic.SceneError, "image.width=64")
     scene = synthetic.load_scene(args.scene or args.scene_file, scene_overrides or None)
     return synthetic.render(scene)
 
@@ -79,20 +93,35 @@ def _summary(result: Any) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    from recon.train import train
+    from synthetic import SceneError
+    from synthetic.formats import FormatError
+
+    try:
+        args = build_parser().parse_args(argv)
+    except UsageError as e:
+        return user_error(PROG, f"{e} (see recon-train --help)")
+    from recon.train import resolve_device, train
 
     try:
         overrides = parse_override_args(args.set)
         if args.device is not None:
             overrides["device"] = args.device
         cfg = make_config(overrides)
+        try:
+            resolve_device(cfg.device)
+        except ValueError as e:  # device=cuda without CUDA
+            raise _UserError(str(e)) from None
+        if out_dir_problem(args.out):
+            raise _UserError(f"--out {out_dir_problem(args.out)}")
         dataset = _dataset(args)
+    except (ConfigError, SceneError, FormatError, _UserError) as e:
+        return user_error(PROG, e)
+    try:
         result = train(cfg, dataset, args.out, progress=not args.quiet)
-    except (ValueError, OSError) as e:  # ConfigError, SceneError, CheckpointMismatch, paths
-        print(f"recon-train: error: {e}", file=sys.stderr)
-        return 2
-    print(_summary(result))
+    except CheckpointMismatch as e:  # --out holds another config's run
+        return user_error(PROG, e)
+    if not write_stdout(_summary(result)):
+        return user_error(PROG, "stdout was closed before the summary was written")
     return 0 if result.status == "ok" else 1
 
 

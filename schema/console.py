@@ -9,9 +9,11 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+from pathlib import Path
 from typing import NoReturn
 
 __all__ = ["USER_ERROR", "UsageError", "OneLineParser", "user_error", "write_stdout"]
+__all__ += ["out_dir_problem"]
 
 USER_ERROR = 2
 
@@ -23,18 +25,30 @@ def user_error(prog: str, message: object) -> int:
 
 
 def write_stdout(text: str) -> bool:
-    """Print `text` on stdout; False (and stdout silenced) when the reader closed the pipe
-    (`recon-eval ... | head -c 10`), so that the interpreter's last flush does not fail too."""
+    """Print `text` on stdout; False when the reader closed the pipe (`recon-eval ... | head
+    -c 10`). stdout then points to /dev/null, so that the interpreter's last flush does not
+    fail a second time with a traceback."""
     try:
         print(text, flush=True)
     except BrokenPipeError:
-        try:
-            devnull = os.open(os.devnull, os.O_WRONLY)
-            os.dup2(devnull, sys.stdout.fileno())
-        except (OSError, ValueError):  # stdout without a file descriptor (captured in a test)
-            pass
+        _silence_stdout()
         return False
     return True
+
+
+def _silence_stdout() -> None:
+    fileno = getattr(sys.stdout, "fileno", None)
+    try:
+        fd = fileno() if fileno is not None else None
+    except (OSError, ValueError):  # a stream without a descriptor (captured in a test)
+        fd = None
+    if fd is None:
+        return
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, fd)
+    finally:
+        os.close(devnull)
 
 
 class UsageError(Exception):
@@ -46,3 +60,19 @@ class OneLineParser(argparse.ArgumentParser):
 
     def error(self, message: str) -> NoReturn:
         raise UsageError(message)
+
+
+def out_dir_problem(path: str | os.PathLike) -> str:
+    """Why `path` cannot become an output folder ("" when it can): it exists and is not a
+    folder, or its nearest existing ancestor is not a writable folder. Nothing is created."""
+    out = Path(path).expanduser()
+    if out.exists() and not out.is_dir():
+        return f"{path}: exists and is not a folder"
+    here = out.absolute()
+    while not here.exists():
+        here = here.parent
+    if not here.is_dir():
+        return f"{path}: cannot create the folder ({here} is not a folder)"
+    if not os.access(here, os.W_OK | os.X_OK):
+        return f"{path}: cannot write in {here}"
+    return ""

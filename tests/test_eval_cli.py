@@ -102,3 +102,37 @@ def test_module_entry_point_exits_2_without_traceback(tmp_path):
     )  # fmt: skip
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr and "nope.ply" in proc.stderr
+
+
+def test_a_closed_stdout_exits_2_with_one_line(meshes):
+    pred, gt = meshes
+    cmd = [sys.executable, "-m", "eval.cli", "--mesh", str(pred), "--gt", str(gt)]
+    proc = subprocess.Popen(
+        [*cmd, "--points", "500"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    proc.stdout.close()  # the reader is gone before the record is written (`| head -c 0`)
+    err = proc.stderr.read()
+    assert proc.wait() == 2
+    assert err.strip() == "recon-eval: error: stdout was closed" and "Traceback" not in err
+
+
+def test_a_bug_inside_the_evaluation_shows_its_traceback(meshes, monkeypatch):
+    import eval.cli
+
+    def broken(*args, **kwargs):
+        raise ValueError("a bug in a metric")
+
+    monkeypatch.setattr(eval.cli, "evaluate_mesh", broken)
+    pred, gt = meshes
+    with pytest.raises(ValueError, match="a bug in a metric"):
+        main(["--mesh", str(pred), "--gt", str(gt), "--points", "100"])
+
+
+def test_unusable_ground_truth_exits_2(meshes, tmp_path, capsys):
+    pred, _ = meshes
+    flat = tmp_path / "flat.ply"  # one triangle of zero area: no surface to compare with
+    trimesh.Trimesh([[0, 0, 0], [1, 0, 0], [2, 0, 0]], [[0, 1, 2]], process=False).export(flat)
+    assert main(["--mesh", str(pred), "--gt", str(flat)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("recon-eval: error: ground-truth mesh is unusable: mesh has zero")
+    assert len(err.splitlines()) == 1

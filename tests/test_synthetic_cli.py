@@ -26,7 +26,6 @@ def test_list_prints_one_scene_a_line(capsys):
 
 
 def test_render_writes_a_dataset(tmp_path, capsys):
-    pytest.importorskip("synthetic.formats")
     out = tmp_path / "ds"
     assert main(["render", "--scene", "sphere", "--out", str(out), "--set", *TINY]) == 0
     summary = capsys.readouterr().out.strip()
@@ -79,3 +78,64 @@ def test_bad_input_exits_2_with_one_line(argv, fragment, capsys):
     err = capsys.readouterr().err.strip()
     assert err.startswith("synth: error:") and fragment in err
     assert len(err.splitlines()) == 1 and "Traceback" not in err
+
+
+def _one_line_error(capsys, fragment: str) -> None:
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("synth: error:") and fragment in err, err
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+
+
+@pytest.mark.parametrize(
+    "extra, fragment",
+    [
+        (["--device", "gpu7"], "--device 'gpu7': not a torch device"),
+        (["--set", "objects[0].radius=.nan"], "objects[0].radius: nan must be a finite number"),
+        (["--set", "cameras.fov_deg=-5"], "cameras.fov_deg: -5 must be in [1, 170]"),
+        (["--set", "render.hit_eps=0"], "render.hit_eps: 0 must be in (0, 0.1)"),
+    ],
+)
+def test_bad_values_exit_2_before_rendering(tmp_path, capsys, monkeypatch, extra, fragment):
+    monkeypatch.setattr(synthetic, "render", None)  # never reached
+    assert main(["render", "--scene", "sphere", "--out", str(tmp_path / "o"), *extra]) == 2
+    _one_line_error(capsys, fragment)
+
+
+@pytest.mark.skipif("__import__('torch').cuda.is_available()")
+def test_cuda_without_cuda_exits_2(tmp_path, capsys):
+    assert main(["render", "--scene", "sphere", "--out", str(tmp_path), "--device", "cuda"]) == 2
+    _one_line_error(capsys, "CUDA is not available here")
+
+
+def test_an_out_that_cannot_be_written_exits_2(tmp_path, capsys, monkeypatch):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    monkeypatch.setattr(synthetic, "render", None)  # never reached
+    assert main(["render", "--scene", "sphere", "--out", str(blocker / "ds")]) == 2
+    _one_line_error(capsys, "cannot create the folder")
+    assert main(["render", "--scene", "sphere", "--out", str(blocker)]) == 2
+    _one_line_error(capsys, "exists and is not a folder")
+    assert blocker.read_text() == "x"
+
+
+def test_a_bug_while_rendering_shows_its_traceback(tmp_path, monkeypatch):
+    def render(scene, device=None):
+        raise ValueError("a bug in the renderer")
+
+    monkeypatch.setattr(synthetic, "render", render)
+    with pytest.raises(ValueError, match="a bug in the renderer"):
+        main(["render", "--scene", "sphere", "--out", str(tmp_path / "o")])
+
+
+def test_a_closed_stdout_exits_2_with_one_line():
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "synthetic.cli", "list"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    proc.stdout.close()  # `synth list | head -c 0`
+    err = proc.stderr.read()
+    assert proc.wait() == 2
+    assert err.strip() == "synth: error: stdout was closed before the list"
