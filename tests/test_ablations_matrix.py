@@ -273,3 +273,58 @@ def test_recon_run_ids_ignore_a_knob_at_its_neutral_value():
     assert [r.run_id for r in plain.runs] == [r.run_id for r in neutral.runs]
     assert not {r.run_id for r in plain.runs} & {r.run_id for r in changed.runs}
     assert plain.runs[0].config["color"]["grid_progressive"] is False  # the stored config is whole
+
+
+# run ids of the paper matrix as the dataclass configs gave them (the committed report's runs
+# are stored under them): one per variant on csg-object, seed 0
+PINNED_RUN_IDS = {
+    "NG+P": "712b3ea569736977", "NG": "f70293e2a3f6eeb0", "AG+P": "1c817723d68f7d50",
+    "AG": "27779261c49ca0d1", "NG+P-curv": "52e512886060f446", "NG+P-warmup": "cf8449595f5a161a",
+    "MS": "89f818830c83e9d9", "MS-frozen": "a4d457edeedeafef", "MS-nocc": "bbc28dd34ee2fee5",
+}  # fmt: skip
+
+
+def test_recon_run_ids_are_the_ones_stores_hold():
+    from ablations.recon_trainer import ReconTrainer
+
+    plan = build_plan("paper", ReconTrainer(), seeds=[0])
+    got = {r.variant: r.run_id for r in plan.runs if r.scene_key == "csg-object" and r.seed == 0}
+    assert got == PINNED_RUN_IDS
+    quick = build_plan("quick", ReconTrainer())  # a scene with overrides in the id
+    assert [r.run_id for r in quick.runs[:2]] == ["0c43f0c09cc42c07", "09e0efddb55a7867"]
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "message"),
+    [
+        ("metrics:", "timeout_s: .inf\nmetrics:", "timeout_s: expected a positive number"),
+        ("metrics:", "timeout_s: .nan\nmetrics:", "timeout_s: expected a positive number"),
+        ("seeds: [0, 1]", "seeds: [0, -1]", "seeds: expected a non-empty list of integers >= 0"),
+        (
+            "metrics: [chamfer, f1]",
+            "metrics: [chamfer, f1]\npictures: {direction: [1, .nan, 0]}",
+            "pictures.direction: expected three numbers, not all zero, got [1, nan, 0]",
+        ),
+        (
+            "metrics: [chamfer, f1]",
+            "metrics: [chamfer, f1]\npictures: {size: 8}",
+            "pictures.size: expected an integer in [16, 2048], got 8",
+        ),
+        ("{id: NG,", "{id: NG, colour: red,", "variants[1].colour: unknown key 'colour'."),
+    ],
+)
+def test_non_finite_and_negative_values_are_problems_with_their_path(tmp_path, old, new, message):
+    path = write(tmp_path, MATRIX.replace(old, new), "bad.yaml")
+    with pytest.raises(MatrixError) as info:
+        build_plan(path, StubTrainer())
+    assert message in str(info.value)
+
+
+def test_a_file_with_many_problems_lists_each_once(tmp_path):
+    text = MATRIX.replace("name: tiny", "name: my matrix").replace("[0, 1]", "[0, 0]")
+    text = text.replace("[chamfer, f1]", "[chamfer, f11]") + "pictures: {size: 8}\nextra: 1\n"
+    with pytest.raises(MatrixError) as info:
+        build_plan(write(tmp_path, text, "bad.yaml"), StubTrainer())
+    assert [p.split(":")[0] for p in info.value.problems] == [
+        "name", "seeds", "metrics[1]", "pictures.size", "extra",
+    ]  # fmt: skip

@@ -72,3 +72,80 @@ def test_variants_build():
         }
     )
     assert make_config(VARIANTS["MS-nocc"]).prior.nocc_weight == 0.0
+
+
+# config_hash of these configs as the dataclass config computed them before the config moved to
+# pydantic: the run ids and checkpoints of existing stores depend on them, so they must not move
+PINNED_HASHES = [
+    ({}, (), "2cf93506f3e2645a"),
+    ({"color.grid_progressive": False}, (), "2cf93506f3e2645a"),  # a knob at its neutral value
+    ({"prior.mvs_method": "light", "prior.mvs_patch": 5}, (), "2cf93506f3e2645a"),
+    ({"color.grid_progressive": True}, (), "28973ed7d41c4c8f"),
+    (VARIANTS["MS"], (), "871310b9b7a95ca7"),
+    ({**VARIANTS["MS"], "prior.mvs_method": "light"}, (), "871310b9b7a95ca7"),
+    ({**VARIANTS["MS"], "prior.mvs_patch": 7, "prior.proposal_samples": [32, 16]}, (),
+     "cb2af0f3ed57bff4"),
+    ({"loss.eikonal_weight": 1, "train.time_limit_s": 30, "optim.grad_clip": 1}, (),
+     "37ebf7df04a7abda"),  # ints for floats are stored as floats
+    ({"train.steps": "300", "optim.lr_mlp": "1e-3", "grad.mode": "analytic"}, (),
+     "08ed30c4f6d132dc"),  # override strings
+    ({**VARIANTS["AG"], "seed": 2}, ("sphere", [16, 16], [0, 1, 2]), "4cc2c60c3d8fdb57"),
+    ({**VARIANTS["MS-nocc"], "seed": 2}, ("sphere", [16, 16], [0, 1, 2]), "3cf12e253d285076"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("overrides", "extra", "expected"), PINNED_HASHES)
+def test_config_hash_is_the_one_runs_were_stored_under(overrides, extra, expected):
+    from schema import config_hash
+
+    assert config_hash(make_config(overrides), *extra) == expected
+
+
+@pytest.mark.parametrize(
+    ("override", "match"),
+    [
+        ("optim.lr_mlp=.nan", "optim.lr_mlp must be a finite number, got nan"),
+        ("optim.lr_mlp=-1", "optim.lr_mlp must be >= 0, got -1"),
+        ("optim.lr_encoding=.inf", "optim.lr_encoding must be a finite number, got inf"),
+        ("render.inv_s_lr=-0.1", "render.inv_s_lr must be >= 0"),
+        ("prior.lr_proposal=.nan", "prior.lr_proposal must be a finite number"),
+        ("loss.eikonal_weight=-0.1", "loss.eikonal_weight must be >= 0, got -0.1"),
+        ("loss.curvature_weight=.inf", "loss.curvature_weight must be a finite number"),
+        ("prior.nocc_weight=-1", "prior.nocc_weight must be >= 0"),
+        ("sdf.init_radius=.inf", "sdf.init_radius must be a finite number, got inf"),
+        ("sdf.init_radius=0", "sdf.init_radius must be > 0, got 0"),
+        ("prior.epsilon=-0.01", "prior.epsilon must be > 0"),
+        ("optim.grad_clip=0", "optim.grad_clip must be > 0, got 0"),
+        ("train.time_limit_s=.nan", "train.time_limit_s must be a finite number"),
+        ("train.error_sampling=1.5", "train.error_sampling must be in [0, 1], got 1.5"),
+        ("train.rays_per_batch=0", "train.rays_per_batch must be >= 1, got 0"),
+        ("train.steps=-1", "train.steps must be >= 0, got -1"),
+        ("encoding.levels=0", "encoding.levels must be >= 1"),
+        ("eval.geometry_points=0", "eval.geometry_points must be >= 1"),
+        ("prior.proposal_samples=[64, 1]", r"prior.proposal_samples[1] must be >= 2, got 1"),
+        ("prior.proposal_samples=[]", "prior.proposal_samples needs at least 1 item"),
+        ("prior.mvs_patch=4", "prior.mvs_patch must be odd"),
+        ("prior.mvs_patch=1", "prior.mvs_patch must be >= 3"),
+        ("seed=-1", "seed must be >= 0"),
+        ("device=gpu", "device: 'gpu' is not one of ['auto', 'cpu', 'cuda']"),
+        ("train.steps=true", "train.steps: expected an integer, got True"),
+    ],
+)
+def test_nan_inf_and_negative_values_are_rejected_where_they_make_no_sense(override, match):
+    with pytest.raises(ConfigError) as e:
+        make_config([override])
+    assert match in str(e.value)
+
+
+def test_cross_field_rules_keep_their_messages():
+    with pytest.raises(ConfigError, match="prior.enabled needs sampling.mode=proposal"):
+        make_config({"prior.enabled": True})
+    with pytest.raises(ConfigError, match=r"^sampling.uniform_samples \+ sampling.importance"):
+        make_config({"sampling.uniform_samples": 1, "sampling.importance_samples": 0})
+    with pytest.raises(ConfigError, match="^encoding.finest_resolution must be >= encoding.base"):
+        make_config({"encoding.finest_resolution": 8})
+
+
+def test_zero_is_a_valid_learning_rate_and_weight():
+    cfg = make_config({"optim.lr_mlp": 0, "loss.curvature_weight": 0, "train.steps": 0})
+    assert cfg.optim.lr_mlp == 0.0 and isinstance(cfg.optim.lr_mlp, float)

@@ -401,3 +401,33 @@ def test_max_tries_caps_how_often_a_candidate_is_evaluated(plane, monkeypatch):
         seen[tries] = (count["n"], vd.mask.mean())
     assert seen[1][0] < 0.5 * seen[0][0] and seen[1][1] < 0.6
     assert seen[2][1] > 0.9 and seen[2][0] <= seen[0][0]
+
+
+def _pin_dataset() -> Dataset:
+    """Three 8x8 views of fixed bytes: a prior key depends on nothing random."""
+    n = 3
+    images = (np.arange(n * 8 * 8 * 3) % 251 / 250.0).astype(np.float32).reshape(n, 8, 8, 3)
+    c2w = np.repeat(np.eye(4)[None], n, 0)
+    c2w[:, 0, 3] = [0.0, 0.5, 1.0]
+    return Dataset(
+        name="pin", images=images, K=np.repeat(np.diag([10.0, 10.0, 1.0])[None], n, 0),
+        c2w=c2w, train_ids=[0, 1, 2], test_ids=[], bbox=np.array([[-1.0, -1, -1], [1, 1, 1]]),
+    )  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("cfg", "key"),
+    [
+        (MVSConfig(), "e3b3eb23ee19cbe71849"),
+        (MVSConfig(max_tries=0, sweeps=4, method="light"), "e3b3eb23ee19cbe71849"),  # neutral
+        (MVSConfig(patch=7), "85ab88a5624b00dbfbcb"),
+        (MVSConfig(sigma_color=0.1), "83dfb4f0d2447cc308af"),
+        (MVSConfig(method="full"), "388397929b15b971f87e"),
+        (MVSConfig(distinct_range=2.0, dilation=1), "50fea0748828ef3b98ce"),
+    ],
+)
+def test_the_prior_cache_key_is_the_one_priors_were_cached_under(cfg, key):
+    # computed by the key code before the neutral values moved into MVSConfig's annotations
+    from recon.prior.cache import prior_key
+
+    assert prior_key(_pin_dataset(), cfg, [0, 2]) == key

@@ -198,3 +198,89 @@ def test_the_example_in_docs_scenes_md_is_a_valid_scene(tmp_path):
     path.write_text(block.group(1))
     scene = synthetic.load_scene(path)
     assert scene.name == "mug" and len(scene.objects) == 3 and scene.gt.mesh_resolution == 256
+
+
+# Scene.geometry_key of the bundled scenes as the dataclass scene models gave it: the GT cache
+# key and the seed of the GT point sampling, so every figure measured on a GT depends on it
+PINNED_GEOMETRY = {
+    "bowl": "09221869188f86b2a0a4",
+    "bunny": "b534321e0ad8301b6484",
+    "chain": "74d28ea0a05296004790",
+    "city-block": "567d922903b9a790c384",
+    "csg-object": "b83e214e06c3bd43747b",
+    "sphere": "f9b54c97c690a437cefe",
+    "textureless-planes": "47f0a8dc083917656384",
+    "thin-rods": "7dd1ecdbefb235565b9a",
+    "varying-light": "b83e214e06c3bd43747b",
+}
+
+
+@pytest.mark.parametrize("name", sorted(PINNED_GEOMETRY))
+def test_geometry_keys_are_the_ones_gt_caches_were_made_under(name):
+    assert synthetic.load_scene(name).geometry_key() == PINNED_GEOMETRY[name]
+
+
+def test_geometry_key_of_an_overridden_scene_is_pinned_too():
+    scene = synthetic.load_scene("csg-object", {"objects.0.scale": 1, "gt.mesh_resolution": 64})
+    assert scene.geometry_key() == "95545c3c14f876825c9e"
+
+
+@pytest.mark.parametrize(
+    ("changes", "pattern"),
+    [
+        ({"objects.0.radius": float("inf")}, r"objects\[0\]\.radius: inf must be a finite number"),
+        ({"objects.0.radius": float("nan")}, r"objects\[0\]\.radius: nan must be a finite number"),
+        (
+            {"objects.1.half_size": [0.2, -0.2, 0.2]},
+            r"objects\[1\]\.half_size\[1\]: -0\.2 must be > 0",
+        ),
+        (
+            {"objects.1.translate": [float("inf"), 0, 0]},
+            r"objects\[1\]\.translate\[0\]: inf must be a fin",
+        ),
+        ({"objects.0.scale": 0}, r"objects\[0\]\.scale: 0 must be > 0"),
+        ({"cameras.radius": float("inf")}, r"cameras\.radius: inf must be a finite number"),
+        ({"cameras.views": 0}, r"cameras\.views: 0 must be >= 1"),
+        ({"cameras.test_views": -1}, r"cameras\.test_views: -1 must be >= 0"),
+        ({"cameras.fov_deg": 180}, r"cameras\.fov_deg: 180 must be in \[1, 170\]"),
+        ({"lights.ambient": -0.1}, r"lights\.ambient: -0\.1 must be >= 0"),
+        ({"lights.sun.intensity": float("nan")}, r"lights\.sun\.intensity: nan must be a finite"),
+        (
+            {"lights.variation.exposure_std": -1},
+            r"lights\.variation\.exposure_std: -1 must be >= 0",
+        ),
+        (
+            {"materials.red.color": [0.5, float("nan"), 0]},
+            r"materials\.red\.color\[1\]: nan must be",
+        ),
+        ({"bbox": [[-1, -1, -1], [1, 1, float("inf")]]}, r"bbox\[1\]\[2\]: inf must be a finite"),
+        ({"gt.points": -5}, r"gt\.points: -5 must be >= 0"),
+        ({"gt.mesh_resolution": 4}, r"gt\.mesh_resolution: 4 must be >= 8"),
+        ({"render.step_scale": 0}, r"render\.step_scale: 0 must be in \(0, 1\]"),
+        ({"render.hit_eps": float("inf")}, r"render\.hit_eps: inf must be a finite number"),
+        ({"seed": -1}, r"seed: -1 must be >= 0"),
+        ({"seed": True}, r"seed: expected an integer, got True"),
+        ({"image.width": 2.0}, r"image\.width: expected an integer, got 2\.0"),
+    ],
+)
+def test_nan_inf_and_negative_values_are_rejected(tmp_path, changes, pattern):
+    with pytest.raises(SceneError, match=pattern):
+        synthetic.load_scene(write(tmp_path, edited(**changes)))
+
+
+def test_every_problem_of_a_file_is_in_its_one_line_message(tmp_path):
+    bad = edited(image__width=0, cameras__views=-2)
+    bad["objects"][0]["radius"] = -1.0
+    with pytest.raises(SceneError) as err:
+        synthetic.load_scene(write(tmp_path, bad))
+    msg = str(err.value)
+    assert "\n" not in msg and msg.count("s.yaml") == 1
+    for part in ("image.width: 0 must be >= 1", "cameras.views: -2", "objects[0].radius: -1.0"):
+        assert part in msg
+
+
+def test_a_float_written_like_1e_5_gets_a_hint(tmp_path):
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump(MINIMAL) + "render: {hit_eps: 1e-5}\n")
+    with pytest.raises(SceneError, match=r"render\.hit_eps: expected a number, got '1e-5' \(YAML"):
+        synthetic.load_scene(path)
