@@ -60,8 +60,8 @@ def _lengths(meta: list[Any]) -> str:
     lo = next((m.min_length for m in meta if isinstance(m, MinLen)), 0)
     hi = next((m.max_length for m in meta if isinstance(m, MaxLen)), None)
     if lo == 1 and hi is None:
-        return ", non-empty"
-    return f", {lo} to {hi} items" if hi is not None else (f", >= {lo} items" if lo else "")
+        return " (non-empty)"
+    return f" ({lo} to {hi} items)" if hi is not None else (f" (>= {lo} items)" if lo else "")
 
 
 def type_text(tp: Any, meta: list[Any] | None = None) -> str:
@@ -78,6 +78,8 @@ def _bare_text(bare: Any, meta: list[Any]) -> str:
         return bare.__name__ + _bounds(meta)
     if bare in (bool, str):
         return bare.__name__
+    if bare is Any:
+        return "any value"
     origin, args = get_origin(bare), get_args(bare)
     if origin is Literal:
         names = [f"`{_scalar(a)}`" for a in args]
@@ -87,15 +89,17 @@ def _bare_text(bare: Any, meta: list[Any]) -> str:
             return f"list of {type_text(args[0])}{_lengths(meta)}"
         items = [type_text(a) for a in args]
         if len(set(items)) == 1:
-            return f"list of {len(items)} {items[0]}"
+            item = items[0] if " " not in items[0] else f"({items[0]})"
+            return f"{len(items)} × {item}"
         return f"[{', '.join(items)}]"
     if origin is dict:
+        if unwrap(args[1])[0] is Any:
+            return f"mapping{_lengths(meta)}"
         return f"mapping of names to {type_text(args[1])}{_lengths(meta)}"
-    members = union_members(bare)
-    if members:
-        return f"mapping by `{union_tag(meta) or 'type'}` (below)"
+    if union_members(bare):
+        return f"mapping by `{union_tag(meta) or 'type'}`"
     if is_model(bare):
-        return "mapping (below)"
+        return "mapping"
     return getattr(bare, "__name__", str(bare))
 
 
@@ -108,8 +112,11 @@ def _scalar(v: Any) -> str:
         return "[" + ", ".join(_scalar(x) for x in v) + "]"
     if isinstance(v, dict):
         return "{" + ", ".join(f"{k}: {_scalar(x)}" for k, x in v.items()) + "}"
-    if isinstance(v, BaseModel):
-        return _scalar({k: getattr(v, k) for k in type(v).model_fields if k != "type"})
+    if isinstance(v, BaseModel):  # a default member of a union: its tag and what differs
+        fields = type(v).model_fields
+        keys = [k for k, f in fields.items() if is_tag_field(f)]
+        keys += [k for k, f in fields.items() if k not in keys and getattr(v, k) != f.default]
+        return _scalar({k: getattr(v, k) for k in keys})
     return str(v)
 
 
@@ -121,10 +128,11 @@ def default_text(field: Any) -> str:
     return _scalar(value)
 
 
-def _inner_models(tp: Any) -> list[tuple[str, Any, list[Any]]]:
+def _inner_models(tp: Any, meta: list[Any] | None = None) -> list[tuple[str, Any, list[Any]]]:
     """(path suffix, type, metadata) of the models below a field's type that get a table of
     their own: list items, mapping values, tagged unions."""
-    bare, meta = unwrap(tp)
+    bare, inner = unwrap(tp)
+    meta = list(meta or []) + inner
     if is_model(bare) or union_members(bare):
         return [("", bare, meta)]
     origin, args = get_origin(bare), get_args(bare)
@@ -157,7 +165,7 @@ def rows(model: type[BaseModel], prefix: str = "") -> tuple[list[Row], list[tupl
             continue
         key = prefix + name
         out.append(Row(key, type_text(f.annotation, meta), default_text(f), f.description or ""))
-        below += [(key + s, t, m) for s, t, m in _inner_models(f.annotation)]
+        below += [(key + s, t, m) for s, t, m in _inner_models(f.annotation, meta)]
     return out, below
 
 
@@ -169,7 +177,8 @@ def markdown(table: list[Row]) -> str:
     """A markdown table: key | type | default | meaning."""
     lines = ["| key | type | default | meaning |", "|---|---|---|---|"]
     for r in table:
-        lines.append(f"| `{r.key}` | {_cell(r.type)} | `{_cell(r.default)}` | {_cell(r.help)} |")
+        default = r.default if r.default == "required" else f"`{_cell(r.default)}`"
+        lines.append(f"| `{r.key}` | {_cell(r.type)} | {default} | {_cell(r.help)} |")
     return "\n".join(lines)
 
 
@@ -221,7 +230,9 @@ def page(specs: list[str]) -> str:
         "",
         f"    python -m schema.docs {' '.join(specs)} > docs/config.md",
         "",
-        "(tests/test_config_docs.py fails when this file is not that command's output).",
+        "(tests/test_config_docs.py fails when this file is not that command's output). Sections "
+        "are opened into dotted keys; `a[i]` is an item of the list `a`. Every number must be "
+        "finite (`.nan` and `.inf` are rejected) and unknown keys are errors.",
         "",
     ]
     seen: dict[Any, str] = {}
