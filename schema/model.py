@@ -15,7 +15,7 @@ every float field. Help texts go in `Field(description=...)`; markers in `Annota
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal, Union, get_args, get_origin
+from typing import Annotated, Any, Union
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
@@ -27,7 +27,6 @@ __all__ = [
     "AS_TUPLE",
     "tagged_union",
     "tag_field",
-    "literal_values",
     "inline_field",
     "Positive",
     "NonNegative",
@@ -122,8 +121,3 @@ def tag_field(value: str, description: str) -> Any:
 def tagged_union(members: tuple[type[BaseModel], ...], tag: str = "type") -> Any:
     """`Annotated[Union[members], Field(discriminator=tag)]`: the member is picked by `tag`."""
     return Annotated[Union[members], Field(discriminator=tag)]  # noqa: UP007 - a runtime tuple
-
-
-def literal_values(tp: Any) -> tuple[Any, ...]:
-    """The values of a Literal type (or () for another type)."""
-    return get_args(tp) if get_origin(tp) is Literal else ()

@@ -9,11 +9,12 @@ distance is s · f_local(x_local), which keeps exact distances exact (see synthe
 
 from __future__ import annotations
 
+from functools import cached_property
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import torch
-from pydantic import Field, PrivateAttr, field_validator, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from schema import AS_TUPLE, Count, NonNegative, Positive, StrictModel, tag_field, tagged_union
 from synthetic import sdf
@@ -27,6 +28,24 @@ PositiveVec3 = Annotated[tuple[Positive, Positive, Positive], AS_TUPLE]
 _TYPE = "the shape type"
 
 
+class _Derived:
+    """What a node computes once from its fields: the rotation, whether it is placed at all, and
+    its constants per dtype / device. Any two compare equal, so that a node equals another by
+    its fields alone (pydantic compares the instance dicts, where this one is cached)."""
+
+    __slots__ = ("rot", "placed", "consts")
+
+    def __init__(self, node: Shape) -> None:
+        self.rot = sdf.rotation_matrix(node.rotate)  # [3, 3] float64
+        self.placed = any(node.translate) or any(node.rotate) or node.scale != 1.0
+        self.consts: dict[tuple, tuple[torch.Tensor | None, torch.Tensor | None]] = {}
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, _Derived)
+
+    __hash__ = None  # never hashed: a node's hash is its fields'
+
+
 class Shape(StrictModel):
     """Base node: placement fields shared by every shape and operation."""
 
@@ -35,13 +54,13 @@ class Shape(StrictModel):
         (0.0, 0.0, 0.0), description="rotation as XYZ Euler angles in degrees (x first)"
     )
     scale: Positive = Field(1.0, description="uniform scale s > 0 (distances scale by s)")
-    _rot: torch.Tensor = PrivateAttr()
-    _placed: bool = PrivateAttr()
-    _consts: dict = PrivateAttr(default_factory=dict)
 
-    def model_post_init(self, context: Any) -> None:
-        self._rot = sdf.rotation_matrix(self.rotate)
-        self._placed = any(self.translate) or any(self.rotate) or self.scale != 1.0
+    @cached_property
+    def _derived(self) -> _Derived:
+        # a cached property, not a pydantic private attribute: a private attribute is read
+        # through __getattr__ (about 6 µs), this from the instance dict (0.1 µs), and the
+        # renderer reads it on every SDF call of every node
+        return _Derived(self)
 
     @property
     def type_name(self) -> str:
@@ -50,18 +69,15 @@ class Shape(StrictModel):
 
     def _placement(self, p: torch.Tensor) -> tuple[torch.Tensor | None, torch.Tensor | None]:
         """Translation [3] and rotation [3, 3] in p's dtype/device (cached; None if identity)."""
-        key = (p.dtype, p.device)
-        if key not in self._consts:
+        consts, key = self._derived.consts, (p.dtype, p.device)
+        if key not in consts:
             t = torch.tensor(self.translate, dtype=p.dtype, device=p.device)
-            r = self._rot.to(dtype=p.dtype, device=p.device)
-            self._consts[key] = (
-                t if any(self.translate) else None,
-                r if any(self.rotate) else None,
-            )
-        return self._consts[key]
+            r = self._derived.rot.to(dtype=p.dtype, device=p.device)
+            consts[key] = (t if any(self.translate) else None, r if any(self.rotate) else None)
+        return consts[key]
 
     def __call__(self, p: torch.Tensor) -> torch.Tensor:  # [P, 3] -> [P]
-        if not self._placed:
+        if not self._derived.placed:
             return self.local(p)
         # x_local = Rᵀ (p - t) / s (sdf.to_local), skipping identity parts; f = s · f_local.
         t, r = self._placement(p)
@@ -197,7 +213,6 @@ class MeshShape(Shape):
         0.1, description="free margin inside [-1, 1]^3 after normalising"
     )
     sign_rays: Count = Field(7, description="parity rays voted for the inside test (odd)")
-    _resolved: Path = PrivateAttr()
 
     @field_validator("path")
     @classmethod
@@ -214,15 +229,12 @@ class MeshShape(Shape):
             raise ValueError(f"sign_rays must be odd (a majority vote), got {sign_rays}")
         return sign_rays
 
-    def model_post_init(self, context: Any) -> None:
+    @cached_property
+    def resolved(self) -> Path:
+        """The mesh file under the first data root that has it."""
         from synthetic.meshsdf import resolve_data_path
 
-        super().model_post_init(context)
-        self._resolved = resolve_data_path(self.path)
-
-    @property
-    def resolved(self) -> Path:
-        return self._resolved
+        return resolve_data_path(self.path)
 
     @property
     def mesh(self) -> Any:
@@ -248,7 +260,7 @@ class MeshShape(Shape):
         import numpy as np
         import trimesh
 
-        rot = self._rot.numpy()
+        rot = self._derived.rot.numpy()
         verts = self.scale * np.asarray(self.mesh.vertices) @ rot.T + np.asarray(self.translate)
         return trimesh.Trimesh(verts, np.asarray(self.mesh.faces), process=False)
 

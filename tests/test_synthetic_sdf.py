@@ -165,3 +165,17 @@ def test_shape_parameters_are_checked_by_the_scene_parser(bad):
 
     with pytest.raises(SceneError, match=r"objects\[0\]\.radius"):
         build_tagged(SHAPES, {"type": "sphere", **bad}, "objects[0]", "f.yaml")
+
+
+def test_a_node_equals_and_hashes_by_its_fields_after_it_was_called():
+    a, b = Sphere(radius=0.5, translate=(1, 0, 0)), Sphere(radius=0.5, translate=(1.0, 0.0, 0.0))
+    a(torch.zeros(4, 3, dtype=torch.float64))  # caches its rotation and constants
+    a(torch.zeros(4, 3, dtype=torch.float32))
+    assert a == b and hash(a) == hash(b) and repr(a) == repr(b)
+    assert (
+        repr(a)
+        == "Sphere(translate=(1.0, 0.0, 0.0), rotate=(0.0, 0.0, 0.0), scale=1.0, radius=0.5)"
+    )
+    assert a != Sphere(radius=0.6, translate=(1, 0, 0))
+    with pytest.raises(ValueError, match="radius"):
+        Sphere(radius=-1.0)
