@@ -288,3 +288,20 @@ def test_an_explained_field_is_one_problem_and_missing_keys_name_their_help():
     ]
     assert _paths({"items": "x"}) == ["items: expected a list, got 'x'"]
     assert _paths([1]) == ["<top level>: expected a mapping, got list [1]"]
+
+
+def test_docs_name_types_ranges_and_defaults():
+    from schema.docs import markdown, rows, type_text
+
+    assert type_text(Annotated[float, Field(gt=0, le=1)]) == "float in (0, 1]"
+    assert type_text(Annotated[int, Field(ge=1)] | None) == "int >= 1 or null"
+    assert type_text(Literal["a", "b", "c"]) == "`a`, `b` or `c`"
+    assert type_text(Annotated[tuple[int, ...], Field(min_length=1)]) == "list of int (non-empty)"
+    assert type_text(tuple[float, float, float]) == "3 × float"
+    table, below = rows(Doc)
+    assert [r.key for r in table] == ["items", "named", "seeds", "count"]
+    assert [(r.type, r.default) for r in table][-1] == ("int >= 1", "1")
+    assert [path for path, _, _ in below] == ["items[i]", "named.<name>"]
+    assert markdown(table[-1:]).splitlines()[-1] == "| `count` | int >= 1 | `1` |  |"
+    item, _ = rows(Item)  # an inlined tagged union: its tag beside the siblings
+    assert [(r.key, r.type) for r in item] == [("type", "`leaf` or `pair`"), ("tag", "str")]
