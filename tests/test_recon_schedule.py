@@ -1,12 +1,11 @@
 from __future__ import annotations
 
-import dataclasses
-
 import pytest
 
 from recon.config import VARIANTS, make_config
 from recon.encoding import HashGrid
 from recon.schedule import StepState, level_resolutions, step_state
+from schema import flatten, to_dict
 
 BASE = {
     "encoding.levels": 6,
@@ -82,17 +81,10 @@ def test_warmup_flag_leaves_levels_eps_and_lr_unchanged():
 
 
 def test_each_variant_changes_the_inputs_it_names():
-    default = make_config(BASE)
+    default = flatten(to_dict(make_config(BASE)))
     for name, overrides in VARIANTS.items():
-        cfg = make_config({**BASE, **overrides})
-        changed = {
-            f"{sec.name}.{f.name}"
-            for sec in dataclasses.fields(cfg)
-            if dataclasses.is_dataclass(getattr(cfg, sec.name))
-            for f in dataclasses.fields(getattr(cfg, sec.name))
-            if getattr(getattr(cfg, sec.name), f.name)
-            != getattr(getattr(default, sec.name), f.name)
-        }
+        cfg = flatten(to_dict(make_config({**BASE, **overrides})))
+        changed = {key for key, value in cfg.items() if value != default[key]}
         assert changed == set(overrides), name
 
 
