@@ -58,8 +58,8 @@ class Shape(StrictModel):
     @cached_property
     def _derived(self) -> _Derived:
         # a cached property, not a pydantic private attribute: a private attribute is read
-        # through __getattr__ (about 6 µs), this from the instance dict (0.1 µs), and the
-        # renderer reads it on every SDF call of every node
+        # through pydantic's __getattr__ fallback, tens of times slower than this instance-dict
+        # read, and the renderer reads it on every SDF call of every node
         return _Derived(self)
 
     @property
