@@ -2,7 +2,8 @@
 
 A matrix YAML lists `name`, `description`, `base` (overrides for every variant), `variants`
 (`id`, `label`, `overrides`), `reference` (the Δ row), `scenes` (a name or {name, overrides,
-label}), `seeds`, `metrics`, `timeout_s`, `tables`, `charts` and `pictures`. Every problem is
+label}), `seeds`, `metrics`, `timeout_s`, `tables`, `charts`, `pictures` (with per-scene `views`) and
+`time_to` (per-scene chamfer targets of the report's time-to-reach table). Every problem is
 reported with its YAML path (`variants[3].overrides: ...`, 0-based indices) and the file name,
 all at once, before anything runs. Checks that need the trainer (config keys, scene names) live in
 `ablations.plan`. The schema is documented in docs/ablations.md.
@@ -14,7 +15,7 @@ import difflib
 import hashlib
 import json
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +30,7 @@ __all__ = [
     "TableSpec",
     "ChartSpec",
     "PictureSpec",
+    "ViewSpec",
     "Matrix",
     "BUNDLED_DIR",
     "PLOTS",
@@ -44,7 +46,7 @@ PLOTS = ("time", "params", "seeds", "curves")
 DEFAULT_COST = ("train_s", "extract_s", "steps_per_s", "params", "peak_mem_mb")
 _TOP_KEYS = (
     "name", "description", "base", "variants", "reference", "scenes", "seeds", "metrics",
-    "timeout_s", "tables", "charts", "pictures",
+    "timeout_s", "tables", "charts", "pictures", "time_to",
 )  # fmt: skip
 _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.\-]*$")
 _ID_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9+_.\-]*$")
@@ -91,10 +93,19 @@ class ChartSpec:
 
 
 @dataclass(frozen=True)
+class ViewSpec:
+    label: str  # what the view shows, e.g. "the dent and the handle from above"
+    direction: tuple[float, float, float]  # from the object centre towards the camera
+    up: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
 class PictureSpec:
     size: int  # pixels per panel (square)
     direction: tuple[float, float, float]  # from the object centre towards the camera
     up: tuple[float, float, float]
+    # per scene name: the error pictures' viewpoints (absent: the report's defaults)
+    views: dict[str, tuple[ViewSpec, ...]] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -114,6 +125,8 @@ class Matrix:
     tables: tuple[TableSpec, ...]
     charts: ChartSpec
     pictures: PictureSpec
+    # per scene name: the chamfer targets of the "time to reach" table (absent: the default)
+    time_to: dict[str, tuple[float, ...]] = field(default_factory=dict)
 
     def variant(self, vid: str) -> Variant:
         return next(v for v in self.variants if v.id == vid)
@@ -223,14 +236,15 @@ def parse_matrix(path: Path) -> Matrix:
     timeout_s = _parse_timeout(p, data.get("timeout_s"))
     tables = _parse_tables(p, data.get("tables"), metrics)
     charts = _parse_charts(p, data.get("charts"), metrics)
-    pictures = _parse_pictures(p, data.get("pictures"))
+    pictures = _parse_pictures(p, data.get("pictures"), scenes)
+    time_to = _parse_time_to(p, data.get("time_to"), scenes)
     if p.problems:
         raise MatrixError(p.file, p.problems)
     return Matrix(
         path=path, text=text, hash=hashlib.sha256(text.encode()).hexdigest()[:16], name=name,
         description=str(data.get("description") or ""), base=base, variants=variants,
         reference=reference, scenes=scenes, seeds=seeds, metrics=metrics, timeout_s=timeout_s,
-        tables=tables, charts=charts, pictures=pictures,
+        tables=tables, charts=charts, pictures=pictures, time_to=time_to,
     )  # fmt: skip
 
 
@@ -397,19 +411,74 @@ def _parse_charts(p: _Parser, v: Any, metrics: tuple[str, ...]) -> ChartSpec:
     return ChartSpec(str(metric), p.str_list(plots, "charts.plots", PLOTS, "plots"))
 
 
-def _parse_pictures(p: _Parser, v: Any) -> PictureSpec:
+def _vector(p: _Parser, v: Any, path: str, default: tuple) -> tuple[float, float, float]:
+    vec = list(default) if v is None else v
+    good = isinstance(vec, list) and len(vec) == 3
+    if not good or not all(isinstance(x, (int, float)) for x in vec) or not any(vec):
+        p.err(path, f"expected three numbers, not all zero, got {vec!r}")
+        vec = list(default)
+    return tuple(float(x) for x in vec)
+
+
+def _scene_map(p: _Parser, v: Any, path: str, scenes: tuple[SceneEntry, ...]) -> dict:
+    """A mapping keyed by the matrix's scene names (unknown names are errors)."""
+    d = p.mapping(v, path, default={}) or {}
+    names = sorted({s.name for s in scenes})
+    for k in d:
+        if k not in names:
+            p.err(
+                f"{path}.{k}",
+                f"no scene of the matrix is named {k!r}.{did_you_mean(str(k), names)}",
+            )
+    return {k: x for k, x in d.items() if k in names}
+
+
+def _parse_views(p: _Parser, v: Any, scenes: tuple[SceneEntry, ...]) -> dict:
+    out = {}
+    for name, items in _scene_map(p, v, "pictures.views", scenes).items():
+        path = f"pictures.views.{name}"
+        if not isinstance(items, list) or not items:
+            p.err(path, "expected a non-empty list of {label, direction, up}")
+            continue
+        views = []
+        for i, item in enumerate(items):
+            d = p.mapping(item, f"{path}[{i}]")
+            if d is None:
+                continue
+            p.keys(d, ("label", "direction", "up"), f"{path}[{i}]")
+            label = d.get("label", f"view {i + 1}")
+            direction = _vector(p, d.get("direction"), f"{path}[{i}].direction", (1.0, -1.2, 0.8))
+            up = _vector(p, d.get("up"), f"{path}[{i}].up", (0.0, 0.0, 1.0))
+            views.append(ViewSpec(str(label), direction, up))
+        out[name] = tuple(views)
+    return out
+
+
+def _parse_pictures(p: _Parser, v: Any, scenes: tuple[SceneEntry, ...] = ()) -> PictureSpec:
     d = p.mapping(v, "pictures", default={}) or {}
-    p.keys(d, ("size", "direction", "up"), "pictures")
+    p.keys(d, ("size", "direction", "up", "views"), "pictures")
     size = d.get("size", 256)
     if isinstance(size, bool) or not isinstance(size, int) or not 16 <= size <= 2048:
         p.err("pictures.size", f"expected an integer in [16, 2048], got {size!r}")
         size = 256
-    vecs = []
-    for key, default in (("direction", (1.0, -1.2, 0.8)), ("up", (0.0, 0.0, 1.0))):
-        vec = d.get(key, list(default))
-        good = isinstance(vec, list) and len(vec) == 3
-        if not good or not all(isinstance(x, (int, float)) for x in vec) or not any(vec):
-            p.err(f"pictures.{key}", f"expected three numbers, not all zero, got {vec!r}")
-            vec = list(default)
-        vecs.append(tuple(float(x) for x in vec))
-    return PictureSpec(size, vecs[0], vecs[1])
+    direction = _vector(p, d.get("direction"), "pictures.direction", (1.0, -1.2, 0.8))
+    up = _vector(p, d.get("up"), "pictures.up", (0.0, 0.0, 1.0))
+    return PictureSpec(size, direction, up, _parse_views(p, d.get("views"), scenes))
+
+
+def _parse_time_to(p: _Parser, v: Any, scenes: tuple[SceneEntry, ...]) -> dict:
+    out = {}
+    for name, xs in _scene_map(p, v, "time_to", scenes).items():
+        ok = (
+            isinstance(xs, list)
+            and xs
+            and all(isinstance(x, (int, float)) and not isinstance(x, bool) and x > 0 for x in xs)
+        )
+        if not ok:
+            p.err(
+                f"time_to.{name}",
+                f"expected a non-empty list of positive chamfer values, got {xs!r}",
+            )
+            continue
+        out[name] = tuple(float(x) for x in xs)
+    return out

@@ -9,9 +9,9 @@ without per-part figures (imported data, failed runs, `eval.parts=false`) add no
 
 from __future__ import annotations
 
-import csv
-import io
 from collections.abc import Sequence
+
+import pandas as pd
 
 from ablations.matrix import Matrix
 from ablations.report.tables import Block, Result, Row, Stat, _best, mean_std
@@ -65,15 +65,12 @@ def part_blocks(results: Sequence[Result], m: Matrix) -> list[Block]:
 
 def parts_csv(blocks: Sequence[Block]) -> str:
     """Long format, full precision: one line per (scene, figure, variant, part)."""
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(["scope", "figure", "variant", "part", "mean", "std", "n", "runs", "fails"])
-    for b, (key, _, _) in zip(blocks, PART_FIGURES * len(blocks)):
-        for row in b.rows:
-            for info, st in zip(b.metrics, row.stats):
-                mean = "" if st.mean is None else repr(st.mean)
-                std = "" if st.std is None else repr(st.std)
-                w.writerow(
-                    [b.scope, key, row.variant, info.name, mean, std, st.n, row.runs, row.fails]
-                )
-    return buf.getvalue()
+    rows = [
+        {"scope": b.scope, "figure": key, "variant": row.variant, "part": info.name,
+         "mean": st.mean, "std": st.std, "n": st.n, "runs": row.runs, "fails": row.fails}
+        for b, (key, _, _) in zip(blocks, PART_FIGURES * len(blocks))
+        for row in b.rows
+        for info, st in zip(b.metrics, row.stats)
+    ]  # fmt: skip
+    cols = ["scope", "figure", "variant", "part", "mean", "std", "n", "runs", "fails"]
+    return pd.DataFrame(rows, columns=cols).to_csv(index=False, lineterminator="\n")

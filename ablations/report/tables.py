@@ -11,13 +11,13 @@ mean_ref) / |mean_ref| · 100 %. "fail" = runs not ok / runs recorded.
 
 from __future__ import annotations
 
-import csv
 import html
-import io
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
+
+import pandas as pd
 
 from ablations.matrix import Matrix, TableSpec
 from eval.metadata import COST_METRICS, MetricInfo, metric_info
@@ -29,7 +29,9 @@ __all__ = [
     "Block",
     "mean_std",
     "metric_value",
+    "results_frame",
     "build_blocks",
+    "block_frame",
     "to_markdown",
     "to_latex",
     "to_csv",
@@ -83,13 +85,16 @@ class Block:
 
 def mean_std(values: Sequence[float]) -> Stat:
     """Mean and sample std: s = sqrt(Σ (x − x̄)² / (n − 1)); e.g. [1, 3] -> (2, 1.414…, 2)."""
-    n = len(values)
+    return column_stat(pd.Series(values, dtype=float))
+
+
+def column_stat(values: pd.Series) -> Stat:
+    """The Stat of a column's values, NaN left out (pandas: mean, and std with ddof = 1)."""
+    v = values.dropna()
+    n = len(v)
     if n == 0:
         return Stat(None, None, 0)
-    mean = sum(values) / n
-    if n == 1:
-        return Stat(mean, None, 1)
-    return Stat(mean, math.sqrt(sum((v - mean) ** 2 for v in values) / (n - 1)), n)
+    return Stat(float(v.mean()), float(v.std(ddof=1)) if n > 1 else None, n)
 
 
 def metric_value(result: Result, name: str) -> float | None:
@@ -101,9 +106,16 @@ def metric_value(result: Result, name: str) -> float | None:
     return float(v)
 
 
-def _scene_stat(results: Sequence[Result], name: str) -> Stat:
-    vals = [metric_value(r, name) for r in results if r.status == "ok"]
-    return mean_std([v for v in vals if v is not None])
+def results_frame(results: Sequence[Result], names: Sequence[str]) -> pd.DataFrame:
+    """One row per planned run: variant, scene (key), seed, status (None: never ran) and the
+    value of each metric of `names` (NaN where not recorded or not finite)."""
+    rows = [
+        {"variant": r.variant, "scene": r.scene_key, "seed": r.seed, "status": r.status}
+        | {n: metric_value(r, n) for n in names}
+        for r in results
+    ]
+    cols = ["variant", "scene", "seed", "status", *names]
+    return pd.DataFrame(rows, columns=cols).astype({n: float for n in names})
 
 
 def _average(stats: Sequence[Stat]) -> Stat:
@@ -153,16 +165,21 @@ def _block(title: str, scope: str, per_variant: list, m: Matrix, spec: TableSpec
 
 def build_blocks(results: Sequence[Result], m: Matrix, spec: TableSpec) -> list[Block]:
     """One block averaged over scenes (when there are several), then one per scene."""
-    variants = [v for v in m.variants if any(r.variant == v.id for r in results)]
-    scenes = [s for s in m.scenes if any(r.scene_key == s.key for r in results)]
+    df = results_frame(results, spec.metrics)
+    variants = [v for v in m.variants if v.id in set(df["variant"])]
+    scenes = [s for s in m.scenes if s.key in set(df["scene"])]
+    ok = {k: g for k, g in df[df["status"] == "ok"].groupby(["scene", "variant"])}
+    recorded = df[df["status"].notna()]
+    runs = recorded.groupby(["scene", "variant"]).size()
+    fails = recorded[recorded["status"] != "ok"].groupby(["scene", "variant"]).size()
+    empty = df.iloc[0:0]
     per_scene: dict[str, list] = {}
     for s in scenes:
         rows = []
         for v in variants:
-            rs = [r for r in results if r.variant == v.id and r.scene_key == s.key]
-            recorded = [r for r in rs if r.status is not None]
-            fails = sum(r.status != "ok" for r in recorded)
-            rows.append((v, [_scene_stat(rs, x) for x in spec.metrics], fails, len(recorded)))
+            key = (s.key, v.id)
+            stats = [column_stat(ok.get(key, empty)[x]) for x in spec.metrics]
+            rows.append((v, stats, int(fails.get(key, 0)), int(runs.get(key, 0))))
         per_scene[s.key] = rows
     blocks = []
     if len(scenes) > 1:
@@ -172,8 +189,8 @@ def build_blocks(results: Sequence[Result], m: Matrix, spec: TableSpec) -> list[
                 _average([per_scene[s.key][i][1][k] for s in scenes])
                 for k in range(len(spec.metrics))
             ]
-            fails = sum(per_scene[s.key][i][2] for s in scenes)
-            avg.append((v, stats, fails, sum(per_scene[s.key][i][3] for s in scenes)))
+            n_fail = sum(per_scene[s.key][i][2] for s in scenes)
+            avg.append((v, stats, n_fail, sum(per_scene[s.key][i][3] for s in scenes)))
         blocks.append(_block(f"All scenes (mean over {len(scenes)} scenes)", "all", avg, m, spec))
     for s in scenes:
         blocks.append(_block(s.label, s.key, per_scene[s.key], m, spec))
@@ -220,15 +237,38 @@ def _header(block: Block) -> list[str]:
     )
 
 
+def block_frame(block: Block) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The block as displayed: a DataFrame of cell texts (columns = the header) and a boolean
+    DataFrame of the same shape marking the cells shown in bold."""
+    header = _header(block)
+    texts, bold = [], []
+    for i, row in enumerate(block.rows):
+        cells, deltas, fail = _cells(block, i)
+        texts.append([row.label, *(t for t, _ in cells), *deltas, fail])
+        bold.append([False, *(b for _, b in cells), *([False] * len(deltas)), False])
+    return pd.DataFrame(texts, columns=header), pd.DataFrame(bold, columns=header, dtype=bool)
+
+
+def _decorated(
+    block: Block, escape: Callable[[str], str], strong: Callable[[str], str]
+) -> pd.DataFrame:
+    """block_frame's texts escaped for a format, the bold cells wrapped by `strong`."""
+    texts, bold = block_frame(block)
+    out = texts.map(escape)
+    out = out.where(~bold, out.map(strong))
+    out.columns = [escape(c) for c in out.columns]
+    return out
+
+
 def to_markdown(blocks: Sequence[Block], title: str, note: str) -> str:
+    """GitHub Markdown. pandas' own DataFrame.to_markdown needs `tabulate`, which the project
+    does not depend on, so the pipe rows are joined from the block's DataFrame here."""
     out = [f"## {title}", "", note, ""]
     for b in blocks:
-        out += [f"### {b.title}", "", "| " + " | ".join(_header(b)) + " |"]
-        out.append("|:---|" + "---:|" * (len(_header(b)) - 1))
-        for i, row in enumerate(b.rows):
-            cells, deltas, fail = _cells(b, i)
-            shown = [f"**{t}**" if bold else t for t, bold in cells]
-            out.append("| " + " | ".join([row.label, *shown, *deltas, fail]) + " |")
+        df = _decorated(b, lambda t: t.replace("|", "\\|"), lambda t: f"**{t}**")
+        out += [f"### {b.title}", "", "| " + " | ".join(df.columns) + " |"]
+        out.append("|:---|" + "---:|" * (len(df.columns) - 1))
+        out += ["| " + " | ".join(row) + " |" for row in df.itertuples(index=False)]
         out.append("")
     return "\n".join(out)
 
@@ -242,62 +282,43 @@ _TEX = {
 def _tex(s: str) -> str:
     s = "".join(_TEX.get(c, c) for c in s)
     s = s.replace("±", r"$\pm$").replace("↑", r"$\uparrow$").replace("↓", r"$\downarrow$")
-    return s.replace(NONE, "---")
+    return s.replace("Δ", r"$\Delta$").replace(NONE, "---")
 
 
 def to_latex(blocks: Sequence[Block], title: str) -> str:
+    """One booktabs table per block, written by pandas' Styler.to_latex."""
     out = [f"% {title} (generated by ablations; \\usepackage{{booktabs}})"]
     for b in blocks:
-        head = [_tex(h).replace("Δ", r"$\Delta$") for h in _header(b)]
-        out += [
-            r"\begin{table}[t]",
-            r"\centering",
-            r"\begin{tabular}{l" + "r" * (len(head) - 1) + "}",
-        ]
-        out += [r"\toprule", " & ".join(head) + r" \\", r"\midrule"]
-        for i, row in enumerate(b.rows):
-            cells, deltas, fail = _cells(b, i)
-            shown = [rf"\textbf{{{_tex(t)}}}" if bold else _tex(t) for t, bold in cells]
-            out.append(" & ".join([_tex(row.label), *shown, *map(_tex, deltas), fail]) + r" \\")
-        out += [r"\bottomrule", r"\end{tabular}", rf"\caption{{{_tex(title)}: {_tex(b.title)}}}"]
-        out += [r"\end{table}", ""]
+        df = _decorated(b, _tex, lambda t: rf"\textbf{{{t}}}")
+        tex = df.style.hide(axis="index").to_latex(
+            hrules=True, column_format="l" + "r" * (len(df.columns) - 1), position="t",
+            position_float="centering", caption=f"{_tex(title)}: {_tex(b.title)}",
+        )  # fmt: skip
+        out += [tex.rstrip(), ""]
     return "\n".join(out)
-
-
-def _num(x: float | None) -> str:
-    return "" if x is None else repr(x)
 
 
 def to_csv(blocks: Sequence[Block]) -> str:
     """Long format, full precision: one line per (scope, variant)."""
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
     if not blocks:
         return ""
     b0 = blocks[0]
-    head = ["scope", "variant", "label", "runs", "fails"]
-    for info in b0.metrics:
-        head += [f"{info.name}_mean", f"{info.name}_std", f"{info.name}_n"]
-    head += [f"delta_{info.name}_pct" for info in b0.delta]
-    w.writerow(head)
+    rows = []
     for b in blocks:
         for row in b.rows:
-            line = [b.scope, row.variant, row.label, row.runs, row.fails]
-            for st in row.stats:
-                line += [_num(st.mean), _num(st.std), st.n]
-            line += ["" if row.is_reference else _num(d) for d in row.deltas]
-            w.writerow(line)
-    return buf.getvalue()
+            line: dict[str, Any] = {
+                "scope": b.scope, "variant": row.variant, "label": row.label,
+                "runs": row.runs, "fails": row.fails,
+            }  # fmt: skip
+            for info, st in zip(b0.metrics, row.stats):
+                line |= {f"{info.name}_mean": st.mean, f"{info.name}_std": st.std}
+                line[f"{info.name}_n"] = st.n
+            for info, d in zip(b0.delta, row.deltas):
+                line[f"delta_{info.name}_pct"] = None if row.is_reference else d
+            rows.append(line)
+    return pd.DataFrame(rows).to_csv(index=False, lineterminator="\n")
 
 
 def to_html(block: Block) -> str:
-    e = html.escape
-    out = ["<table>", "<thead><tr>" + "".join(f"<th>{e(h)}</th>" for h in _header(block))]
-    out.append("</tr></thead><tbody>")
-    for i, row in enumerate(block.rows):
-        cells, deltas, fail = _cells(block, i)
-        tds = [f"<td>{'<strong>' + e(t) + '</strong>' if bold else e(t)}</td>" for t, bold in cells]
-        tds += [f"<td>{e(d)}</td>" for d in deltas] + [f"<td>{e(fail)}</td>"]
-        out.append(f"<tr><th>{e(row.label)}</th>{''.join(tds)}</tr>")
-    out.append("</tbody></table>")
-    return "\n".join(out)
+    df = _decorated(block, html.escape, lambda t: f"<strong>{t}</strong>")
+    return df.to_html(index=False, escape=False, border=0, classes="results")
