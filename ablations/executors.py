@@ -19,7 +19,7 @@ import sys
 import time
 import traceback
 from collections import deque
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import asdict, replace
 from multiprocessing.connection import Connection, wait
 from pathlib import Path
@@ -40,6 +40,11 @@ __all__ = [
 ]
 
 Result = tuple[RunSpec, RunOutcome]
+OnStart = Callable[[int, RunSpec], None]  # (worker slot from 0, the run it starts)
+
+
+def _ignore(_slot: int, _spec: RunSpec) -> None:
+    pass
 
 
 def _last_line(tb: str) -> str:
@@ -194,6 +199,7 @@ class _Worker:
         self.proc.start()
         child.close()  # so that the worker's death reads as EOF here
         self.task: tuple[RunSpec, float] | None = None
+        self.slot = 0  # which progress line shows its run
 
     def stop(self, kill: bool = False) -> None:
         if not kill:
@@ -217,24 +223,35 @@ class LocalExecutor:
         self.trainer = trainer
         self.workers = workers
 
-    def map(self, specs: Sequence[RunSpec], run_root: Path, env: dict) -> Iterator[Result]:
+    def map(
+        self, specs: Sequence[RunSpec], run_root: Path, env: dict, on_start: OnStart = _ignore
+    ) -> Iterator[Result]:
+        """Run `specs`, yielding each (spec, outcome) as it ends; `on_start(slot, spec)` is
+        called as a run is handed to a worker (slot 0..workers-1; a replacement worker takes
+        the slot of the one it replaces)."""
         ctx = mp.get_context("spawn")
         threads = threads_per_worker(self.workers)
         pending = deque(specs)
         idle: list[_Worker] = []
         busy: dict[Connection, _Worker] = {}
+        free = list(range(self.workers))  # worker slots with no run
         try:
             while pending or busy:
                 while pending and len(busy) < self.workers:
                     w = idle.pop() if idle else _Worker(ctx, self.trainer, env, threads)
                     spec = pending.popleft()
+                    w.slot = free.pop(0)
+                    on_start(w.slot, spec)
                     w.conn.send((spec, run_root))
                     w.task = (spec, time.time())
                     busy[w.conn] = w
                 for conn in wait(list(busy), timeout=_next_deadline(busy.values())):
                     w = busy.pop(conn)
+                    free.append(w.slot)
                     yield self._receive(w, idle)
-                yield from self._expire(busy, run_root, env)
+                for w, result in self._expire(busy, run_root, env):
+                    free.append(w.slot)
+                    yield result
         finally:
             for w in [*idle, *busy.values()]:
                 w.stop(kill=w in busy.values())
@@ -252,14 +269,14 @@ class LocalExecutor:
             w.stop(kill=True)
         return spec, outcome
 
-    def _expire(self, busy: dict, run_root: Path, env: dict) -> Iterator[Result]:
+    def _expire(self, busy: dict, run_root: Path, env: dict) -> Iterator[tuple[_Worker, Result]]:
         now = time.time()
         for conn, w in list(busy.items()):
             spec, started = w.task
             if spec.timeout_s is not None and now - started >= spec.timeout_s:
                 del busy[conn]
                 w.stop(kill=True)
-                yield spec, _timeout_outcome(spec, started, env)
+                yield w, (spec, _timeout_outcome(spec, started, env))
 
 
 def _next_deadline(workers: Any) -> float | None:
@@ -292,7 +309,11 @@ class RayExecutor:
         self.workers = workers
         self.address = address
 
-    def map(self, specs: Sequence[RunSpec], run_root: Path, env: dict) -> Iterator[Result]:
+    def map(
+        self, specs: Sequence[RunSpec], run_root: Path, env: dict, on_start: OnStart = _ignore
+    ) -> Iterator[Result]:
+        """As LocalExecutor.map; a slot is a place among the tasks in flight (Ray picks the
+        node), and `on_start` is called as a task is submitted."""
         ray = self.ray
         started_here = not ray.is_initialized()
         if started_here:
@@ -305,20 +326,27 @@ class RayExecutor:
         trainer_ref = ray.put(self.trainer)
         pending = deque(specs)
         inflight: dict[Any, tuple[RunSpec, float]] = {}
+        slots: dict[Any, int] = {}
+        free = list(range(cap))
         try:
             while pending or inflight:
                 while pending and len(inflight) < cap:
                     spec = pending.popleft()
-                    inflight[task.remote(trainer_ref, spec, run_root, env)] = (spec, time.time())
+                    ref = task.remote(trainer_ref, spec, run_root, env)
+                    slots[ref] = free.pop(0)
+                    on_start(slots[ref], spec)
+                    inflight[ref] = (spec, time.time())
                 deadlines = [t + s.timeout_s for s, t in inflight.values() if s.timeout_s]
                 timeout = max(0.0, min(deadlines) - time.time()) if deadlines else None
                 ready, _ = ray.wait(list(inflight), num_returns=1, timeout=timeout)
                 for ref in ready:
+                    free.append(slots.pop(ref))
                     yield self._get(ref, inflight.pop(ref))
                 now = time.time()
                 for ref, (spec, t0) in list(inflight.items()):
                     if spec.timeout_s is not None and now - t0 >= spec.timeout_s:
                         del inflight[ref]
+                        free.append(slots.pop(ref))
                         ray.cancel(ref, force=True)
                         yield spec, _timeout_outcome(spec, t0, env)
         finally:

@@ -2,8 +2,9 @@
 
 A matrix YAML lists `name`, `description`, `base` (overrides for every variant), `variants`
 (`id`, `label`, `overrides`), `reference` (the Δ row), `scenes` (a name or {name, overrides,
-label}), `seeds`, `metrics`, `timeout_s`, `tables`, `charts`, `pictures` (with per-scene `views`) and
-`time_to` (per-scene chamfer targets of the report's time-to-reach table). Every problem is
+label}), `seeds`, `metrics`, `timeout_s`, `tables`, `charts`, `pictures` (with per-scene
+`views`) and `time_to` (per-scene chamfer targets of the report's time-to-reach table). Every
+problem is
 reported with its YAML path (`variants[3].overrides: ...`, 0-based indices) and the file name,
 all at once, before anything runs. Checks that need the trainer (config keys, scene names) live in
 `ablations.plan`. The schema is documented in docs/ablations.md.

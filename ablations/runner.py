@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import fcntl
 import os
+import sys
 import time
 from collections import Counter
 from collections.abc import Iterable, Iterator, Mapping
@@ -29,6 +30,7 @@ from ablations.baseline import (
 from ablations.env import environment, git_state
 from ablations.executors import make_executor, remove_stale
 from ablations.plan import Plan, build_plan
+from ablations.progress import Progress
 from ablations.store import STORE_NAME, Store
 from ablations.trainer import RunSpec, Trainer
 
@@ -139,19 +141,13 @@ def _has_steps(cfg: dict) -> bool:
     return isinstance((cfg.get("train") or {}).get("steps"), int) and cfg["train"]["steps"] > 0
 
 
-def _progress_bar(total: int, initial: int, enabled: bool) -> Any:
-    from tqdm import tqdm
-
-    return tqdm(total=total, initial=initial, desc="matrix", unit="run", disable=not enabled)
-
-
 def _execute(
     plan: Plan,
     todo: list[RunSpec],
     out_dir: Path,
     store: Store,
     executor: Any,
-    bar: Any,
+    progress: Progress,
     force: bool,
 ) -> Counter:
     m = plan.matrix
@@ -164,13 +160,11 @@ def _execute(
     session = store.start_session(m.name, m.hash, environment())
     done: Counter = Counter()
     try:
-        for spec, outcome in executor.map(todo, run_root, git):
+        for spec, outcome in executor.map(todo, run_root, git, on_start=progress.start):
             store.record_run(spec, outcome, m.name)
             done[outcome.status] += 1
             store.touch_session(session, sum(done.values()))
-            bar.update(1)
-            bad = sum(v for k, v in done.items() if k != "ok")
-            bar.set_postfix_str(f"not ok: {bad}" if bad else "", refresh=True)
+            progress.finish(spec, outcome)
     finally:
         store.touch_session(session, sum(done.values()))
     return done
@@ -228,15 +222,17 @@ def run_matrix(
         summary.left = len(due) - len(todo)  # due, but --report-only
         if todo:
             ex = make_executor(executor, trainer, workers, address)
-            per_run_bar = progress and workers == 1
+            # recon's own step bar only where it can redraw in place, below the matrix bar
+            per_run_bar = progress and workers == 1 and sys.stderr.isatty()
             specs = [_prepare(s, out_dir, per_run_bar) for s in todo]
-            summary.ran = _run_all(plan, specs, out_dir, store, ex, force, progress)
+            summary.ran = _run_all(plan, specs, out_dir, store, ex, force, progress, workers)
         records = store.runs([s.run_id for s in plan.selected])
         summary.counts = dict(Counter(r.status for r in records.values()))
         if report:
             from ablations.report import build_report
 
-            summary.report = build_report(plan, store, out_dir)
+            say = Progress(0, 0, 1, progress, stream=sys.stderr).say
+            summary.report = build_report(plan, store, out_dir, say=lambda t: say(f"report: {t}"))
         if base is not None:
             from ablations.report import write_atomic
 
@@ -265,12 +261,15 @@ def _run_all(
     ex: Any,
     force: bool,
     progress: bool,
+    workers: int | None,
 ) -> int:
-    bar = _progress_bar(len(plan.selected), len(plan.selected) - len(specs), progress)
+    n = len(plan.selected)
+    slots = workers or getattr(ex, "workers", None) or 1
+    bars = Progress(n, n - len(specs), slots, progress)
     try:
-        return sum(_execute(plan, specs, out_dir, store, ex, bar, force).values())
+        return sum(_execute(plan, specs, out_dir, store, ex, bars, force).values())
     finally:
-        bar.close()
+        bars.close()
 
 
 def _prepare(spec: RunSpec, out_dir: Path, progress: bool) -> RunSpec:

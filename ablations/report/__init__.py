@@ -1,17 +1,30 @@
 """The report, rebuilt from the output folder alone (store + run folders): tables (Markdown,
-LaTeX, CSV), charts, pictures, index.md and index.html with the provenance."""
+LaTeX, CSV), charts, error pictures, mesh previews for the 3-D viewer, index.md and index.html
+(ablations/report/html.py: a summary per scene first, then the details and the provenance)."""
 
 from __future__ import annotations
 
 import datetime as dt
 from collections import Counter
+from collections.abc import Callable
 from pathlib import Path
 
-from ablations.matrix import TableSpec
+from ablations.matrix import SceneEntry, TableSpec
 from ablations.plan import Plan
-from ablations.report.html import Page, TablePage, to_index_html, to_index_markdown
+from ablations.report.charts import Chart
+from ablations.report.curves import DEFAULT_QUANTILES, time_to_blocks, time_to_csv
+from ablations.report.html import (
+    Image,
+    Page,
+    PictureCard,
+    SceneSection,
+    TablePage,
+    to_index_html,
+    to_index_markdown,
+)
 from ablations.report.paired import PAIRED_NOTE, paired_blocks
 from ablations.report.parts import part_blocks, parts_csv
+from ablations.report.summary import scene_summary
 from ablations.report.tables import (
     Result,
     build_blocks,
@@ -29,6 +42,23 @@ __all__ = ["build_report", "representative", "write_atomic", "INDEX_HTML", "INDE
 INDEX_HTML = "index.html"
 INDEX_MD = "index.md"
 GT_DIR = "gt"
+
+Say = Callable[[str], None]
+
+VERDICT_RULE = (
+    "Per scene, the variants ranked by the charts' metric: mean ± sample std over the seeds that "
+    "ran ok; Δ against the reference; verdict: better or worse when the two mean ± std "
+    "intervals do not overlap (|m − r| > s + q), else within seed spread (one seed: no spread "
+    "to compare with). The pictures show the median seed (by the same metric)."
+)
+TIME_TO_NOTE = (
+    "Seconds of training until a run's chamfer curve first reaches the target (the first "
+    "recorded point at or below it): the median over seeds, with unreached seeds counted as "
+    "never, [fastest–slowest seed that reached it], and how many seeds reached it when not all. "
+    "— names why the median seed did not: diverged, failed, or not reached within its training. "
+    f"Targets: the matrix's `time_to`, else the reference's final chamfer over its seeds at "
+    f"quantiles {', '.join(f'{q:g}' for q in DEFAULT_QUANTILES)} (worst, median, best seed)."
+)
 
 
 def write_atomic(path: Path, text: str) -> None:
@@ -71,6 +101,14 @@ def _tables(plan: Plan, results: list[Result], out_dir: Path) -> list[TablePage]
         pages.append(
             _table_page(out_dir, spec.name, note, blocks, to_csv(blocks), f"{m.name}: {spec.name}")
         )
+    blocks = time_to_blocks(results, m)
+    if blocks:  # how long until a variant is as good as X
+        pages.append(
+            _table_page(
+                out_dir, "time_to", TIME_TO_NOTE, blocks, time_to_csv(blocks),
+                f"{m.name}: time to reach a chamfer",
+            )
+        )  # fmt: skip
     deltas = next((t.delta for t in m.tables if t.kind == "metrics" and t.delta), ())
     blocks = paired_blocks(results, m, deltas)
     if blocks:  # is a Δ the same sign seed by seed?
@@ -121,50 +159,27 @@ def representative(oks: list[RunRecord], metric: str) -> RunRecord | None:
     return ranked[(len(ranked) - 1) // 2] if ranked else None
 
 
-def _pictures(plan: Plan, records: dict[str, RunRecord], out_dir: Path) -> list[tuple[str, str]]:
-    from ablations.report.pictures import preview_mesh, scene_picture
-
-    out = []
-    for s in plan.matrix.scenes:
-        panels = []
-        for v in plan.matrix.variants:
-            runs = [r for r in plan.runs if r.variant == v.id and r.scene_key == s.key]
-            oks = [records[r.run_id] for r in runs if r.run_id in records]
-            rec = representative([r for r in oks if r.status == "ok"], plan.matrix.charts.metric)
-            mesh = _mesh(out_dir, rec) if rec else None
-            panels.append((f"{v.id} (seed {rec.seed})" if rec else v.id, preview_mesh(mesh)))
-        gt = preview_mesh(out_dir / GT_DIR / f"{s.key}.ply")
-        rel = f"pictures/{s.key}.png"
-        if scene_picture(panels, gt, plan.matrix.pictures, out_dir / rel):
-            out.append((s.label, rel))
-    return out
-
-
 def _iso(t: float | None) -> str:
     if t is None:
         return "never"
     return dt.datetime.fromtimestamp(t, dt.timezone.utc).strftime("%Y-%m-%d %H:%M:%S UTC")
 
 
-def _provenance(plan: Plan, records: dict[str, RunRecord], store: Store) -> tuple:
-    m = plan.matrix
-    recs = list(records.values())
-    revs = Counter(
+def _revisions(recs: list[RunRecord]) -> Counter:
+    return Counter(
         f"{r.env.get('git_rev', 'unknown')}{' (dirty)' if r.env.get('git_dirty') else ''}"
         for r in recs
     )
-    revs = [f"{rev} ({n} run{'s' * (n != 1)})" for rev, n in sorted(revs.items())]
+
+
+def _provenance(plan: Plan, records: dict[str, RunRecord], store: Store) -> tuple:
+    m = plan.matrix
+    recs = list(records.values())
+    revs = [f"{rev} ({n} run{'s' * (n != 1)})" for rev, n in sorted(_revisions(recs).items())]
     machines = sorted({f"{r.env.get('hostname', '?')} ({r.env.get('device', '?')})" for r in recs})
-    counts = {
-        st: sum(r.status == st for r in recs) for st in ("ok", "failed", "diverged", "timeout")
-    }
-    status = ", ".join(f"{k} {v}" for k, v in counts.items() if v) or "none"
     return (
         ("matrix", f"{m.name} ({m.path.name}, sha256 {m.hash})"),
-        (
-            "runs",
-            f"{len(plan.runs)} planned; recorded: {status}; not run: {len(plan.runs) - len(recs)}",
-        ),
+        ("runs", _run_counts(plan, recs)),
         ("git revision", ", ".join(revs) or "unknown"),
         (
             "date (last finished run)",
@@ -177,6 +192,38 @@ def _provenance(plan: Plan, records: dict[str, RunRecord], store: Store) -> tupl
             ", ".join(f"{k}={v}" for k, v in plan.sets.items()) or "none",
         ),
     )
+
+
+def _run_counts(plan: Plan, recs: list[RunRecord]) -> str:
+    counts = {
+        st: sum(r.status == st for r in recs) for st in ("ok", "failed", "diverged", "timeout")
+    }
+    status = ", ".join(f"{k} {v}" for k, v in counts.items() if v) or "none"
+    return f"{len(plan.runs)} planned; recorded: {status}; not run: {len(plan.runs) - len(recs)}"
+
+
+def _first_screen(plan: Plan, records: dict[str, RunRecord]) -> tuple[str, ...]:
+    """What a reader must know before any figure: how many runs, from which code, when."""
+    recs = list(records.values())
+    m = plan.matrix
+    lines = [
+        f"Matrix {m.name}: {len(m.variants)} variants × {len(m.scenes)} scenes × "
+        f"{len(m.seeds)} seeds; runs {_run_counts(plan, recs)}.",
+        f"Last run finished {_iso(max((r.finished or 0 for r in recs), default=None) or None)}.",
+    ]
+    revs = {r.env.get("git_rev", "unknown") for r in recs}
+    dirty = sum(bool(r.env.get("git_dirty")) for r in recs)
+    if len(revs) > 1 or dirty:
+        lines.append(
+            f"Note: the runs come from {len(revs)} git revision{'s' * (len(revs) != 1)}"
+            f"{f', {dirty} of them with uncommitted changes' if dirty else ''}; a difference "
+            "between variants may partly be a difference of code (see Provenance)."
+        )
+    if plan.sets:
+        lines.append(
+            "Overrides for every variant: " + ", ".join(f"{k}={v}" for k, v in plan.sets.items())
+        )
+    return tuple(lines)
 
 
 def _run_rows(plan: Plan, records: dict[str, RunRecord]) -> tuple[dict[str, str], ...]:
@@ -199,23 +246,77 @@ def _result(spec: RunSpec, rec: RunRecord | None) -> Result:
     return Result(spec.variant, spec.scene_key, spec.seed, rec.status, rec.metrics, rec.cost)
 
 
-def build_report(plan: Plan, store: Store, out_dir: Path) -> Path:
-    """Write tables/, charts/, pictures/, index.md and index.html; return index.html's path."""
-    from ablations.report.charts import make_charts
+def _image(out_dir: Path, rel: str) -> Image:
+    from PIL import Image as PILImage
 
+    with PILImage.open(out_dir / rel) as im:
+        return Image(rel, im.width, im.height)
+
+
+def _pixel(scene: SceneEntry) -> float | None:
+    """One image pixel's footprint at the cameras' distance from their target (scene units):
+    2 d tan(fov / 2) / width, for a synthetic scene whose rig has a radius (or height) and a
+    field of view; None for any other scene (a stub's, a real dataset's)."""
+    import math
+
+    try:
+        from synthetic.library import load_scene
+
+        sc = load_scene(scene.name, scene.overrides)
+    except (ImportError, ValueError, OSError):
+        return None
+    rig = sc.cameras
+    d = getattr(rig, "radius", None) or getattr(rig, "height", None)
+    fov = getattr(rig, "fov_deg", None)
+    if not d or not fov:
+        return None
+    return 2.0 * d * math.tan(math.radians(fov) / 2.0) / sc.image.width
+
+
+def build_report(plan: Plan, store: Store, out_dir: Path, say: Say | None = None) -> Path:
+    """Write tables/, charts/, pictures/, previews, vendor/, index.md and index.html; return
+    index.html's path. `say` gets one line per step (None: silent)."""
+    from ablations.report.charts import make_charts
+    from ablations.report.gallery import scene_pictures, viewer
+
+    say = say or (lambda _msg: None)
+    m = plan.matrix
     ids = [s.run_id for s in plan.runs]
     records = store.runs(ids)
     results = [_result(s, records.get(s.run_id)) for s in plan.runs]
+    say(f"tables from {len(records)} recorded runs of {len(plan.runs)}")
     tables = _tables(plan, results, out_dir)
+    pixels = {s.key: _pixel(s) for s in m.scenes}
+    say(f"charts: {len(m.scenes)} scenes")
     logs = [_file(out_dir, rec, rec.log if rec else None) for rec in map(records.get, ids)]
-    charts = make_charts(list(zip(results, logs)), plan.matrix, out_dir)
-    pictures = _pictures(plan, records, out_dir)
-    m = plan.matrix
+    charts = make_charts(list(zip(results, logs)), m, out_dir, pixels)
+    time_blocks = {b.scope: b for b in time_to_blocks(results, m)}
+    sections = []
+    for s in m.scenes:
+        say(f"error pictures and previews: {s.label}")
+        cards, gt_card = scene_pictures(plan, records, out_dir, s, say)
+        sections.append(
+            SceneSection(
+                s.key, s.label, scene_summary(results, m, s),
+                _scene_charts(out_dir, charts, s.key),
+                tuple(PictureCard(v, _image(out_dir, p), cap) for v, p, cap in cards),
+                _image(out_dir, gt_card) if gt_card else None,
+                time_blocks.get(s.key), pixels[s.key],
+            )
+        )  # fmt: skip
+    say("3-D viewer: three.js and the run list")
+    view = viewer(plan, records, out_dir)
     page = Page(
         title=f"Ablation report: {m.name}", description=m.description,
-        provenance=_provenance(plan, records, store), tables=tuple(tables),
-        charts=tuple(charts), pictures=tuple(pictures), runs=_run_rows(plan, records),
+        first_screen=_first_screen(plan, records), provenance=_provenance(plan, records, store),
+        verdict_rule=VERDICT_RULE, scenes=tuple(sections), tables=tuple(tables), viewer=view,
+        runs=_run_rows(plan, records), time_to_note=TIME_TO_NOTE,
     )  # fmt: skip
+    say("index.md, index.html")
     write_atomic(out_dir / INDEX_MD, to_index_markdown(page))
     write_atomic(out_dir / INDEX_HTML, to_index_html(page))
     return out_dir / INDEX_HTML
+
+
+def _scene_charts(out_dir: Path, charts: list[Chart], key: str) -> tuple:
+    return tuple((c, _image(out_dir, f"{c.stem}.png")) for c in charts if c.scene == key)

@@ -1,39 +1,53 @@
-"""Qualitative pictures: every variant's mesh normal-shaded from one camera, side by side.
+"""Error pictures: where on the surface a variant fails.
 
-Headless, without OpenGL: rays from a pinhole camera are cast with open3d's RaycastingScene;
-the hit triangle's normal, turned towards the camera and expressed in camera axes, is the colour
-(the usual normal map: c = ½ + ½ (n·right, n·up, −n·forward)); the background is white. The
-camera looks at the ground-truth mesh's bounding box (else the union of the meshes') from
-`pictures.direction`, so every panel of a scene shares it, as in the papers' figures.
+Per scene and variant, one card (PNG): its median seed's preview from each of the scene's
+viewpoints (ablations/report/views.py), two panels per view: the reconstruction coloured by its
+distance to the GT (accuracy: where it invents surface) and the GT coloured by its distance to
+the reconstruction (completeness: where it misses surface), on one fixed colour scale from 0 to
+2τ (clipped above; τ the protocol's F-score threshold), with a colour bar. The distance is
+measured at every pixel's hit point (so large flat triangles of a decimated preview do not
+smear it), against the other surface's full mesh when it is there, else its preview
+(ablations/report/meshdata.py). A GT card shows the ground truth normal-shaded from the same
+views.
 
-Panels are drawn from each mesh's decimated preview (`<stem>.preview.ply`, at most
-PREVIEW_FACES triangles, written beside the mesh the first time). A committed report keeps the
-previews but not the full meshes (5–25 MB each), so `--report-only` in a fresh checkout
-redraws the same pictures.
+The renderer: open3d's offscreen renderer needs a GPU or Vulkan (headless here it fails with
+"Failed to load vulkan library"), and pyrender needs OSMesa, which neither the project nor the
+machine installs; so rays from a pinhole camera are cast with open3d's RaycastingScene, each hit
+point is coloured by its distance to the other surface, and a headlight shades it:
+c · (0.45 + 0.55 |n · d|). The output is deterministic (byte-identical PNGs for the same
+files). The normal map (c = ½ + ½ (n·right, n·up, −n·forward), normals turned towards
+the camera) shades the GT card. The camera looks at the GT's bounding box (else the union of
+the meshes') from the view's direction, so every panel of one view shares it.
 """
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from ablations.matrix import PictureSpec
+from ablations.matrix import ViewSpec
 
 __all__ = [
     "Camera",
+    "Card",
     "frame_camera",
     "camera_rays",
+    "cast",
     "render_normals",
-    "load_mesh",
-    "preview_path",
-    "preview_mesh",
-    "scene_picture",
+    "render_error",
+    "error_colors",
+    "scene_box",
+    "error_card",
+    "gt_card",
+    "COLORMAP",
 ]
 
-PREVIEW_FACES = 40_000  # plenty for a panel of a few hundred pixels; 0.76 MB as binary PLY
+COLORMAP = "viridis"  # perceptually uniform and readable in grey and by colour-blind readers
 
 
 @dataclass(frozen=True)
@@ -46,24 +60,43 @@ class Camera:
     size: int  # square image, pixels
 
 
+@dataclass(frozen=True)
+class Card:
+    """One variant's error card: what its caption needs."""
+
+    path: str  # relative PNG path
+    against: str  # which meshes the distances were measured against
+
+
 def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.linalg.norm(v)
 
 
 def frame_camera(
-    lo: np.ndarray, hi: np.ndarray, spec: PictureSpec, fov_deg: float = 30.0
+    lo: np.ndarray, hi: np.ndarray, view: Any, fov_deg: float = 30.0, size: int | None = None
 ) -> Camera:
-    """A camera that sees the whole box [lo, hi]: distance = radius / sin(fov/2) · 1.1."""
+    """A camera looking at the centre of the box [lo, hi] from `view.direction` (with
+    `view.up`), just far enough that all 8 corners are inside the image with a 5 % margin: for
+    each corner c (relative to the centre) and each image axis a, the distance D along the
+    view direction d must satisfy |c·a| / (D − c·d) ≤ tan(fov/2). `size` defaults to
+    `view.size` (a PictureSpec)."""
     centre = (lo + hi) / 2.0
-    radius = max(float(np.linalg.norm(hi - lo)) / 2.0, 1e-6)
-    d = _unit(np.asarray(spec.direction, dtype=np.float64))
-    up = np.asarray(spec.up, dtype=np.float64)
+    d = _unit(np.asarray(view.direction, dtype=np.float64))
+    up = np.asarray(view.up, dtype=np.float64)
     if np.linalg.norm(np.cross(d, up)) < 1e-6 * np.linalg.norm(up):
         up = np.array([0.0, 1.0, 0.0]) if abs(d[1]) < 0.9 else np.array([1.0, 0.0, 0.0])
-    eye = centre + d * radius / np.sin(np.radians(fov_deg) / 2.0) * 1.1
-    forward = _unit(centre - eye)
+    forward = -d
     right = _unit(np.cross(forward, up))
-    return Camera(eye, forward, right, np.cross(right, forward), fov_deg, spec.size)
+    cam_up = np.cross(right, forward)
+    corners = np.array(
+        [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+    )
+    rel = corners - centre  # [8, 3]
+    t = np.tan(np.radians(fov_deg) / 2.0)
+    lateral = np.maximum(np.abs(rel @ right), np.abs(rel @ cam_up))  # [8]
+    dist = max(float(np.max(rel @ d + lateral / t)) * 1.05, 1e-6)
+    px = int(size if size is not None else view.size)
+    return Camera(centre + d * dist, forward, right, cam_up, fov_deg, px)
 
 
 def camera_rays(cam: Camera) -> tuple[np.ndarray, np.ndarray]:
@@ -77,13 +110,14 @@ def camera_rays(cam: Camera) -> tuple[np.ndarray, np.ndarray]:
     return np.broadcast_to(cam.eye, dirs.shape).copy(), dirs
 
 
-def render_normals(vertices: np.ndarray, faces: np.ndarray, cam: Camera) -> np.ndarray:
-    """[size, size, 3] float in [0, 1]: the normal map of the mesh (white where no hit)."""
+def cast(vertices: np.ndarray, faces: np.ndarray, cam: Camera) -> dict[str, np.ndarray] | None:
+    """open3d's ray cast of the camera's pixels: t_hit [n, n], primitive_ids [n, n],
+    primitive_uvs [n, n, 2], primitive_normals [n, n, 3] and the ray directions; None when the
+    mesh has no triangle."""
+    if len(faces) == 0:
+        return None
     import open3d as o3d
 
-    img = np.ones((cam.size, cam.size, 3))
-    if len(faces) == 0:
-        return img
     scene = o3d.t.geometry.RaycastingScene()
     scene.add_triangles(
         o3d.core.Tensor(np.ascontiguousarray(vertices, dtype=np.float32)),
@@ -91,108 +125,171 @@ def render_normals(vertices: np.ndarray, faces: np.ndarray, cam: Camera) -> np.n
     )
     origins, dirs = camera_rays(cam)
     rays = np.concatenate([origins, dirs], axis=-1).astype(np.float32)  # [n, n, 6]
-    hit = scene.cast_rays(o3d.core.Tensor(rays), nthreads=1)
-    t_hit = hit["t_hit"].numpy()  # [n, n]
-    normals = hit["primitive_normals"].numpy().astype(np.float64)  # [n, n, 3]
-    mask = np.isfinite(t_hit)
-    # Marching-cubes meshes are not consistently oriented: turn every normal to face the camera.
-    flip = np.sum(normals * dirs, axis=-1) > 0
+    hit = {k: v.numpy() for k, v in scene.cast_rays(o3d.core.Tensor(rays), nthreads=1).items()}
+    hit["dirs"] = dirs
+    return hit
+
+
+def _facing(hit: dict[str, np.ndarray]) -> np.ndarray:
+    """Hit normals turned towards the camera (marching-cubes meshes are not consistently
+    oriented): [n, n, 3]."""
+    normals = hit["primitive_normals"].astype(np.float64)
+    flip = np.sum(normals * hit["dirs"], axis=-1) > 0
     normals[flip] *= -1
-    cam_n = np.stack(
-        [normals @ cam.right, normals @ cam.up, -(normals @ cam.forward)], axis=-1
-    )  # [n, n, 3]
+    return normals
+
+
+def render_normals(vertices: np.ndarray, faces: np.ndarray, cam: Camera) -> np.ndarray:
+    """[size, size, 3] float in [0, 1]: the normal map of the mesh (white where no hit)."""
+    img = np.ones((cam.size, cam.size, 3))
+    hit = cast(vertices, faces, cam)
+    if hit is None:
+        return img
+    mask = np.isfinite(hit["t_hit"])
+    n = _facing(hit)
+    cam_n = np.stack([n @ cam.right, n @ cam.up, -(n @ cam.forward)], axis=-1)  # [n, n, 3]
     img[mask] = np.clip(0.5 + 0.5 * cam_n[mask], 0.0, 1.0)
     return img
 
 
-def load_mesh(path: Path | None) -> tuple[np.ndarray, np.ndarray] | None:
-    """(vertices [V, 3], faces [F, 3]) of a mesh file, or None when missing or unreadable."""
-    if path is None or not Path(path).is_file():
-        return None
-    import trimesh
-
-    try:
-        mesh = trimesh.load(path, force="mesh", process=False)
-    except Exception:  # a corrupt file is a missing panel, not a crashed report
-        return None
-    return np.asarray(mesh.vertices, dtype=np.float64), np.asarray(mesh.faces, dtype=np.int64)
+def _shade(hit: dict[str, np.ndarray], mask: np.ndarray) -> np.ndarray:
+    """Headlight shading factor [H] of the hit pixels: 0.45 + 0.55 |n · d|."""
+    return 0.45 + 0.55 * np.abs(np.sum(_facing(hit)[mask] * hit["dirs"][mask], axis=-1))
 
 
-def preview_path(mesh: Path) -> Path:
-    """Where the preview of `mesh` lives: beside it, `<stem>.preview.ply`."""
-    mesh = Path(mesh)
-    return mesh.with_name(f"{mesh.stem}.preview.ply")
+def render_error(
+    vertices: np.ndarray, faces: np.ndarray, distance: Any, vmax: float, cam: Camera
+) -> np.ndarray:
+    """[size, size, 3] in [0, 1]: each pixel's hit point coloured by `distance` (a callable
+    [N, 3] -> [N], e.g. meshdata.DistanceTo of the other surface) on the scale [0, vmax],
+    headlight-shaded; white background."""
+    img = np.ones((cam.size, cam.size, 3))
+    hit = cast(vertices, faces, cam)
+    if hit is None:
+        return img
+    mask = np.isfinite(hit["t_hit"])
+    points = cam.eye + hit["dirs"][mask] * hit["t_hit"][mask][:, None].astype(np.float64)
+    c = error_colors(distance(points), vmax)
+    img[mask] = np.clip(c * _shade(hit, mask)[:, None], 0.0, 1.0)
+    return img
 
 
-def preview_mesh(mesh: Path | None, max_faces: int = PREVIEW_FACES) -> Path | None:
-    """The preview of `mesh`, written (quadric decimation) if the mesh is there and it is not.
+def error_colors(distances: np.ndarray, vmax: float) -> np.ndarray:
+    """[V, 3] colours of distances on the fixed scale [0, vmax] (clipped above)."""
+    import matplotlib
 
-    Returns None when neither exists or the mesh cannot be read; a mesh that is already small
-    is copied as it is."""
-    if mesh is None:
-        return None
-    prev = preview_path(mesh)
-    if prev.is_file():
-        return prev
-    loaded = load_mesh(mesh)
-    if loaded is None:
-        return None
-    import trimesh
-
-    v, f = loaded
-    if len(f) > max_faces:
-        import open3d as o3d
-
-        m = o3d.geometry.TriangleMesh(
-            o3d.utility.Vector3dVector(v), o3d.utility.Vector3iVector(f.astype(np.int32))
-        )
-        m = m.simplify_quadric_decimation(target_number_of_triangles=max_faces)
-        v, f = np.asarray(m.vertices), np.asarray(m.triangles)
-    tmp = prev.with_suffix(".tmp.ply")
-    trimesh.Trimesh(v.astype(np.float32), f, process=False).export(tmp)
-    tmp.replace(prev)  # atomic: a killed report never leaves half a preview
-    return prev
+    cmap = matplotlib.colormaps[COLORMAP]
+    d = np.nan_to_num(np.asarray(distances, dtype=np.float64), nan=vmax, posinf=vmax)
+    return cmap(np.clip(d / vmax, 0.0, 1.0))[:, :3]
 
 
-def _bounds(
+def scene_box(
     meshes: Sequence[tuple[np.ndarray, np.ndarray] | None],
 ) -> tuple[np.ndarray, np.ndarray] | None:
-    pts = [v for m in meshes if m is not None for v in (m[0],) if len(v)]
-    if not pts:
-        return None
-    allp = np.concatenate(pts)
-    return allp.min(axis=0), allp.max(axis=0)
+    """The bounding box of the first mesh given that has vertices (the GT first), or None."""
+    for m in meshes:
+        if m is not None and len(m[0]):
+            return m[0].min(axis=0), m[0].max(axis=0)
+    return None
 
 
-def scene_picture(
-    panels: Sequence[tuple[str, Path | None]], gt: Path | None, spec: PictureSpec, out_png: Path
-) -> bool:
-    """Write one PNG: the GT (when given) then each (label, mesh path) panel; False if no mesh."""
+def _figure(rows: int, cols: int, size: int, extra_h: float) -> tuple[Any, Any]:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    gt_mesh = load_mesh(gt)
-    meshes = [load_mesh(p) for _, p in panels]
-    box = _bounds([gt_mesh]) or _bounds(meshes)
-    if box is None:
-        return False
-    cam = frame_camera(box[0], box[1], spec)
-    cols = ([("ground truth", gt_mesh)] if gt_mesh is not None else []) + [
-        (label, m) for (label, _), m in zip(panels, meshes)
+    label_w = 1.1  # inches for the row labels
+    w = cols * size / 100.0 + label_w + 0.2
+    h = rows * size / 100.0 + extra_h
+    fig = plt.figure(figsize=(w, h), dpi=100)
+    axes = [
+        [
+            fig.add_axes(
+                (
+                    (label_w + c * size / 100.0) / w,
+                    1.0 - (0.6 + (r + 1) * size / 100.0) / h,
+                    size / 100.0 / w,
+                    size / 100.0 / h,
+                )
+            )
+            for c in range(cols)
+        ]
+        for r in range(rows)
     ]
-    fig, axes = plt.subplots(1, len(cols), figsize=(2.4 * len(cols), 2.7), squeeze=False)
-    for ax, (label, mesh) in zip(axes[0], cols):
-        if mesh is None:
-            ax.imshow(np.full((spec.size, spec.size, 3), 0.92))
-            ax.text(0.5, 0.5, "no mesh", ha="center", va="center", transform=ax.transAxes)
-        else:
-            ax.imshow(render_normals(mesh[0], mesh[1], cam))
-        ax.set_title(label, fontsize=9)
-        ax.axis("off")
-    fig.tight_layout()
+    return fig, axes
+
+
+def _save(fig: Any, out_png: Path) -> None:
+    import matplotlib.pyplot as plt
+
     out_png.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out_png, dpi=100)
     plt.close(fig)
-    return True
+
+
+def _row_label(fig: Any, ax: Any, text: str) -> None:
+    box = ax.get_position()
+    lines = textwrap.fill(text, width=16)
+    fig.text(0.01, box.y0 + box.height / 2, lines, ha="left", va="center", fontsize=8)
+
+
+def error_card(
+    title: str,
+    run: tuple[np.ndarray, np.ndarray],
+    gt: tuple[np.ndarray, np.ndarray],
+    to_gt: Any,
+    to_run: Any,
+    views: Sequence[ViewSpec],
+    size: int,
+    tau: float,
+    out_png: Path,
+) -> None:
+    """Rows = views; columns = accuracy (the run's surface coloured by `to_gt`, its distance to
+    the GT) and completeness (the GT's surface coloured by `to_run`, its distance to the run),
+    on the scale [0, 2τ] with its colour bar. `run` and `gt` are the meshes drawn (previews)."""
+    import matplotlib
+    import matplotlib.pyplot as plt
+
+    box = scene_box([gt, run])
+    fig, axes = _figure(len(views), 2, size, extra_h=1.4)
+    vmax = 2.0 * tau
+    for (ax_a, ax_c), view in zip(axes, views):
+        cam = frame_camera(box[0], box[1], view, size=size)
+        ax_a.imshow(render_error(run[0], run[1], to_gt, vmax, cam))
+        ax_c.imshow(render_error(gt[0], gt[1], to_run, vmax, cam))
+        for ax in (ax_a, ax_c):
+            ax.set_axis_off()
+        _row_label(fig, ax_a, view.label)
+    axes[0][0].set_title("accuracy: reconstruction\ncoloured by distance to GT", fontsize=8)
+    axes[0][1].set_title("completeness: GT coloured\nby distance to reconstruction", fontsize=8)
+    fig.text(0.01, 1.0 - 0.08 / fig.get_size_inches()[1], title, fontsize=9, va="top")
+    w, h = fig.get_size_inches()
+    cax = fig.add_axes((1.1 / w, 0.42 / h, 2 * size / 100.0 / w, 0.14 / h))
+    norm = matplotlib.colors.Normalize(0.0, vmax)
+    bar = fig.colorbar(
+        matplotlib.cm.ScalarMappable(norm=norm, cmap=COLORMAP), cax=cax, orientation="horizontal"
+    )
+    bar.set_ticks([0.0, tau / 2, tau, 1.5 * tau, vmax])
+    bar.set_ticklabels(
+        [f"{x:g}" for x in (0.0, tau / 2, tau)] + [f"{1.5 * tau:g}", f"≥ {vmax:g}"], fontsize=7
+    )
+    bar.set_label(f"distance (scene units; τ = {tau:g})", fontsize=8)
+    _save(fig, out_png)
+    plt.close("all")
+
+
+def gt_card(
+    gt: tuple[np.ndarray, np.ndarray], views: Sequence[ViewSpec], size: int, out_png: Path
+) -> None:
+    """The ground truth normal-shaded from each view (rows), for reference beside the cards."""
+    box = scene_box([gt])
+    fig, axes = _figure(len(views), 1, size, extra_h=0.8)
+    for (ax,), view in zip(axes, views):
+        cam = frame_camera(box[0], box[1], view, size=size)
+        ax.imshow(render_normals(gt[0], gt[1], cam))
+        ax.set_axis_off()
+        _row_label(fig, ax, view.label)
+    axes[0][0].set_title("ground truth\n(normal-shaded)", fontsize=8)
+    fig.text(0.01, 1.0 - 0.08 / fig.get_size_inches()[1], "ground truth", fontsize=9, va="top")
+    _save(fig, out_png)

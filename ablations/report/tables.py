@@ -203,10 +203,10 @@ def column_title(info: MetricInfo) -> str:
 
 
 def _cell(stat: Stat, info: MetricInfo) -> str:
-    if stat.mean is None:
-        return NONE
     if stat.text is not None:
         return stat.text
+    if stat.mean is None:
+        return NONE
     if stat.std is None:
         return format(stat.mean, info.fmt)
     return f"{stat.mean:{info.fmt}} ± {stat.std:{info.fmt}}"
