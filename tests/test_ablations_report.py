@@ -220,6 +220,10 @@ def test_index_html_in_chromium_at_1400_px(report, tmp_path):
     page = out / "index.html"
     text = page.read_text()
     assert "data-images-loaded" not in text and "__problems" not in text  # no test hook ships
+    if "built without the 3-D viewer" in text:  # npm or its registry was not reachable
+        if os.environ.get("CI"):
+            pytest.fail("the report was built without its viewer: npm pack three failed")
+        pytest.skip("npm could not vendor three.js here")
     check = out / "index.check.html"  # beside the page, so that relative links resolve
     check.write_text(text.replace("<head>", f"<head><script>{_CHECK}</script>", 1))
     try:

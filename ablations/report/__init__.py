@@ -312,10 +312,26 @@ def build_report(plan: Plan, store: Store, out_dir: Path, say: Say | None = None
         verdict_rule=VERDICT_RULE, scenes=tuple(sections), tables=tuple(tables), viewer=view,
         runs=_run_rows(plan, records), time_to_note=TIME_TO_NOTE,
     )  # fmt: skip
+    written = [f"{c.stem}.{ext}" for c in charts for ext in ("png", "svg")]
+    written += [c.image.path for sec in sections for c in sec.cards]
+    written += [sec.gt_card.path for sec in sections if sec.gt_card]
+    _prune(out_dir, ("charts", "pictures"), set(written))
     say("index.md, index.html")
     write_atomic(out_dir / INDEX_MD, to_index_markdown(page))
     write_atomic(out_dir / INDEX_HTML, to_index_html(page))
     return out_dir / INDEX_HTML
+
+
+def _prune(out_dir: Path, folders: tuple[str, ...], keep: set[str]) -> None:
+    """Delete the PNG/SVG files of the report's own folders that this build did not write (an
+    earlier layout's, a scene or variant no longer in the matrix), so the folder is the report."""
+    for folder in folders:
+        for p in sorted((out_dir / folder).rglob("*")):
+            if p.suffix in (".png", ".svg") and str(p.relative_to(out_dir)) not in keep:
+                p.unlink()
+        for d in sorted((out_dir / folder).glob("*/"), reverse=True):
+            if d.is_dir() and not any(d.iterdir()):
+                d.rmdir()
 
 
 def _scene_charts(out_dir: Path, charts: list[Chart], key: str) -> tuple:

@@ -331,9 +331,12 @@ def _captions(m: Matrix, results: Sequence[Result], scene: SceneEntry) -> dict[s
     rs = [r for r in results if r.scene_key == scene.key]
     priors = [metric_value(r, "prior_s") for r in rs if r.status == "ok"]
     priors = [p for p in priors if p is not None]
+    spread = f"{min(priors):.0f}–{max(priors):.0f}" if priors else ""
+    if priors and spread.split("–")[0] == spread.split("–")[1]:
+        spread = f"{min(priors):.0f}"
     prior = (
-        f" A variant with an MVS prior also paid {min(priors):.0f}–{max(priors):.0f} s to build "
-        "it (once per scene; not in these times)."
+        f" A variant with an MVS prior also paid {spread} s to build it (once per scene; not "
+        "in these times)."
         if priors
         else ""
     )

@@ -214,9 +214,9 @@ def viewer(plan: Plan, records: dict[str, RunRecord], out_dir: Path) -> Viewer:
     scripts = (f"{VENDOR_DIR}/three.min.js", f"{VENDOR_DIR}/OrbitControls.js", VIEWER_JS)
     message = (
         f"Any of the {len(runs)} runs with a mesh preview: its mesh coloured by its distance to "
-        f"the GT (left) and the GT coloured by its distance to it (right), on the pictures' "
-        f"scale [0, {2 * tau:g}] (2τ), one camera for both (drag to orbit, wheel to zoom). The "
-        "colours are per vertex of the decimated previews and interpolated between them; the "
-        "pictures above measure every pixel. three.js r147 (MIT), vendored from npm."
+        f"the GT (left; per vertex of the decimated preview, interpolated between them) and the "
+        f"GT, grey, with points sampled on it coloured by their distance to the run (right), on "
+        f"the pictures' scale [0, {2 * tau:g}] (2τ); one camera for both (drag to orbit, wheel "
+        "to zoom, right-drag to pan). three.js r147 (MIT), vendored from npm."
     )
     return Viewer(config, scripts, message)

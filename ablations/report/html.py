@@ -98,7 +98,7 @@ def _verdict_rows(s: SceneSummary) -> list[list[str]]:
             "—" if v.delta_pct is None else f"{v.delta_pct:+.1f} %"
         )  # fmt: skip
         rows.append([
-            str(i), v.label, fmt_stat(v.stat, fmt), delta, v.verdict, fmt_stat(v.f1, ".3f"),
+            str(i), v.variant, fmt_stat(v.stat, fmt), delta, v.verdict, fmt_stat(v.f1, ".3f"),
             fmt_stat(v.train_s, ".0f"), f"{v.fails}/{v.runs}",
         ])  # fmt: skip
     return rows
@@ -203,6 +203,7 @@ thead th { border-bottom: 2px solid #888; }
 table.verdicts td:nth-child(2), table.verdicts td:nth-child(5),
 table.verdicts th:nth-child(2), table.verdicts th:nth-child(5) { text-align: left; }
 .scroll { overflow-x: auto; max-width: 100%; }
+table.results td { white-space: nowrap; }
 tr.winner td { background: #eef7ee; } tr.reference td { background: #f3f3f3; }
 figure { margin: 0 0 1em; } figcaption { font-size: 0.85em; color: #444; max-width: 660px; }
 img { border: 1px solid #eee; max-width: none; }
