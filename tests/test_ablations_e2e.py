@@ -32,5 +32,5 @@ def test_smoke_matrix_end_to_end(tmp_path):
     md = (out / "tables" / "main.md").read_text()
     assert "| NG+P | " in md and "| ref | 0/1 |" in md
     key = rows[0].scene_key
-    assert (out / "pictures" / f"{key}.png").is_file() and (out / "gt" / f"{key}.ply").is_file()
+    assert (out / "pictures" / key / "gt.png").is_file() and (out / "gt" / f"{key}.ply").is_file()
     assert (out / "index.html").is_file()

@@ -265,6 +265,76 @@ def test_without_npm_the_report_is_built_without_the_viewer(report, tmp_path, mo
     assert "<canvas" not in text and "SURFBENCH_VIEWER" not in text
 
 
+def test_charts_of_a_partial_matrix_skip_the_scene_without_runs(tmp_path):
+    from ablations.report import charts
+    from ablations.report.summary import headline, scene_summary
+
+    (tmp_path / "m.yaml").write_text(MATRIX)
+    m = parse_matrix(tmp_path / "m.yaml")
+    cost = {"train_s": 2.0, "params": 10}
+    runs = [(Result("NG+P", "sphere", s, "ok", {"chamfer": 0.01 + s}, cost), None) for s in (0, 1)]
+    made = charts.make_charts(runs, m, tmp_path)
+    assert [c.stem for c in made] == [
+        f"charts/{k}-sphere" for k in ("geometry", "time", "params", "seeds")
+    ]
+    assert all((tmp_path / f"{c.stem}.png").is_file() for c in made)
+    bowl = m.scenes[1]
+    assert headline(scene_summary([r for r, _ in runs], m, bowl)) == "No finished runs yet."
+
+
+def test_time_points_add_the_prior_build_where_it_is_recorded(tmp_path):
+    from ablations.report import charts
+
+    (tmp_path / "m.yaml").write_text(MATRIX)
+    m = parse_matrix(tmp_path / "m.yaml")
+    runs = [
+        Result("NG+P", "sphere", 0, "ok", {"chamfer": 0.02}, {"train_s": 100.0}),
+        Result("NG+P", "sphere", 1, "ok", {"chamfer": 0.04}, {"train_s": 120.0}),
+        Result("AG", "sphere", 0, "ok", {"chamfer": 0.01}, {"train_s": 90.0, "prior_s": 50.0}),
+        Result("AG", "sphere", 1, "failed", {}, {"train_s": 1.0, "prior_s": 50.0}),
+    ]
+    pts = charts._points(runs, m, "sphere", "train_s", "chamfer", extra="prior_s")
+    assert pts == [
+        ("NG+P", 110.0, pytest.approx(0.03), pytest.approx(0.01 * 2**0.5), 110.0),
+        ("AG", 90.0, 0.01, 0.0, 140.0),  # the failed run counts for neither
+    ]
+    assert [p[4] for p in charts._points(runs, m, "sphere", "train_s", "chamfer")] == [110.0, 90.0]
+    assert charts.pareto_front([110.0, 140.0], [0.03, 0.01]) == [0, 1]
+    assert charts.pareto_front([110.0, 90.0], [0.03, 0.01]) == [1]
+
+
+def test_a_picture_shows_the_median_seed():
+    from types import SimpleNamespace as R
+
+    from ablations.report import representative
+
+    def rec(seed, chamfer, f1=0.5):
+        return R(seed=seed, metrics={"chamfer": chamfer, "f1": f1}, cost={})
+
+    runs = [rec(0, 0.03), rec(1, 0.01), rec(2, 0.02)]
+    assert representative(runs, "chamfer").seed == 2  # 0.01 < 0.02 < 0.03
+    assert representative(runs[:2], "chamfer").seed == 1  # even count: the better middle one
+    f1 = [rec(0, 0.0, 0.9), rec(1, 0.0, 0.5), rec(2, 0.0, 0.7)]
+    assert representative(f1, "f1").seed == 2  # higher is better: 0.9 > 0.7 > 0.5
+    assert representative([rec(3, float("nan")), rec(4, 0.02)], "chamfer").seed == 4
+    assert representative([], "chamfer") is None
+
+
+def test_the_losses_of_a_log_are_read_term_by_term(tmp_path):
+    from ablations.report.charts import read_losses
+
+    p = tmp_path / "log.jsonl"
+    lines = [
+        {"step": 0, "losses": {"prop": 3.0, "curvature": 1.0, "total": 4.0}, "psnr": 11},
+        {"step": 10, "losses": {"rgb": 0.2, "curvature": 0.5, "total": 0.7}},
+    ]
+    p.write_text("\n".join(json.dumps(x) for x in lines) + "\nnot json\n")
+    c = read_losses(p)
+    assert set(c) == {"step", "psnr", "curvature", "prop", "rgb"}  # never the total
+    assert c["step"] == [0.0, 10.0] and c["curvature"] == [1.0, 0.5]
+    assert c["prop"][0] == 3.0 and math.isnan(c["prop"][1]) and math.isnan(c["rgb"][0])
+
+
 # --- pictures ---
 
 

@@ -282,6 +282,7 @@ _TEX = {
 def _tex(s: str) -> str:
     s = "".join(_TEX.get(c, c) for c in s)
     s = s.replace("±", r"$\pm$").replace("↑", r"$\uparrow$").replace("↓", r"$\downarrow$")
+    s = s.replace("≤", r"$\le$").replace("→", r"$\rightarrow$")
     return s.replace("Δ", r"$\Delta$").replace(NONE, "---")
 
 
