@@ -231,8 +231,9 @@ def run_matrix(
         if report:
             from ablations.report import build_report
 
-            say = Progress(0, 0, 1, progress, stream=sys.stderr).say
-            summary.report = build_report(plan, store, out_dir, say=lambda t: say(f"report: {t}"))
+            summary.report = build_report(
+                plan, store, out_dir, say=_report_say if progress else None
+            )
         if base is not None:
             from ablations.report import write_atomic
 
@@ -270,6 +271,11 @@ def _run_all(
         return sum(_execute(plan, specs, out_dir, store, ex, bars, force).values())
     finally:
         bars.close()
+
+
+def _report_say(step: str) -> None:
+    """The report build's steps, one plain line each (the matrix's bars are closed by then)."""
+    print(f"report: {step}", file=sys.stderr, flush=True)
 
 
 def _prepare(spec: RunSpec, out_dir: Path, progress: bool) -> RunSpec:

@@ -621,3 +621,20 @@ def test_progress_on_a_non_terminal_is_plain_lines():
     )
     assert lines[1] == "ablate: [2/3] failed NG+P · bowl · seed 2 in 12 s (RuntimeError: boom)"
     assert lines[2] == "report: tables"
+
+
+def test_progress_on_a_terminal_has_a_line_per_worker():
+    from types import SimpleNamespace as S
+
+    class Tty(io.StringIO):
+        def isatty(self):
+            return True
+
+    buf = Tty()
+    p = Progress(total=2, initial=0, workers=2, enabled=True, stream=buf)
+    spec = S(run_id="a", variant="MS", scene_key="thin-rods", seed=1)
+    p.start(1, spec)
+    assert p.worker_bars[1].desc.startswith("worker 2: MS · thin-rods · seed 1 (since ")
+    p.finish(spec, RunOutcome("ok"))
+    assert p.worker_bars[1].desc == "worker 2: idle" and p.bar.n == 1
+    p.close()
