@@ -2,10 +2,10 @@
 
 A matrix YAML lists `name`, `description`, `base` (overrides for every variant), `variants`
 (`id`, `label`, `overrides`), `reference` (the Δ row), `scenes` (a name or {name, overrides,
-label}), `seeds`, `metrics`, `timeout_s`, `tables`, `charts` and `pictures`. Every problem is
-reported with its YAML path (`variants[3].overrides: ...`, 0-based indices) and the file name,
-all at once, before anything runs. Checks that need the trainer (config keys, scene names) live in
-`ablations.plan`. The schema is documented in docs/ablations.md.
+label}), `seeds`, `metrics`, `timeout_s`, `tables`, `charts`, `pictures` and `time_to`. Every
+problem is reported with its YAML path (`variants[3].overrides: ...`, 0-based indices) and the
+file name, all at once, before anything runs. Checks that need the trainer (config keys, scene
+names) live in `ablations.plan`. The schema is documented in docs/ablations.md.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from __future__ import annotations
 import hashlib
 import json
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -33,6 +33,7 @@ __all__ = [
     "TableSpec",
     "ChartSpec",
     "PictureSpec",
+    "ViewSpec",
     "Matrix",
     "BUNDLED_DIR",
     "PLOTS",
@@ -197,6 +198,16 @@ class ChartsEntry(StrictModel):
     )
 
 
+class ViewEntry(StrictModel):
+    """One viewpoint of a scene's error pictures."""
+
+    label: str = Field("view", description="what the view shows, e.g. 'the dent from above'")
+    direction: Direction = Field(
+        (1.0, -1.2, 0.8), description="from the object centre towards the camera"
+    )
+    up: Direction = Field((0.0, 0.0, 1.0), description="the camera's up direction")
+
+
 class PicturesEntry(StrictModel):
     """The side-by-side pictures of the meshes."""
 
@@ -207,6 +218,11 @@ class PicturesEntry(StrictModel):
         (1.0, -1.2, 0.8), description="from the object centre towards the camera"
     )
     up: Direction = Field((0.0, 0.0, 1.0), description="the camera's up direction")
+    views: dict[str, Annotated[tuple[ViewEntry, ...], AS_TUPLE, Field(min_length=1)]] = Field(
+        {},
+        description="per scene name: the error pictures' viewpoints (default: "
+        "ablations/report/views.py for the bundled scenes, else `direction`)",
+    )
 
 
 class MatrixFile(StrictModel):
@@ -261,6 +277,11 @@ class MatrixFile(StrictModel):
     pictures: Annotated[PicturesEntry, BeforeValidator(_none_as_empty)] = Field(
         PicturesEntry(), description="the pictures"
     )
+    time_to: dict[str, Annotated[tuple[Positive, ...], AS_TUPLE, Field(min_length=1)]] = Field(
+        {},
+        description="per scene name: the chamfer targets of the time-to-reach table (default: "
+        "quantiles of the reference's final chamfer)",
+    )
 
     @field_validator("variants")
     @classmethod
@@ -293,6 +314,18 @@ class MatrixFile(StrictModel):
             keys[key] = j
         return scenes
 
+    @field_validator("time_to")
+    @classmethod
+    def _time_to_scenes(cls, time_to: dict, info: ValidationInfo) -> dict:
+        _known_scene_names(time_to, info)
+        return time_to
+
+    @field_validator("pictures")
+    @classmethod
+    def _view_scenes(cls, pictures: PicturesEntry, info: ValidationInfo) -> PicturesEntry:
+        _known_scene_names(pictures.views, info, ("views",))
+        return pictures
+
     @field_validator("seeds")
     @classmethod
     def _distinct(cls, seeds: tuple[int, ...]) -> tuple[int, ...]:
@@ -315,6 +348,16 @@ class MatrixFile(StrictModel):
                     f"{list(t.delta)!r}: expected a list of this table's metrics {cols}",
                 )
         return tables
+
+
+def _known_scene_names(by_scene: dict, info: ValidationInfo, at: tuple = ()) -> None:
+    """A mapping keyed by scene names may only name the matrix's scenes."""
+    names = sorted({s.name for s in info.data.get("scenes", ())})
+    for k in by_scene:
+        if names and k not in names:
+            raise located(
+                (*at, k), f"no scene of the matrix is named {k!r}.{did_you_mean(str(k), names)}"
+            )
 
 
 def _table_columns(t: TableEntry, metrics: tuple[str, ...] | None) -> tuple[str, ...] | None:
@@ -363,10 +406,19 @@ class ChartSpec:
 
 
 @dataclass(frozen=True)
+class ViewSpec:
+    label: str  # what the view shows, e.g. "the dent and the handle from above"
+    direction: tuple[float, float, float]  # from the object centre towards the camera
+    up: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
 class PictureSpec:
     size: int  # pixels per panel (square)
     direction: tuple[float, float, float]  # from the object centre towards the camera
     up: tuple[float, float, float]
+    # per scene name: the error pictures' viewpoints (absent: the report's defaults)
+    views: dict[str, tuple[ViewSpec, ...]] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -386,6 +438,8 @@ class Matrix:
     tables: tuple[TableSpec, ...]
     charts: ChartSpec
     pictures: PictureSpec
+    # per scene name: the chamfer targets of the "time to reach" table (absent: the default)
+    time_to: dict[str, tuple[float, ...]] = field(default_factory=dict)
 
     def variant(self, vid: str) -> Variant:
         return next(v for v in self.variants if v.id == vid)
@@ -454,7 +508,7 @@ def parse_matrix(path: Path) -> Matrix:
         ),
         reference=f.reference or f.variants[0].id, scenes=tuple(scenes), seeds=f.seeds,
         metrics=f.metrics, timeout_s=f.timeout_s, tables=_tables(f), charts=_charts(f),
-        pictures=PictureSpec(f.pictures.size, f.pictures.direction, f.pictures.up),
+        pictures=_pictures(f.pictures), time_to={k: tuple(v) for k, v in f.time_to.items()},
     )  # fmt: skip
 
 
@@ -468,6 +522,14 @@ def _tables(f: MatrixFile) -> tuple[TableSpec, ...]:
         delta = t.delta if t.delta is not None else (cols[:1] if t.kind == "metrics" else ())
         out.append(TableSpec(t.name, t.kind, cols, tuple(delta)))
     return tuple(out)
+
+
+def _pictures(p: PicturesEntry) -> PictureSpec:
+    views = {
+        name: tuple(ViewSpec(v.label, v.direction, v.up) for v in vs)
+        for name, vs in p.views.items()
+    }
+    return PictureSpec(p.size, p.direction, p.up, views)
 
 
 def _charts(f: MatrixFile) -> ChartSpec:
