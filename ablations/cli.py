@@ -1,23 +1,45 @@
 """`ablate --matrix paper.yaml [...]`: validate, run what is missing, write the report.
 
-Exit codes: 0 done (failed runs are recorded results, listed in the summary), 1 a regression
-against --baseline (OUT/baseline.md lists it), 2 bad input (a one-line message per problem, no
-traceback), 130 interrupted (rerun to resume).
+Exit codes: 0 done (failed runs are recorded results, listed in the summary), 1 a check failed
+(a regression against --baseline or a baseline that matched no run: OUT/baseline.md; a bar of
+--check: OUT/check.md), 2 bad input (a one-line message per problem, no traceback; a closed
+output pipe too), 130 interrupted (rerun to resume). Anything else that escapes is a bug and
+shows its traceback.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections import Counter
 from pathlib import Path
 
+from ablations.check import bar_text
+from ablations.errors import UsageError
 from ablations.matrix import MatrixError, parse_matrix, resolve_matrix_path
-from ablations.runner import LockedError, Summary, format_plan, run_matrix
+from ablations.runner import Summary, format_plan, run_matrix
 from ablations.trainer import TrainerLoadError, load_trainer
 from recon.configtools import ConfigError
 
 __all__ = ["main", "build_parser"]
+
+_USER_ERRORS = (MatrixError, ConfigError, TrainerLoadError, UsageError)
+_SHOWN_FAILURES = 10  # failed bars listed on the terminal (all of them are in check.md)
+
+
+def _threads(text: str) -> int | str:
+    if text == "auto":
+        return text
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(
+            f"expected a whole number of at least 1 or 'auto', got {text!r}"
+        )
+    return n
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -28,6 +50,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--matrix", required=True, help="matrix YAML, or a bundled name (paper, quick)")
     p.add_argument("--out", help="output folder (default: reports/<matrix name>/)")
     p.add_argument("--workers", type=int, help="runs in parallel (local: 1; ray: cluster CPUs)")
+    p.add_argument(
+        "--threads", type=_threads, default=1, metavar="N|auto",
+        help="torch threads per run (default 1; auto: the cores split between the workers); "
+        "part of the run ids, since the thread count changes the float sums",
+    )  # fmt: skip
     p.add_argument("--executor", choices=("local", "ray"), default="local")
     p.add_argument("--address", help="Ray cluster address (--executor ray; default: local Ray)")
     p.add_argument("--only", nargs="+", metavar="ID", help="run only these variant ids")
@@ -50,6 +77,20 @@ def build_parser() -> argparse.ArgumentParser:
         help="with --baseline: how much worse than the baseline mean counts as a regression, "
         "in percent (default 5)",
     )  # fmt: skip
+    p.add_argument(
+        "--check", metavar="FILE.yaml",
+        help="a threshold file: hold each (variant, scene) to its bars; exit 1 when a bar fails "
+        "(OUT/check.md)",
+    )  # fmt: skip
+    p.add_argument(
+        "--propose-bars", dest="propose", metavar="OUT.yaml",
+        help="write bars proposed from the store (mean ± --sigmas seed std) for a human to "
+        "review and commit",
+    )  # fmt: skip
+    p.add_argument(
+        "--sigmas", type=float, default=3.0, metavar="K",
+        help="with --propose-bars: how many seed standard deviations beyond the mean (default 3)",
+    )  # fmt: skip
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.add_argument(
         "--trainer", metavar="MODULE:ATTR",
@@ -69,16 +110,38 @@ def _print_summary(s: Summary) -> None:
         f"{f', left {s.left} to run (--report-only)' if s.left else ''}; "
         f"selection: {counts} ({s.wall_s:.1f} s)"
     )
+    for w in s.warnings:
+        print(f"ablate: warning: {w}", file=sys.stderr)
     if s.report is not None:
         print(f"ablate: report: {s.report} (and {s.report.with_suffix('.md')})")
-    if s.changes is not None:
+    if s.baseline_empty:
+        print(
+            "ablate: against the baseline: nothing compared, no selected run matches an ok "
+            f"baseline run by variant, scene and seed ({s.baseline_report})"
+        )
+    elif s.changes is not None:
         n = Counter(c.verdict for c in s.changes)
         counts = ", ".join(f"{v} {n[v]}" for v in ("regressed", "failed", "improved", "same"))
         print(f"ablate: against the baseline: {counts} ({s.baseline_report})")
+    if s.bars is not None:
+        n = Counter(b.verdict for b in s.bars)
+        counts = ", ".join(f"{v} {n[v]}" for v in ("fail", "pass", "not selected"))
+        print(f"ablate: check: {counts} ({s.check_report})")
+        failed = [b for b in s.bars if b.verdict == "fail"]
+        for b in failed[:_SHOWN_FAILURES]:
+            print(f"ablate: check: FAIL {bar_text(b)}: {b.reason}")
+        if len(failed) > _SHOWN_FAILURES:
+            print(f"ablate: check: ... and {len(failed) - _SHOWN_FAILURES} more")
+    if s.proposed is not None:
+        print(f"ablate: proposed bars: {s.proposed} (review them, then commit)")
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+def _error(text: str) -> None:
+    for line in text.splitlines() or [""]:
+        print(f"ablate: error: {line}", file=sys.stderr)
+
+
+def _run(args: argparse.Namespace) -> int:
     try:
         trainer = load_trainer(args.trainer) if args.trainer else None
         out = Path(args.out) if args.out else _default_out(args.matrix)
@@ -89,14 +152,11 @@ def main(argv: list[str] | None = None) -> int:
             address=args.address, only=args.only, scenes=args.scenes, seeds=args.seeds,
             sets=args.sets, force=args.force, dry_run=args.dry_run,
             report_only=args.report_only, trainer=trainer, progress=not args.no_progress,
-            baseline=args.baseline, tolerance_pct=args.tolerance,
+            baseline=args.baseline, tolerance_pct=args.tolerance, threads=args.threads,
+            check=args.check, propose=args.propose, sigmas=args.sigmas,
         )  # fmt: skip
-    except MatrixError as e:
-        for line in str(e).splitlines():
-            print(f"ablate: error: {line}", file=sys.stderr)
-        return 2
-    except (ConfigError, TrainerLoadError, LockedError, ValueError, RuntimeError) as e:
-        print(f"ablate: error: {e}", file=sys.stderr)
+    except _USER_ERRORS as e:
+        _error(str(e))
         return 2
     except KeyboardInterrupt:
         print("ablate: interrupted; finished runs are saved, rerun to resume", file=sys.stderr)
@@ -105,7 +165,30 @@ def main(argv: list[str] | None = None) -> int:
         print(format_plan(summary))
         return 0
     _print_summary(summary)
-    return 1 if summary.regressions else 0
+    return summary.exit_code
+
+
+def _quiet_stdout() -> None:
+    """After a broken pipe, point stdout at /dev/null so that the interpreter's final flush
+    does not fail again (the Python docs' recipe for SIGPIPE)."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (AttributeError, OSError, ValueError):  # a stdout without a file descriptor
+        pass
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return _run(args)
+    except BrokenPipeError:  # `ablate ... | head`: the reader left
+        _quiet_stdout()
+        try:
+            _error("the output was closed before ablate finished writing it (broken pipe)")
+        except BrokenPipeError:
+            pass
+        return 2
 
 
 if __name__ == "__main__":

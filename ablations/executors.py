@@ -4,7 +4,9 @@ Both executors call the same `execute_run` inside the worker: a run works in run
 and the folder is renamed to runs/<id> when the run ends, so runs/<id> is always complete. A run
 that was killed leaves its partial folder; the next attempt starts in it (recon resumes from its
 checkpoint there). Per-run timeouts kill the worker: a fresh process replaces it (local), or
-Ray's force-cancel kills the task's worker (ray).
+Ray's force-cancel kills the task's worker (ray). A worker runs a run at the torch thread count
+of its spec (`spec.context["threads"]`, part of the run id) and measures the run's own peak
+memory (`PeakMemory`): a reused worker's ru_maxrss would be an earlier run's peak.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import os
 import shutil
 import signal
 import sys
+import threading
 import time
 import traceback
 from collections import deque
@@ -26,12 +29,14 @@ from pathlib import Path
 from typing import Any
 
 from ablations.env import environment
+from ablations.errors import UsageError
 from ablations.trainer import RunOutcome, RunSpec, Trainer
 
 __all__ = [
     "execute_run",
     "partial_dir",
     "remove_stale",
+    "PeakMemory",
     "threads_per_worker",
     "usable_cpus",
     "LocalExecutor",
@@ -54,15 +59,117 @@ def _relative(path: str | Path | None, root: Path) -> str | None:
     return str(p.relative_to(root)) if p.is_absolute() and p.is_relative_to(root) else p.name
 
 
+def _old_dir(final: Path) -> Path:
+    """Where `_commit_folder` moves an older runs/<id> aside: .old-<id>-<pid>-<ns>."""
+    return final.with_name(f".old-{final.name}-{os.getpid()}-{time.time_ns()}")
+
+
 def _commit_folder(tmp: Path, final: Path) -> None:
-    """Move `tmp` to `final`; an older `final` is moved aside first, then deleted."""
+    """Move `tmp` to `final`; an older `final` is moved aside first, then deleted.
+
+    Between the two renames the older copy, the one the store's row describes, lives only in
+    .old-*: `remove_stale` renames it back when runs/<id> is missing after a kill there."""
     old = None
     if final.exists():
-        old = final.with_name(f".old-{final.name}-{os.getpid()}-{time.time_ns()}")
+        old = _old_dir(final)
         os.rename(final, old)
     os.rename(tmp, final)
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
+
+
+def _status_kib(field: str) -> float | None:
+    """A `VmXXX:` figure of /proc/self/status in KiB (Linux), else None."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith(f"{field}:"):
+                    return float(line.split()[1])
+    except OSError:
+        return None
+    return None
+
+
+def _statm_rss_kib() -> float | None:
+    try:
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1024.0
+    except (OSError, ValueError, IndexError):
+        return None
+
+
+class PeakMemory:
+    """The peak resident memory of this process from `start()` to `stop()`, in MB.
+
+    A worker runs many runs, and ru_maxrss is the process's peak since it started (in a
+    spawned process it even starts at the parent's peak, inherited across exec), so it is not
+    one run's figure. Linux can reset the peak: writing 5 to /proc/self/clear_refs sets VmHWM
+    to the current RSS, and VmHWM is then exact (kept by the kernel, no sampling gap). Where
+    the reset is refused, a thread samples /proc/self/statm every `interval_s` (it misses
+    peaks shorter than that); without /proc the figure is None. `source` says which held.
+    On CUDA the trainer's own figure (torch.cuda.max_memory_allocated) is the one to keep; its
+    counter is reset here too.
+    """
+
+    def __init__(self, interval_s: float = 0.01):
+        self.interval_s = interval_s
+        self.source: str | None = None
+        self._peak_kib = 0.0
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    def start(self) -> PeakMemory:
+        _reset_cuda_peak()
+        if _reset_high_water_mark() and _status_kib("VmHWM") is not None:
+            self.source = "VmHWM"
+        elif _statm_rss_kib() is not None:
+            self.source = "sampled"
+            self._thread = threading.Thread(target=self._sample, daemon=True)
+            self._thread.start()
+        return self
+
+    def _sample(self) -> None:
+        while True:
+            self._peak_kib = max(self._peak_kib, _statm_rss_kib() or 0.0)
+            if self._stop.wait(self.interval_s):
+                return
+
+    def stop(self) -> float | None:
+        if self.source == "VmHWM":
+            kib = _status_kib("VmHWM")
+            return None if kib is None else kib / 1024.0
+        if self._thread is not None:
+            self._stop.set()
+            self._thread.join()
+            return max(self._peak_kib, _statm_rss_kib() or 0.0) / 1024.0
+        return None
+
+
+def _reset_high_water_mark() -> bool:
+    try:
+        with open("/proc/self/clear_refs", "w") as f:
+            f.write("5")
+    except OSError:  # not Linux, or the kernel refuses it here
+        return False
+    return True
+
+
+def _reset_cuda_peak() -> None:
+    torch = sys.modules.get("torch")  # a run that uses CUDA has imported torch by now
+    if torch is not None and torch.cuda.is_available():
+        torch.cuda.reset_peak_memory_stats()
+
+
+def _with_peak_memory(outcome: RunOutcome, peak_mb: float | None, source: str | None) -> RunOutcome:
+    """The cost figures with the run's own host peak: as peak_mem_mb on the CPU, beside the
+    trainer's (CUDA) figure as host_peak_mem_mb on a GPU."""
+    cost = outcome.metrics.get("cost")
+    if not cost or peak_mb is None:
+        return outcome
+    gpu = str(cost.get("device", "")).startswith("cuda")
+    cost = {**cost, "host_peak_mem_mb" if gpu else "peak_mem_mb": peak_mb}
+    cost["peak_mem_source"] = f"host {source}" if gpu else source
+    return replace(outcome, metrics={**outcome.metrics, "cost": cost})
 
 
 def execute_run(trainer: Trainer, spec: RunSpec, run_root: Path, env: dict[str, Any]) -> RunOutcome:
@@ -72,6 +179,7 @@ def execute_run(trainer: Trainer, spec: RunSpec, run_root: Path, env: dict[str, 
     tmp = partial_dir(run_root, spec.run_id)
     tmp.mkdir(parents=True, exist_ok=True)
     started = time.time()
+    memory = PeakMemory().start()
     try:
         outcome = trainer.run(spec, tmp)
         if outcome.status not in ("ok", "failed", "diverged"):
@@ -81,12 +189,13 @@ def execute_run(trainer: Trainer, spec: RunSpec, run_root: Path, env: dict[str, 
         (tmp / "traceback.txt").write_text(tb)
         outcome = RunOutcome("failed", _last_line(tb))
     finished = time.time()
+    outcome = _with_peak_memory(outcome, memory.stop(), memory.source)
     device = (outcome.metrics.get("cost") or {}).get("device")
     outcome = replace(
         outcome,
         mesh=_relative(outcome.mesh, tmp),
         log=_relative(outcome.log, tmp),
-        env={**environment(device), **env},
+        env={**environment(device), **env, **spec.context},
         started=started,
         finished=finished,
         wall_s=finished - started,
@@ -108,11 +217,34 @@ def _write_run_json(path: Path, spec: RunSpec, outcome: RunOutcome) -> None:
     path.write_text(json.dumps(info, indent=1, sort_keys=True, default=str))
 
 
-def remove_stale(run_root: Path, run_ids: Sequence[str] = ()) -> None:
-    """Delete folders left half-replaced by a kill (.old-*) and the partial folders of `run_ids`
-    (the runs that must start afresh: --force)."""
-    stale = list(Path(run_root).glob(".old-*"))
-    stale += [partial_dir(run_root, r) for r in run_ids]
+def _old_dirs(root: Path) -> list[tuple[Path, str | None, int]]:
+    """[(.old-<id>-<pid>-<ns> folder, id, ns)]; id None (and ns 0) for a name not of that form."""
+    out = []
+    for p in root.glob(".old-*"):
+        parts = p.name[len(".old-") :].rsplit("-", 2)
+        ok = len(parts) == 3 and bool(parts[0]) and parts[1].isdigit() and parts[2].isdigit()
+        out.append((p, parts[0], int(parts[2])) if ok else (p, None, 0))
+    return out
+
+
+def remove_stale(run_root: Path, run_ids: Sequence[str] = (), finished: Sequence[str] = ()) -> None:
+    """Tidy the run folders a killed session left, before the next one runs anything.
+
+    - `.old-<id>-*` (`_commit_folder` killed between its renames): where runs/<id> is missing
+      it is the only complete copy of the run the store describes, and is renamed back (the
+      newest one, if a run has several); every other .old-* is deleted.
+    - partial folders are deleted for `run_ids` (they start afresh: --force), for `finished`
+      (finished runs that will not run now: a killed --force rerun left them), and where they
+      are empty (nothing to resume from)."""
+    root = Path(run_root)
+    for old, run_id, _ns in sorted(_old_dirs(root), key=lambda x: x[2], reverse=True):
+        final = root / run_id if run_id else None
+        if final is not None and not final.exists():
+            os.rename(old, final)
+        else:
+            shutil.rmtree(old, ignore_errors=True)
+    stale = {partial_dir(root, r) for r in (*run_ids, *finished)}
+    stale |= {p for p in root.glob(".partial-*") if p.is_dir() and not any(p.iterdir())}
     for p in stale:
         shutil.rmtree(p, ignore_errors=True)
 
@@ -166,8 +298,6 @@ def _worker_main(
     conn: Connection, trainer: Trainer, env: dict, parent_pid: int, threads: int
 ) -> None:
     _die_with_parent(parent_pid)
-    _set_threads(threads)
-    env = {**env, "threads": threads}
     while True:
         try:
             msg = conn.recv()
@@ -176,7 +306,9 @@ def _worker_main(
         if msg is None:
             return
         spec, run_root = msg
-        outcome = execute_run(trainer, spec, run_root, env)
+        n = spec.context.get("threads", threads)  # the count the run id was made with
+        _set_threads(n)
+        outcome = execute_run(trainer, spec, run_root, {**env, "threads": n})
         try:
             conn.send(outcome)
         except (BrokenPipeError, OSError):
@@ -211,15 +343,16 @@ class _Worker:
 class LocalExecutor:
     """Long-lived spawned worker processes (one run at a time each), killed on timeout."""
 
-    def __init__(self, trainer: Trainer, workers: int = 1):
+    def __init__(self, trainer: Trainer, workers: int = 1, threads: int | None = None):
         if workers < 1:
             raise ValueError(f"--workers must be at least 1, got {workers}")
         self.trainer = trainer
         self.workers = workers
+        self.threads = threads  # for specs without a thread count: the cores split evenly
 
     def map(self, specs: Sequence[RunSpec], run_root: Path, env: dict) -> Iterator[Result]:
         ctx = mp.get_context("spawn")
-        threads = threads_per_worker(self.workers)
+        threads = self.threads or threads_per_worker(self.workers)
         pending = deque(specs)
         idle: list[_Worker] = []
         busy: dict[Connection, _Worker] = {}
@@ -268,14 +401,16 @@ def _next_deadline(workers: Any) -> float | None:
 
 
 def _ray_task(trainer: Trainer, spec: RunSpec, run_root: Path, env: dict) -> RunOutcome:
-    return execute_run(trainer, spec, run_root, env)
+    n = spec.context.get("threads", 1)  # the count the run id was made with
+    _set_threads(n)
+    return execute_run(trainer, spec, run_root, {**env, "threads": n})
 
 
 def _import_ray() -> Any:
     try:
         import ray
     except ImportError as e:
-        raise RuntimeError(
+        raise UsageError(
             "--executor ray needs the optional extra 'ray': pip install -e '.[ray]'"
         ) from e
     return ray
@@ -286,11 +421,18 @@ class RayExecutor:
     file system every node sees. `workers` caps the runs in flight (default: the cluster's CPUs).
     """
 
-    def __init__(self, trainer: Trainer, workers: int | None = None, address: str | None = None):
+    def __init__(
+        self,
+        trainer: Trainer,
+        workers: int | None = None,
+        address: str | None = None,
+        threads: int = 1,
+    ):
         self.ray = _import_ray()
         self.trainer = trainer
         self.workers = workers
         self.address = address
+        self.threads = threads  # torch threads per task: the task's CPUs
 
     def map(self, specs: Sequence[RunSpec], run_root: Path, env: dict) -> Iterator[Result]:
         ray = self.ray
@@ -300,7 +442,7 @@ class RayExecutor:
         res = ray.cluster_resources()
         cap = self.workers or max(1, int(res.get("CPU", 1)))
         task = ray.remote(_ray_task).options(
-            num_cpus=1, num_gpus=1 if res.get("GPU", 0) >= 1 else 0, max_retries=0
+            num_cpus=self.threads, num_gpus=1 if res.get("GPU", 0) >= 1 else 0, max_retries=0
         )
         trainer_ref = ray.put(self.trainer)
         pending = deque(specs)
@@ -337,11 +479,16 @@ class RayExecutor:
 
 
 def make_executor(
-    name: str, trainer: Trainer, workers: int | None = 1, address: str | None = None
+    name: str,
+    trainer: Trainer,
+    workers: int | None = 1,
+    address: str | None = None,
+    threads: int = 1,
 ) -> LocalExecutor | RayExecutor:
-    """ "local" (spawned processes) or "ray"; raises ValueError for anything else."""
+    """ "local" (spawned processes) or "ray"; raises ValueError for anything else. `threads`:
+    torch threads per run (the runs' specs carry the same count)."""
     if name == "local":
-        return LocalExecutor(trainer, 1 if workers is None else workers)
+        return LocalExecutor(trainer, 1 if workers is None else workers, threads)
     if name == "ray":
-        return RayExecutor(trainer, workers, address)
+        return RayExecutor(trainer, workers, address, threads)
     raise ValueError(f"--executor {name!r}: expected 'local' or 'ray'")

@@ -24,7 +24,7 @@ from ablations.matrix import (
 from ablations.trainer import RunSpec, Trainer
 from recon.configtools import ConfigError, config_hash, parse_override_args
 
-__all__ = ["Plan", "build_plan", "parse_sets", "run_id"]
+__all__ = ["Plan", "build_plan", "parse_sets", "run_id", "run_context", "NEUTRAL_THREADS"]
 
 
 @dataclass(frozen=True)
@@ -35,11 +35,37 @@ class Plan:
     selected: tuple[RunSpec, ...]  # after --only / --scenes / --seeds: what may run
 
 
+# A run at this many torch threads per worker keeps the id it had before the thread count
+# joined the id: every committed store was made at one thread per worker.
+NEUTRAL_THREADS = 1
+
+
+def run_context(trainer: Trainer, resolved: Mapping[str, Any], threads: int) -> dict[str, Any]:
+    """What changes a run's result outside its config: the torch threads of its worker (they
+    change the order of float sums) and whatever the trainer's optional `context(resolved)`
+    adds (recon: the MVS prior's version for MegaSurf runs)."""
+    ctx: dict[str, Any] = {"threads": int(threads)}
+    extra = getattr(trainer, "context", None)  # optional (Trainer.resolve's docstring)
+    if extra is not None:
+        ctx.update(extra(dict(resolved)))
+    return ctx
+
+
 def run_id(
-    config: Mapping[str, Any], scene: str, scene_overrides: Mapping[str, Any], seed: int
+    config: Mapping[str, Any],
+    scene: str,
+    scene_overrides: Mapping[str, Any],
+    seed: int,
+    context: Mapping[str, Any] | None = None,
 ) -> str:
-    """16 hex digits: config_hash(resolved config, {scene, scene_overrides, seed})."""
-    extra = {"scene": scene, "scene_overrides": dict(scene_overrides), "seed": seed}
+    """16 hex digits: config_hash(resolved config, {scene, scene_overrides, seed[, context]}).
+
+    `context` (run_context) joins the hash without its neutral entries (threads at
+    NEUTRAL_THREADS), so a run at one thread and without trainer context keeps its old id."""
+    extra: dict[str, Any] = {"scene": scene, "scene_overrides": dict(scene_overrides), "seed": seed}
+    ctx = {k: v for k, v in (context or {}).items() if (k, v) != ("threads", NEUTRAL_THREADS)}
+    if ctx:
+        extra["context"] = ctx
     return config_hash(dict(config), extra)
 
 
@@ -134,7 +160,7 @@ def _narrow(
     return keep_v, keep_s, keep_seed
 
 
-def _expand(m: Matrix, trainer: Trainer, combined: dict[str, dict]) -> list[RunSpec]:
+def _expand(m: Matrix, trainer: Trainer, combined: dict[str, dict], threads: int) -> list[RunSpec]:
     """Scene-major (scene, variant, seed), so that a worker reuses its rendered scene."""
     runs = []
     identity = getattr(trainer, "identity", None)  # optional (Trainer.identity)
@@ -142,11 +168,11 @@ def _expand(m: Matrix, trainer: Trainer, combined: dict[str, dict]) -> list[RunS
         for v in m.variants:
             for seed in m.seeds:
                 cfg = trainer.resolve({**combined[v.id], "seed": seed})
+                ctx = run_context(trainer, cfg, threads)
+                body = identity(cfg) if identity else cfg
                 runs.append(
                     RunSpec(
-                        run_id=run_id(
-                            identity(cfg) if identity else cfg, s.name, s.overrides, seed
-                        ),
+                        run_id=run_id(body, s.name, s.overrides, seed, ctx),
                         variant=v.id,
                         label=v.label,
                         scene=s.name,
@@ -156,6 +182,7 @@ def _expand(m: Matrix, trainer: Trainer, combined: dict[str, dict]) -> list[RunS
                         overrides=dict(combined[v.id]),
                         config=cfg,
                         timeout_s=m.timeout_s,
+                        context=ctx,
                     )  # fmt: skip
                 )
     return runs
@@ -169,11 +196,13 @@ def build_plan(
     only: Iterable[str] | None = None,
     scenes: Iterable[str] | None = None,
     seeds: Iterable[int] | None = None,
+    threads: int = NEUTRAL_THREADS,
 ) -> Plan:
     """Parse, validate (everything, before any run) and expand a matrix into runs.
 
     Runs are ordered scene-major (scene, variant, seed) so that a worker reuses its rendered
-    scene. Raises MatrixError listing every problem with its YAML path or command-line option.
+    scene; `threads` is the torch thread count of the workers that will run them (part of the
+    ids). Raises MatrixError listing every problem with its YAML path or command-line option.
     """
     m = parse_matrix(resolve_matrix_path(matrix))
     problems: list[str] = []
@@ -187,7 +216,7 @@ def build_plan(
     keep_v, keep_s, keep_seed = _narrow(m, only, scenes, seeds, problems)
     if problems:
         raise MatrixError(str(m.path), problems)
-    runs = _expand(m, trainer, combined)
+    runs = _expand(m, trainer, combined, threads)
     selected = tuple(
         r for r in runs if r.variant in keep_v and r.scene_key in keep_s and r.seed in keep_seed
     )

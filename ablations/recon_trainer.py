@@ -73,6 +73,16 @@ class ReconTrainer:
 
         return identity_dict(from_dict(Config, resolved))
 
+    def context(self, resolved: dict[str, Any]) -> dict[str, Any]:
+        """What changes a run's result outside its config: a MegaSurf run's prior comes from
+        the prior cache, whose builds differ between versions (recon/prior/cache.py
+        PRIOR_VERSION), so the version joins the run id."""
+        if not (resolved.get("prior") or {}).get("enabled"):
+            return {}
+        from recon.prior.cache import PRIOR_VERSION
+
+        return {"prior_version": PRIOR_VERSION}
+
     def run(self, spec: RunSpec, out_dir: Path) -> RunOutcome:
         from recon.config import make_config
         from recon.train import train
@@ -84,13 +94,10 @@ class ReconTrainer:
         # The checkpoint only serves a resume after a kill (the run is over now); dropping it
         # keeps a matrix's output small (a few MB per run otherwise).
         (out_dir / "checkpoint.pt").unlink(missing_ok=True)
-        metrics = dict(result.metrics)
-        if not metrics and (out_dir / "metrics.json").is_file():
-            metrics = json.loads((out_dir / "metrics.json").read_text())
         return RunOutcome(
             status=result.status,
             reason=result.reason,
-            metrics=metrics,
+            metrics=dict(result.metrics),
             mesh=str(result.mesh_path) if result.mesh_path else None,
             log=str(result.log_path) if result.log_path else None,
         )

@@ -11,23 +11,28 @@ from __future__ import annotations
 
 import fcntl
 import os
+import threading
 import time
 from collections import Counter
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from ablations.bars import propose_bars, saturation_warnings
 from ablations.baseline import (
     BAD_VERDICTS,
     Change,
     compare_to_baseline,
     format_changes,
     load_baseline,
+    unmatched_runs,
 )
+from ablations.check import BarResult, check_bars, format_check, load_thresholds, stale_reason
 from ablations.env import environment, git_state
-from ablations.executors import make_executor, remove_stale
+from ablations.errors import UsageError
+from ablations.executors import make_executor, remove_stale, threads_per_worker
 from ablations.plan import Plan, build_plan
 from ablations.store import STORE_NAME, Store
 from ablations.trainer import RunSpec, Trainer
@@ -44,9 +49,10 @@ __all__ = [
 
 RUNS_DIR = "runs"
 GT_DIR = "gt"
+HEARTBEAT_S = 2.0  # the session clock's period: a killed invocation loses at most this
 
 
-class LockedError(RuntimeError):
+class LockedError(UsageError):
     """Another process holds the output folder."""
 
 
@@ -57,6 +63,9 @@ class PlanRow:
     will_run: bool
     est_s: float | None  # estimated seconds (from finished runs), None when unknown
     steps: int | None  # train.steps of the resolved config, when it has one
+    basis: str = ""  # how est_s was found (`_estimate`)
+    differs: tuple[str, ...] = ()  # config keys besides train.steps that differ from that basis
+    stale: str = ""  # why a stored row with this id does not count as this run
 
 
 @dataclass
@@ -74,17 +83,41 @@ class Summary:
     dry_run: bool = False
     changes: list[Change] | None = None  # against --baseline
     baseline_report: Path | None = None  # OUT/baseline.md
+    baseline_unmatched: int = 0  # selected runs without an ok baseline run to compare with
+    threads: int = 1  # torch threads per run (part of the ids)
+    warnings: list[str] = field(default_factory=list)  # metrics at their bound (ablations.bars)
+    bars: list[BarResult] | None = None  # --check
+    check_report: Path | None = None  # OUT/check.md
+    proposed: Path | None = None  # --propose-bars
 
     @property
     def regressions(self) -> int:
         """Rows of the baseline check that are regressed or failed (0 without --baseline)."""
         return sum(c.verdict in BAD_VERDICTS for c in self.changes or [])
 
+    @property
+    def baseline_empty(self) -> bool:
+        """--baseline compared nothing: no selected run matched an ok baseline run."""
+        return self.changes is not None and not self.changes
+
+    @property
+    def failed_bars(self) -> int:
+        return sum(b.verdict == "fail" for b in self.bars or [])
+
+    @property
+    def exit_code(self) -> int:
+        """1 when a check failed (a regression, a baseline that matched nothing, a bar)."""
+        return 1 if self.regressions or self.baseline_empty or self.failed_bars else 0
+
 
 @contextmanager
 def _locked(out_dir: Path) -> Iterator[None]:
-    out_dir.mkdir(parents=True, exist_ok=True)
-    fd = os.open(out_dir / ".lock", os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        fd = os.open(out_dir / ".lock", os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError as e:  # a path under a file, no permission, a read-only file system
+        why = e.strerror or type(e).__name__
+        raise UsageError(f"--out {out_dir}: cannot create or write the folder ({why})") from e
     try:
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -112,26 +145,87 @@ def run_seconds(rec: Any) -> float | None:
     return rec.wall_s or None
 
 
+_FIXED = ("extract_s", "geometry_s", "eval_s")  # per-run costs that do not grow with steps
+
+
+def _number(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and x > 0
+
+
+def _cost_parts(rec: Any) -> tuple[float, float, int] | None:
+    """(seconds that grow with steps, seconds that do not, steps) of a finished run: train_s
+    and extraction + evaluation, or the wall time alone for a trainer without cost figures."""
+    steps = (rec.config.get("train") or {}).get("steps")
+    if not isinstance(steps, int) or steps <= 0:
+        return None
+    if _number(rec.cost.get("train_s")):
+        fixed = sum(rec.cost[k] for k in _FIXED if _number(rec.cost.get(k)))
+        return float(rec.cost["train_s"]), float(fixed), steps
+    return (float(rec.wall_s), 0.0, steps) if _number(rec.wall_s) else None
+
+
+def _flat(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, Mapping):
+            out.update(_flat(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def _differs(a: Mapping[str, Any], b: Mapping[str, Any]) -> set[str]:
+    """Config keys (dotted) whose values differ, besides the seed and train.steps."""
+    fa, fb = _flat(a), _flat(b)
+    keys = (fa.keys() | fb.keys()) - {"seed", "train.steps"}
+    return {k for k in keys if fa.get(k) != fb.get(k)}
+
+
+def _estimate(spec: RunSpec, same: list, everyone: list) -> tuple[float | None, str, tuple]:
+    """A run never recorded: from the finished runs of its variant and scene, each scaled to
+    this run's steps (train seconds × steps / their steps, plus their extraction and
+    evaluation seconds); else from every finished run's seconds per training step. Returns
+    (seconds, basis, config keys that also differ and that the scaling cannot account for)."""
+    steps = _steps(spec)
+    parts = [(r, _cost_parts(r)) for r in same]
+    parts = [(r, p) for r, p in parts if p is not None]
+    if parts and steps:
+        ests = [train / n * steps + fixed for _, (train, fixed, n) in parts]
+        keys = set().union(*(_differs(spec.config, r.config) for r, _ in parts))
+        scaled = any(n != steps for _, (_, _, n) in parts)
+        basis = "same config" if not keys and not scaled else "scaled by steps"
+        return sum(ests) / len(ests), basis, tuple(sorted(keys))
+    if same:  # no step count to scale by
+        secs = [run_seconds(r) for r in same]
+        secs = [x for x in secs if x]
+        if secs:
+            return sum(secs) / len(secs), "same variant and scene, unscaled", ()
+    rates = [p for p in map(_cost_parts, everyone) if p is not None]
+    if rates and steps:
+        per_step = sum(t / n for t, _, n in rates) / len(rates)
+        fixed = sum(f for _, f, _ in rates) / len(rates)
+        return per_step * steps + fixed, "other variants", ("the variant",)
+    return None, "", ()
+
+
 def _estimates(plan: Plan, store: Store | None, force: bool) -> list[PlanRow]:
-    """Estimated cost (`run_seconds`): the run's own record, else the mean of the same variant
-    and scene's, else seconds per step over all finished runs times this run's steps."""
+    """Each selected run: whether it runs now, and its estimated cost (its own record, else
+    `_estimate`). A stored row made at another thread count than planned is stale: rerun."""
     records = store.runs() if store is not None else {}
-    ok = [(r, run_seconds(r)) for r in records.values() if r.status == "ok"]
-    ok = [(r, s) for r, s in ok if s]
-    per_step = [s / r.config["train"]["steps"] for r, s in ok if _has_steps(r.config)]
-    sps = sum(per_step) / len(per_step) if per_step else None
+    ok = [r for r in records.values() if r.status == "ok" and run_seconds(r)]
     rows = []
     for spec in plan.selected:
         rec = records.get(spec.run_id)
-        same = [s for r, s in ok if r.variant == spec.variant and r.scene_key == spec.scene_key]
-        steps = _steps(spec)
-        est = run_seconds(rec) if rec is not None else None
-        if est is None and same:
-            est = sum(same) / len(same)
-        if est is None and sps is not None and steps is not None:
-            est = sps * steps
-        will = force or rec is None or not rec.finished_ok
-        rows.append(PlanRow(spec, rec.status if rec else None, will, est, steps))
+        stale = stale_reason(rec, spec) if rec is not None else ""
+        est, basis, differs = (
+            (run_seconds(rec), "recorded", ()) if rec and not stale else (None, "", ())
+        )
+        if est is None:
+            same = [r for r in ok if r.variant == spec.variant and r.scene_key == spec.scene_key]
+            est, basis, differs = _estimate(spec, same, ok)
+        will = force or rec is None or not rec.finished_ok or bool(stale)
+        status = rec.status if rec else None
+        rows.append(PlanRow(spec, status, will, est, _steps(spec), basis, differs, stale))
     return rows
 
 
@@ -145,6 +239,26 @@ def _progress_bar(total: int, initial: int, enabled: bool) -> Any:
     return tqdm(total=total, initial=initial, desc="matrix", unit="run", disable=not enabled)
 
 
+@contextmanager
+def _session_clock(path: Path, session: int, runs_done: Callable[[], int]) -> Iterator[None]:
+    """Update the session's wall time every HEARTBEAT_S from a thread with its own SQLite
+    connection: without it, an invocation killed before its first run ended kept no time."""
+    stop = threading.Event()
+
+    def beat() -> None:
+        with Store(path) as store:
+            while not stop.wait(HEARTBEAT_S):
+                store.touch_session(session, runs_done())
+
+    thread = threading.Thread(target=beat, name="ablate-session-clock", daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        thread.join()
+
+
 def _execute(
     plan: Plan,
     todo: list[RunSpec],
@@ -153,24 +267,24 @@ def _execute(
     executor: Any,
     bar: Any,
     force: bool,
+    started: float,
 ) -> Counter:
     m = plan.matrix
     run_root = out_dir / RUNS_DIR
     run_root.mkdir(exist_ok=True)
-    # Leftovers of a killed session (the lock says none is running); --force starts afresh.
-    remove_stale(run_root, [s.run_id for s in todo] if force else [])
     store.record_matrix(m.name, str(m.path), m.text, m.hash)
     git = git_state()
-    session = store.start_session(m.name, m.hash, environment())
+    session = store.start_session(m.name, m.hash, environment(), started=started)
     done: Counter = Counter()
     try:
-        for spec, outcome in executor.map(todo, run_root, git):
-            store.record_run(spec, outcome, m.name)
-            done[outcome.status] += 1
-            store.touch_session(session, sum(done.values()))
-            bar.update(1)
-            bad = sum(v for k, v in done.items() if k != "ok")
-            bar.set_postfix_str(f"not ok: {bad}" if bad else "", refresh=True)
+        with _session_clock(store.path, session, lambda: sum(done.values())):
+            for spec, outcome in executor.map(todo, run_root, git):
+                store.record_run(spec, outcome, m.name)
+                done[outcome.status] += 1
+                store.touch_session(session, sum(done.values()))
+                bar.update(1)
+                bad = sum(v for k, v in done.items() if k != "ok")
+                bar.set_postfix_str(f"not ok: {bad}" if bad else "", refresh=True)
     finally:
         store.touch_session(session, sum(done.values()))
     return done
@@ -195,28 +309,38 @@ def run_matrix(
     report: bool = True,
     baseline: str | Path | None = None,
     tolerance_pct: float = 5.0,
+    threads: int | str = 1,
+    check: str | Path | None = None,
+    propose: str | Path | None = None,
+    sigmas: float = 3.0,
 ) -> Summary:
     """Validate the whole matrix, run the selected runs not yet finished, rebuild the report.
 
     `trainer=None` is the real ReconTrainer. `workers=None` with the Ray executor keeps as many
-    runs in flight as the cluster has CPUs. Raises MatrixError (bad matrix or options),
-    LockedError (folder busy), ValueError (bad executor/workers, no store at `baseline`); a
-    run's failure is recorded. With `baseline` (an output folder of an earlier matrix run) the
-    selection is compared with it (ablations/baseline.py) into OUT/baseline.md.
+    runs in flight as the cluster has CPUs. `threads`: torch threads per run, a number or
+    "auto" (the cores split evenly between the workers); it is part of the run ids. Raises
+    MatrixError (bad matrix or options), UsageError (a busy or unwritable folder, bad options,
+    no store at `baseline`, a malformed `check` file); a run's failure is recorded. With
+    `baseline` (an output folder of an earlier matrix run) the selection is compared with it
+    (ablations/baseline.py) into OUT/baseline.md; with `check` (a threshold file) its bars are
+    checked (ablations/check.py) into OUT/check.md; `propose` writes bars from the store
+    (ablations/bars.py, `sigmas` standard deviations beyond the mean).
     """
     t0 = time.time()
-    if workers is not None and workers < 1:
-        raise ValueError(f"--workers must be at least 1, got {workers}")
+    _check_options(workers, tolerance_pct, sigmas, propose)
     if trainer is None:
         from ablations.recon_trainer import ReconTrainer
 
         trainer = ReconTrainer()
-    if tolerance_pct < 0:
-        raise ValueError(f"--tolerance must be at least 0 (percent), got {tolerance_pct}")
-    plan = build_plan(path, trainer, sets=sets, only=only, scenes=scenes, seeds=seeds)
+    n_threads = _threads(threads, executor, workers)
+    plan = build_plan(
+        path, trainer, sets=sets, only=only, scenes=scenes, seeds=seeds, threads=n_threads
+    )
+    bars = load_thresholds(check, plan) if check is not None else None
     base = load_baseline(baseline) if baseline is not None and not dry_run else None
     out_dir = Path(out_dir)
     summary = Summary(plan.matrix.name, plan.matrix.path, out_dir, [], dry_run=dry_run)
+    summary.threads = n_threads
     if dry_run:  # reads the store if there is one, writes nothing
         summary.plan = _dry_plan(plan, out_dir / STORE_NAME, force)
         return summary
@@ -226,28 +350,98 @@ def run_matrix(
         todo = [] if report_only else due
         summary.skipped = len(plan.selected) - len(due)  # finished before, not rerun
         summary.left = len(due) - len(todo)  # due, but --report-only
+        _tidy(out_dir / RUNS_DIR, store, todo, force)
         if todo:
-            ex = make_executor(executor, trainer, workers, address)
+            ex = make_executor(executor, trainer, workers, address, n_threads)
             per_run_bar = progress and workers == 1
             specs = [_prepare(s, out_dir, per_run_bar) for s in todo]
-            summary.ran = _run_all(plan, specs, out_dir, store, ex, force, progress)
-        records = store.runs([s.run_id for s in plan.selected])
-        summary.counts = dict(Counter(r.status for r in records.values()))
+            summary.ran = _run_all(plan, specs, out_dir, store, ex, force, progress, t0)
+        records = store.runs([s.run_id for s in plan.runs])
+        selected = {s.run_id for s in plan.selected}
+        summary.counts = dict(Counter(r.status for k, r in records.items() if k in selected))
+        summary.warnings = saturation_warnings(plan, records)
         if report:
             from ablations.report import build_report
 
             summary.report = build_report(plan, store, out_dir)
-        if base is not None:
-            from ablations.report import write_atomic
-
-            changes = compare_to_baseline(
-                plan.selected, records, base, plan.matrix.metrics, tolerance_pct
-            )
-            summary.changes, summary.baseline_report = changes, out_dir / "baseline.md"
-            text = format_changes(changes, baseline, tolerance_pct)
-            write_atomic(summary.baseline_report, text)
+        _compare(summary, plan, records, base, baseline, tolerance_pct)
+        _check(summary, plan, records, bars, check)
+        if propose is not None:
+            summary.proposed = _propose(plan, records, sigmas, out_dir / STORE_NAME, propose)
     summary.wall_s = time.time() - t0
     return summary
+
+
+def _tidy(run_root: Path, store: Store, todo: list[RunSpec], force: bool) -> None:
+    """Leftovers of a killed session (the lock says none is running), before anything reads
+    or writes the run folders: a half-swapped folder is put back, and the partial folders of
+    runs that start afresh (--force) or that are finished and will not run now are deleted."""
+    if not run_root.is_dir():
+        return
+    todo_ids = {s.run_id for s in todo}
+    finished = [k for k, r in store.runs().items() if r.finished_ok and k not in todo_ids]
+    remove_stale(run_root, sorted(todo_ids) if force else [], finished)
+
+
+def _check_options(workers, tolerance_pct, sigmas, propose) -> None:
+    if workers is not None and workers < 1:
+        raise UsageError(f"--workers must be at least 1, got {workers}")
+    if tolerance_pct < 0:
+        raise UsageError(f"--tolerance must be at least 0 (percent), got {tolerance_pct}")
+    if not sigmas > 0:
+        raise UsageError(f"--sigmas must be above 0, got {sigmas}")
+    if propose is not None and not Path(propose).parent.is_dir():
+        raise UsageError(f"--propose-bars {propose}: no folder {Path(propose).parent} to write in")
+
+
+def _threads(threads: int | str, executor: str, workers: int | None) -> int:
+    """Torch threads per run: a number, or "auto" = the cores split between the local
+    workers (a Ray task gets 1)."""
+    if threads == "auto":
+        return threads_per_worker(workers or 1) if executor == "local" else 1
+    if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
+        raise UsageError(
+            f"--threads must be a whole number of at least 1 or 'auto', got {threads!r}"
+        )
+    return threads
+
+
+def _compare(summary: Summary, plan: Plan, records, base, baseline, tolerance_pct) -> None:
+    """--baseline: the comparison into OUT/baseline.md (ablations/baseline.py)."""
+    if base is None:
+        return
+    from ablations.report import write_atomic
+
+    selected = [records[s.run_id] for s in plan.selected if s.run_id in records]
+    chosen = {r.id: r for r in selected}
+    changes = compare_to_baseline(plan.selected, chosen, base, plan.matrix.metrics, tolerance_pct)
+    summary.changes, summary.baseline_report = changes, summary.out_dir / "baseline.md"
+    summary.baseline_unmatched = unmatched_runs(plan.selected, base)
+    text = format_changes(changes, baseline, tolerance_pct, summary.baseline_unmatched)
+    write_atomic(summary.baseline_report, text)
+
+
+def _check(summary: Summary, plan: Plan, records, bars, path) -> None:
+    """--check: every bar against the store, into OUT/check.md (ablations/check.py)."""
+    if bars is None:
+        return
+    from ablations.report import write_atomic
+
+    summary.bars = check_bars(bars, plan, records)
+    summary.check_report = summary.out_dir / "check.md"
+    write_atomic(summary.check_report, format_check(summary.bars, bars, path, summary.warnings))
+
+
+def _propose(plan: Plan, records, sigmas: float, store_path: Path, out: str | Path) -> Path:
+    """--propose-bars: a threshold file from the store, written atomically."""
+    from ablations.report import write_atomic
+
+    text = propose_bars(plan, records, sigmas, store_path)
+    try:
+        write_atomic(Path(out), text)
+    except OSError as e:
+        raise UsageError(f"--propose-bars {out}: cannot write it ({e.strerror})") from e
+    return Path(out)
 
 
 def _dry_plan(plan: Plan, store_path: Path, force: bool) -> list[PlanRow]:
@@ -265,10 +459,11 @@ def _run_all(
     ex: Any,
     force: bool,
     progress: bool,
+    started: float,
 ) -> int:
     bar = _progress_bar(len(plan.selected), len(plan.selected) - len(specs), progress)
     try:
-        return sum(_execute(plan, specs, out_dir, store, ex, bar, force).values())
+        return sum(_execute(plan, specs, out_dir, store, ex, bar, force, started).values())
     finally:
         bar.close()
 
@@ -286,18 +481,51 @@ def _fmt_s(s: float | None) -> str:
     return f"{s / 60:.1f} min" if s < 7200 else f"{s / 3600:.1f} h"
 
 
+_MARK = {"scaled by steps": "~", "other variants": "≈", "same variant and scene, unscaled": "?"}
+
+
+def _est_text(r: PlanRow) -> str:
+    if r.est_s is None:
+        return f"{r.steps} steps" if r.steps else "?"
+    mark = "≈" if r.differs and r.basis == "scaled by steps" else _MARK.get(r.basis, "")
+    return f"{mark}{_fmt_s(r.est_s)}"
+
+
+def _est_notes(todo: list[PlanRow]) -> list[str]:
+    """What the marks of the estimate column mean, for the marks that occur."""
+    marks = {_est_text(r)[0] for r in todo if r.est_s is not None}
+    keys = sorted({k for r in todo if r.basis == "scaled by steps" for k in r.differs})
+    notes = []
+    if "~" in marks:
+        notes.append("~ scaled from finished runs of the same variant and scene at other steps")
+    if keys:
+        shown = ", ".join(keys[:4]) + (f" and {len(keys) - 4} more" if len(keys) > 4 else "")
+        notes.append(
+            f"≈ scaled by steps only: {shown} also differ from those runs, and the estimate "
+            "cannot say what that does to the cost"
+        )
+    if any(r.basis == "other variants" for r in todo):
+        notes.append("≈ no finished run of the variant: other variants' seconds per step")
+    if "?" in marks:
+        notes.append("? the trainer's config has no train.steps to scale by")
+    stale = sum(bool(r.stale) for r in todo)
+    if stale:
+        notes.append(f"{stale} stored rows were made at another torch thread count: rerun (*)")
+    return notes
+
+
 def format_plan(summary: Summary) -> str:
     """The --dry-run listing: one line per selected run, then the totals."""
     head = f"{'id':16}  {'variant':14}  {'scene':24}  {'seed':>4}  {'status':8}  {'estimate':>10}"
-    lines = [f"matrix {summary.matrix!r} ({summary.matrix_path})", head]
+    threads = f"{summary.threads} torch thread{'s' * (summary.threads != 1)} per run"
+    lines = [f"matrix {summary.matrix!r} ({summary.matrix_path}), {threads}", head]
     for r in summary.plan:
-        est = _fmt_s(r.est_s) if r.est_s is not None else f"{r.steps} steps" if r.steps else "?"
         status = r.status or "-"
         if r.will_run and r.status:
             status += "*"
         lines.append(
             f"{r.spec.run_id:16}  {r.spec.variant:14}  {r.spec.scene_key:24}  "
-            f"{r.spec.seed:>4}  {status:8}  {est:>10}"
+            f"{r.spec.seed:>4}  {status:8}  {_est_text(r):>10}"
         )
     todo = [r for r in summary.plan if r.will_run]
     known = [r.est_s for r in todo if r.est_s is not None]
@@ -311,4 +539,4 @@ def format_plan(summary: Summary) -> str:
         f"{len(summary.plan)} runs selected, {len(summary.plan) - len(todo)} finished, "
         f"{len(todo)} to run (* = rerun); estimated time: {total}"
     )
-    return "\n".join(lines)
+    return "\n".join(lines + _est_notes(todo))

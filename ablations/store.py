@@ -6,7 +6,8 @@ Tables (schema version 1, `PRAGMA user_version`):
   overrides / env as JSON, the run folder and its mesh / log file names, attempts, started /
   finished (unix time), wall_s.
 - sessions: one row per `ablate` invocation that ran something (matrix, its hash, wall time so
-  far, runs done); updated after every run, so a killed session still counts its time.
+  far from the invocation's start, runs done); updated after every run and every few seconds
+  in between, so a killed session still counts its time.
 - matrices: the text of every matrix file seen (by hash), for provenance.
 Each write is one transaction: a killed process leaves the store as of its last finished run.
 Only the parent process writes; workers return outcomes.
@@ -178,16 +179,22 @@ class Store:
                 (digest, name, path, text, time.time()),
             )
 
-    def start_session(self, matrix: str, digest: str, env: dict[str, Any]) -> int:
+    def start_session(
+        self, matrix: str, digest: str, env: dict[str, Any], started: float | None = None
+    ) -> int:
+        """A new session row; `started` is when the invocation began (default: now), so that
+        its wall time covers validation and the first run's set-up too."""
         with self._db:
             cur = self._db.execute(
-                "INSERT INTO sessions (matrix, matrix_hash, started, env) VALUES (?, ?, ?, ?)",
-                (matrix, digest, time.time(), _dumps(env)),
+                "INSERT INTO sessions (matrix, matrix_hash, started, finished, env) "
+                "VALUES (?, ?, ?, ?, ?)",
+                (matrix, digest, started or time.time(), time.time(), _dumps(env)),
             )
         return int(cur.lastrowid)
 
     def touch_session(self, session: int, runs_done: int) -> None:
-        """Record the session's wall time so far (called after every run and at the end)."""
+        """Record the session's wall time so far: after every run, at the end, and every few
+        seconds from the runner's session clock (a kill loses at most that much)."""
         now = time.time()
         with self._db:
             self._db.execute(

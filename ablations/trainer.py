@@ -35,6 +35,9 @@ class RunSpec:
     timeout_s: float | None = None
     gt_path: Path | None = None  # where the trainer may save the ground-truth mesh (once)
     progress: bool = False  # show the trainer's own progress bar
+    # What changes the result but is not in the config (torch threads, the prior's version):
+    # part of the run id (ablations/plan.py run_id) and recorded with the run.
+    context: dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -77,7 +80,9 @@ class Trainer(Protocol):
 
         A trainer may also define `identity(resolved) -> dict`, the part of it the run id is
         hashed from (recon leaves out knobs at their neutral value, recon.configtools.knob), so
-        that a new knob that changes nothing keeps the ids of finished runs."""
+        that a new knob that changes nothing keeps the ids of finished runs, and
+        `context(resolved) -> dict`, what else changes the run's result (recon: the MVS prior's
+        version for MegaSurf runs), which joins the id and the run's record."""
         ...
 
     def run(self, spec: RunSpec, out_dir: Path) -> RunOutcome:

@@ -101,3 +101,46 @@ def test_cli_exit_codes(base, tmp_path, capsys):
     assert main(argv + missing) == 2
     assert "--baseline" in capsys.readouterr().err and not (tmp_path / "o2").exists()
     assert main(argv + out + ["--tolerance", "-1"]) == 2
+
+
+def test_a_baseline_that_matches_no_run_fails_and_says_why(base, tmp_path, capsys):
+    text = MATRIX.replace("{id: NG+P,", "{id: NEW,").replace("reference: NG+P", "reference: NEW")
+    s = _run(base, tmp_path, text=text, only=["NEW"])  # the baseline has no variant NEW
+    assert s.changes == [] and s.baseline_empty and s.exit_code == 1
+    assert s.baseline_unmatched == 2
+    assert "Nothing was compared" in s.baseline_report.read_text()
+    argv = ["--matrix", str(tmp_path / "m.yaml"), "--trainer", STUB, "--no-progress", "--out",
+            str(tmp_path / "new"), "--baseline", str(base / "base"), "--only", "NEW"]  # fmt: skip
+    assert main(argv) == 1
+    assert "against the baseline: nothing compared" in capsys.readouterr().out
+
+
+def _record(spec, metrics):
+    from ablations.store import RunRecord
+
+    return RunRecord(
+        spec.run_id, "b", spec.variant, spec.label, spec.scene, spec.scene_key, {}, spec.seed,
+        "ok", "", metrics, {}, spec.config, {}, {}, None, None, None, 1, None, None, None,
+    )  # fmt: skip
+
+
+def test_a_baseline_of_zero_is_compared_absolutely(tmp_path):
+    from ablations.baseline import compare_to_baseline, format_changes, zero_tolerance
+    from ablations.plan import build_plan
+
+    (tmp_path / "m.yaml").write_text(MATRIX)
+    specs = build_plan(tmp_path / "m.yaml", StubTrainer(), only=["NG+P"], seeds=[0]).selected
+    base = {(s.variant, s.scene_key, s.seed): _record(s, {"f1": 0.0, "psnr": 0.0}) for s in specs}
+
+    def rows(new):
+        records = {s.run_id: _record(s, new) for s in specs}
+        return {c.metric: c for c in compare_to_baseline(specs, records, base, ["f1", "psnr"], 5)}
+
+    assert zero_tolerance("f1") == 0.0005 and zero_tolerance("psnr") == 0.005
+    same = rows({"f1": 0.0004, "psnr": 0.0})  # F1 shows 0.000 in the tables: no change
+    assert same["f1"].verdict == "same" and same["f1"].worse_abs == pytest.approx(-0.0004)
+    moved = rows({"f1": 0.002, "psnr": -0.01})  # relative change from 0 is undefined
+    assert moved["f1"].verdict == "improved" and moved["f1"].worse_pct is None
+    assert moved["psnr"].verdict == "regressed" and moved["psnr"].worse_abs == pytest.approx(0.01)
+    md = format_changes(list(moved.values()), "b", 5.0)
+    assert "| regressed | NG+P | sphere | psnr | 0 | 0.00 | -0.01 | abs +0.01 |" in md

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import time
 from collections import Counter
 from pathlib import Path
 
@@ -119,9 +120,75 @@ def test_two_workers_give_the_same_results(tmp_path, calls):
         ra, rb = a.runs(), b.runs()
     assert ra.keys() == rb.keys()
     assert all(ra[k].metrics == rb[k].metrics and ra[k].status == rb[k].status for k in ra)
-    # each worker gets its share of the cores (recorded with the run)
-    assert {r.env["threads"] for r in ra.values()} == {threads_per_worker(1)}
-    assert {r.env["threads"] for r in rb.values()} == {threads_per_worker(2)}
+    # one torch thread per run by default, however many workers (recorded with the run)
+    assert {r.env["threads"] for r in [*ra.values(), *rb.values()]} == {1}
+
+
+def test_threads_auto_splits_the_cores_and_changes_the_ids(tmp_path, calls):
+    one = run(tmp_path / "a", only=["NG+P"])
+    auto = run(tmp_path / "b", only=["NG+P"], threads="auto")
+    n = threads_per_worker(1)
+    assert auto.threads == n
+    with Store(tmp_path / "b/out/results.sqlite") as b:
+        rows = b.runs()
+    assert {r.env["threads"] for r in rows.values()} == {n}
+    ids_one = {r.spec.run_id for r in one.plan}
+    assert (set(rows) == ids_one) == (n == 1)  # another thread count is another run
+
+
+def test_a_run_id_holds_what_changes_the_result_outside_the_config(tmp_path, monkeypatch):
+    import test_ablations_stub as stub_module
+
+    from ablations.plan import run_id
+    from recon.configtools import config_hash
+
+    text = MATRIX.replace("{stub.fail: true}", "{prior.enabled: true}")
+    (tmp_path / "m.yaml").write_text(text)
+    plan = build_plan(tmp_path / "m.yaml", StubTrainer())
+    ng = next(s for s in plan.runs if s.variant == "NG+P" and s.seed == 0)
+    # the default (1 thread, no trainer context) keeps the id it had before threads joined it
+    extra = {"scene": "sphere", "scene_overrides": {}, "seed": 0}
+    assert ng.run_id == config_hash(ng.config, extra) == run_id(ng.config, "sphere", {}, 0)
+    assert ng.context == {"threads": 1}
+    two = build_plan(tmp_path / "m.yaml", StubTrainer(), threads=2)
+    assert not {s.run_id for s in two.runs} & {s.run_id for s in plan.runs}
+    # a MegaSurf-like run carries its prior's version; a new version is a new run
+    ms = [s for s in plan.runs if s.variant == "FAIL"]
+    assert all(s.context == {"threads": 1, "prior_version": 1} for s in ms)
+    monkeypatch.setattr(stub_module, "STUB_PRIOR_VERSION", 2)
+    again = build_plan(tmp_path / "m.yaml", StubTrainer())
+    assert [s.run_id for s in again.runs if s.variant == "NG+P"] == [
+        s.run_id for s in plan.runs if s.variant == "NG+P"
+    ]
+    assert not {s.run_id for s in again.runs if s.variant == "FAIL"} & {s.run_id for s in ms}
+
+
+def test_the_record_and_run_json_carry_the_provenance_outside_the_id(tmp_path, calls):
+    text = MATRIX.replace("{stub.fail: true}", "{prior.enabled: true}")
+    run(tmp_path, text, only=["FAIL"], seeds=[0])
+    with Store(tmp_path / "out" / "results.sqlite") as store:
+        (rec,) = store.runs().values()
+    assert rec.env["git_rev"] and "git_dirty" in rec.env  # the code, recorded, not hashed
+    assert rec.env["threads"] == 1 and rec.env["prior_version"] == 1
+    info = json.loads((tmp_path / "out" / rec.run_dir / "run.json").read_text())
+    assert info["spec"]["context"] == {"threads": 1, "prior_version": 1}
+    assert info["outcome"]["env"]["git_rev"] == rec.env["git_rev"]
+
+
+def test_a_row_made_at_another_thread_count_is_rerun_not_reused(tmp_path, calls):
+    from ablations.runner import _estimates
+
+    run(tmp_path, only=["NG+P"], seeds=[0])
+    plan = build_plan(tmp_path / "m.yaml", StubTrainer(), only=["NG+P"], seeds=[0])
+    spec = plan.selected[0]
+    with Store(tmp_path / "out" / "results.sqlite") as store:
+        # a row from before the thread count joined the id: 1-thread id, 2-thread run
+        rec = store.get(spec.run_id)
+        store.record_run(spec, RunOutcome("ok", "", {"cost": rec.cost}, env={"threads": 2}), "r")
+        (row,) = _estimates(plan, store, force=False)
+    assert row.will_run and row.stale == "recorded at 2 torch threads, planned at 1"
+    s = run(tmp_path, only=["NG+P"], seeds=[0])
+    assert s.ran == 1
 
 
 @pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="no affinity call on this OS")
@@ -239,3 +306,115 @@ def test_dry_run_estimates_from_the_stub_costs(tmp_path, calls):
     assert rows[("NG+P", 0)] == pytest.approx(1.1)
     # AG never ran: seconds per step of the finished runs times its steps (the same schedule)
     assert rows[("AG", 1)] == pytest.approx(1.1)
+
+
+MEMORY = """\
+name: mem
+variants:
+  - {id: BIG, overrides: {stub.alloc_mb: 300}}
+  - {id: SMALL, overrides: {}}
+scenes: [sphere]
+seeds: [0]
+metrics: [chamfer]
+"""
+
+
+@pytest.mark.skipif(not Path("/proc/self/clear_refs").exists(), reason="Linux /proc only")
+def test_peak_memory_is_the_runs_own_in_a_reused_worker(tmp_path, calls):
+    run(tmp_path, MEMORY)  # one worker process runs BIG, then SMALL
+    with Store(tmp_path / "out" / "results.sqlite") as store:
+        cost = {r.variant: r.cost for r in store.runs().values()}
+    assert cost["BIG"]["peak_mem_source"] == cost["SMALL"]["peak_mem_source"] == "VmHWM"
+    assert cost["BIG"]["peak_mem_mb"] > 300
+    # ru_maxrss would still say BIG's 300 MB and more for SMALL
+    assert cost["SMALL"]["peak_mem_mb"] < cost["BIG"]["peak_mem_mb"] - 250
+
+
+@pytest.mark.skipif(not Path("/proc/self/statm").exists(), reason="Linux /proc only")
+def test_peak_memory_falls_back_to_sampling_where_the_reset_is_refused(monkeypatch):
+    from ablations import executors
+
+    monkeypatch.setattr(executors, "_reset_high_water_mark", lambda: False)
+    meter = executors.PeakMemory(interval_s=0.001).start()
+    block = bytearray(200 * 2**20)
+    block[::4096] = b"x" * len(block[::4096])
+    time.sleep(0.05)  # the sampler's period is 1 ms
+    rss_mb = executors._statm_rss_kib() / 1024
+    del block
+    peak = meter.stop()
+    assert meter.source == "sampled" and peak >= rss_mb > 200
+
+
+def test_dry_run_scales_the_estimate_by_the_steps(tmp_path, calls, capsys):
+    from ablations.runner import _estimates
+
+    run(tmp_path, only=["NG+P"])  # the stub: 100 steps, train 1.0 s, extraction 0.1 s
+    m = tmp_path / "m.yaml"
+
+    def estimates(*sets):
+        plan = build_plan(m, StubTrainer(), sets=list(sets), only=["NG+P", "AG"], seeds=[0])
+        with Store(tmp_path / "out" / "results.sqlite", readonly=True) as store:
+            return {r.spec.variant: r for r in _estimates(plan, store, False)}
+
+    rows = estimates("train.steps=1000")
+    # NG+P's own runs at 100 steps, scaled: 1.0 s × 1000 / 100 + 0.1 s (extraction does not grow)
+    assert rows["NG+P"].est_s == pytest.approx(10.1)
+    assert (rows["NG+P"].basis, rows["NG+P"].differs) == ("scaled by steps", ())
+    # AG never ran: the other variants' seconds per step
+    assert rows["AG"].est_s == pytest.approx(10.1) and rows["AG"].basis == "other variants"
+    assert estimates("train.steps=10")["NG+P"].est_s == pytest.approx(0.2)
+    # a change the scaling cannot account for is named
+    rows = estimates("train.steps=1000", "train.rays_per_batch=1024")
+    assert rows["NG+P"].differs == ("train.rays_per_batch",)
+    args = ["--matrix", str(m), "--out", str(tmp_path / "out"), "--trainer",
+            "test_ablations_stub:StubTrainer", "--dry-run", "--only", "NG+P"]  # fmt: skip
+    assert main([*args, "--set", "train.steps=1000"]) == 0
+    text = capsys.readouterr().out
+    assert text.count("~10 s") == 2 and "~ scaled from finished runs" in text
+    assert "estimated time: ~20 s" in text
+    assert main([*args, "--set", "train.steps=1000", "train.rays_per_batch=1024"]) == 0
+    text = capsys.readouterr().out
+    assert "≈10 s" in text and "train.rays_per_batch also differ" in text
+
+
+def test_user_errors_exit_2_in_one_line_and_bugs_keep_their_traceback(tmp_path, capsys):
+    m = tmp_path / "m.yaml"
+    m.write_text(MATRIX)
+    args = ["--matrix", str(m), "--trainer", "test_ablations_stub:StubTrainer", "--no-progress"]
+    (tmp_path / "file").write_text("")
+    assert main([*args, "--out", str(tmp_path / "file" / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"ablate: error: --out {tmp_path / 'file'}")
+    assert main([*args, "--out", str(tmp_path / "o"), "--workers", "0"]) == 2
+    assert capsys.readouterr().err.count("\n") == 1
+    with pytest.raises(SystemExit) as e:  # argparse: usage and one message line
+        main([*args, "--threads", "0"])
+    assert e.value.code == 2
+    # a bug inside the harness is not a user error: it shows its traceback
+    with pytest.raises(RuntimeError, match="a bug"):
+        main(["--matrix", str(m), "--trainer", "test_ablations_runner:BuggyTrainer",
+              "--out", str(tmp_path / "b")])  # fmt: skip
+
+
+class BuggyTrainer(StubTrainer):
+    def known_scenes(self):
+        raise RuntimeError("a bug in the trainer adapter")
+
+
+def test_a_closed_output_pipe_exits_2_with_one_line(tmp_path):
+    import subprocess
+    import sys
+
+    m = tmp_path / "m.yaml"
+    m.write_text(MATRIX)
+    path = os.pathsep.join([str(Path(__file__).parent), os.environ.get("PYTHONPATH", "")])
+    env = {**os.environ, "PYTHONPATH": path}
+    cmd = [sys.executable, "-m", "ablations", "--matrix", str(m), "--out", str(tmp_path / "o"),
+           "--trainer", "test_ablations_stub:StubTrainer", "--dry-run"]  # fmt: skip
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.close()  # the reader leaves before ablate writes its plan (`| head -0`)
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=60) == 2
+    assert err.splitlines() == [
+        "ablate: error: the output was closed before ablate finished writing it (broken pipe)"
+    ]

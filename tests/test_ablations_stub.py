@@ -5,7 +5,9 @@ select it with `ablate --trainer test_ablations_stub:StubTrainer` and PYTHONPATH
 metrics depend only on the variant overrides and the seed:
 chamfer = 0.01 · (1 + 0.5·analytic + 0.3·(not progressive) + 0.2·(curvature 0) + 0.1·(warmup 0))
 · (1 + 0.05·seed). `stub.fail` raises, `stub.diverge` diverges, `stub.sleep_s` (plus the env var
-SURFBENCH_STUB_SLEEP) sleeps; SURFBENCH_STUB_CALLS names a file that logs "start/done <run id>".
+SURFBENCH_STUB_SLEEP) sleeps, `stub.alloc_mb` holds that much memory during the run;
+SURFBENCH_STUB_CALLS names a file that logs "start/done <run id>". Like recon, a run with
+`prior.enabled` has the prior's version (STUB_PRIOR_VERSION) in its context (`Trainer.context`).
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from ablations.trainer import RunOutcome, RunSpec, Trainer
 from recon.configtools import apply_overrides, knob, to_dict
 
 SCENES = ["sphere", "csg-object", "thin-rods", "bowl", "textureless-planes"]
+STUB_PRIOR_VERSION = 1  # what recon.prior.cache.PRIOR_VERSION is to ReconTrainer
 
 
 @dataclass(frozen=True)
@@ -35,6 +38,33 @@ class GradCfg:
 class ScheduleCfg:
     progressive: bool = knob(True, "coarse-to-fine levels")
     curvature_warmup: int = knob(500, "curvature warm-up steps")
+    start_levels: int = knob(4, "levels active at step 0")
+    level_every: int = knob(150, "steps per new level")
+    lr_warmup: int = knob(50, "learning-rate warm-up steps")
+
+
+@dataclass(frozen=True)
+class EncodingCfg:
+    levels: int = knob(8, "hash levels")
+    log2_table_size: int = knob(15, "log2 of the table size")
+    finest_resolution: int = knob(256, "finest grid resolution")
+
+
+@dataclass(frozen=True)
+class ColorCfg:
+    grid_levels: int = knob(8, "colour grid levels")
+    grid_log2_table_size: int = knob(15, "log2 of the colour table size")
+    grid_finest_resolution: int = knob(256, "finest colour grid resolution")
+
+
+@dataclass(frozen=True)
+class RenderCfg:
+    anneal_end: int = knob(500, "NeuS cosine anneal steps")
+
+
+@dataclass(frozen=True)
+class SdfCfg:
+    init_radius: float = knob(0.2, "initial sphere radius")
 
 
 @dataclass(frozen=True)
@@ -53,6 +83,7 @@ class TrainCfg:
 class SamplingCfg:
     mode: str = knob("grid", "sampler")
     march_steps: int = knob(128, "grid lookups per ray")
+    importance_samples: int = knob(24, "importance samples per ray")
     grid_resolution: int = knob(64, "cached SDF grid resolution")
 
 
@@ -79,6 +110,8 @@ class BehaviourCfg:
     fail: bool = knob(False, "raise inside run()")
     diverge: bool = knob(False, "return status diverged")
     sleep_s: float = knob(0.0, "sleep inside run()")
+    alloc_mb: int = knob(0, "hold this many MB (touched) during run()")
+    no_surface: bool = knob(False, "metrics of a run that formed no surface (F1 0, the clamp)")
 
 
 @dataclass(frozen=True)
@@ -86,6 +119,10 @@ class StubConfig:
     seed: int = knob(0, "seed")
     grad: GradCfg = knob(GradCfg(), "gradients")
     schedule: ScheduleCfg = knob(ScheduleCfg(), "schedules")
+    encoding: EncodingCfg = knob(EncodingCfg(), "hash encoding")
+    color: ColorCfg = knob(ColorCfg(), "colour network")
+    render: RenderCfg = knob(RenderCfg(), "volume rendering")
+    sdf: SdfCfg = knob(SdfCfg(), "SDF network")
     loss: LossCfg = knob(LossCfg(), "losses")
     train: TrainCfg = knob(TrainCfg(), "training")
     sampling: SamplingCfg = knob(SamplingCfg(), "samples along rays")
@@ -154,10 +191,16 @@ class StubTrainer:
     def resolve(self, overrides: dict[str, Any]) -> dict[str, Any]:
         return to_dict(apply_overrides(StubConfig(), overrides))
 
+    def context(self, resolved: dict[str, Any]) -> dict[str, Any]:
+        return {"prior_version": STUB_PRIOR_VERSION} if resolved["prior"]["enabled"] else {}
+
     def run(self, spec: RunSpec, out_dir: Path) -> RunOutcome:
         cfg = apply_overrides(StubConfig(), {**spec.overrides, "seed": spec.seed})
         _log_call("start", spec.run_id)
+        held = bytearray(cfg.stub.alloc_mb * 2**20)
+        held[::4096] = b"x" * len(held[::4096])  # touch every page: it counts as resident
         time.sleep(cfg.stub.sleep_s + float(os.environ.get("SURFBENCH_STUB_SLEEP", "0")))
+        del held
         if cfg.stub.fail:
             raise RuntimeError(f"stub failure on {spec.variant}")
         if spec.gt_path is not None and not spec.gt_path.exists():
@@ -186,10 +229,15 @@ def _metrics(cfg: StubConfig, chamfer: float) -> dict[str, Any]:
         "steps_per_s": cfg.train.steps / train_s, "params": 12345, "device": "cpu",
         "peak_mem_mb": 100.0 + 50.0 * analytic,
     }  # fmt: skip
+    if cfg.stub.no_surface:  # every distance beyond the synthetic protocol's clamp
+        return {"acc": 0.1, "comp": 0.1, "chamfer": 0.1, "f1": 0.0, "normal_consistency": 0.0,
+                "psnr": 12.0, "protocol": "synthetic", "protocol_params": {"clamp_dist": 0.1},
+                "status": "ok", "reason": "", "cost": cost}  # fmt: skip
     return {
         "acc": chamfer * 0.9, "comp": chamfer * 1.1, "chamfer": chamfer, "f1": 1.0 - 10 * chamfer,
         "normal_consistency": 1.0 - 5 * chamfer, "psnr": 30.0 - 100 * chamfer, "ssim": 0.9,
-        "tau": 0.01, "protocol": "synthetic", "status": "ok", "reason": "", "cost": cost,
+        "tau": 0.01, "protocol": "synthetic", "protocol_params": {"clamp_dist": 0.1},
+        "status": "ok", "reason": "", "cost": cost,
         "parts": {"objects[0]:sphere": {"comp": chamfer * 1.1, "acc": chamfer * 0.9,
                                         "f1": 1.0 - 10 * chamfer, "share_comp": 1.0,
                                         "share_acc": 1.0}},

@@ -1,0 +1,276 @@
+"""`ablate --check`: threshold files (parsing, wildcards, aggregates, ratios, failures), bars
+proposed from a store, and the CI matrix (smoke) held to its bars with the real trainer — and
+failing them when the core gets worse (a test-only trainer that flips the eikonal term's sign).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+from unittest import mock
+
+import pytest
+from test_ablations_stub import StubTrainer
+
+from ablations import run_matrix
+from ablations.check import load_thresholds
+from ablations.cli import main
+from ablations.plan import build_plan
+from ablations.recon_trainer import ReconTrainer
+
+THRESHOLDS = Path(__file__).parent / "thresholds"
+
+
+class NegatedEikonalTrainer(ReconTrainer):
+    """The recon trainer with L_eik's sign flipped inside the worker: a core that got worse.
+    Its runs carry a context entry, so they never pass for the plain trainer's."""
+
+    def context(self, resolved: dict[str, Any]) -> dict[str, Any]:
+        return {**super().context(resolved), "test_bug": "negated eikonal"}
+
+    def run(self, spec, out_dir):
+        import recon.losses
+        import recon.train
+
+        real = recon.losses.eikonal_loss
+
+        def negated(grad):
+            return -real(grad)
+
+        # recon.train imported the function by name: patch the name the loop calls too
+        with mock.patch.object(recon.losses, "eikonal_loss", negated):
+            with mock.patch.object(recon.train, "eikonal_loss", negated):
+                return super().run(spec, out_dir)
+
+
+STUB = "test_ablations_stub:StubTrainer"
+MATRIX = """\
+name: c
+variants:
+  - {id: NG+P, overrides: {}}
+  - {id: AG, overrides: {grad.mode: analytic}}
+  - {id: MS, overrides: {prior.enabled: true}}
+  - {id: MS-frozen, overrides: {prior.enabled: true, prior.freeze_proposal: true}}
+  - {id: FAIL, overrides: {stub.fail: true}}
+reference: NG+P
+scenes: [sphere, bowl]
+seeds: [0, 1]
+metrics: [chamfer, f1, train_s]
+charts: {plots: []}
+"""
+
+
+@pytest.fixture(scope="module")
+def store(tmp_path_factory):
+    """The stub's runs of MATRIX on sphere (bowl never ran): chamfer 0.01 · (1 + 0.5 analytic)
+    · (1 + 0.05 seed), f1 = 1 − 10 chamfer; FAIL fails."""
+    root = tmp_path_factory.mktemp("check")
+    (root / "m.yaml").write_text(MATRIX)
+    run_matrix(root / "m.yaml", root / "out", trainer=StubTrainer(), scenes=["sphere"],
+               progress=False, report=False)  # fmt: skip
+    return root
+
+
+def _check(root: Path, text: str, **kw):
+    (root / "bars.yaml").write_text(text)
+    return run_matrix(root / "m.yaml", root / "out", trainer=StubTrainer(), progress=False,
+                      report=False, report_only=True, check=root / "bars.yaml", **kw)  # fmt: skip
+
+
+def _rows(summary) -> dict:
+    return {(b.where, b.subject, b.scene_key, b.metric, b.side): b for b in summary.bars}
+
+
+def test_bars_mean_and_worst_by_hand(store):
+    s = _check(
+        store,
+        """\
+bars:
+  - {variant: NG+P, scene: sphere, chamfer: {max: 0.0103}, f1: {min: 0.898}}
+  - {variant: NG+P, scene: sphere, aggregate: worst, chamfer: {max: 0.0103}}
+  - {variant: "*", scene: sphere, f1: {min: 0.8, max: 1}}
+""",
+    )
+    rows = _rows(s)
+    # NG+P: chamfer 0.01 and 0.0105 -> mean 0.01025 (passes 0.0103), worst 0.0105 (fails)
+    mean = rows[("bars[0]", "NG+P", "sphere", "chamfer", "max")]
+    assert mean.figure == pytest.approx(0.01025) and mean.verdict == "pass"
+    assert mean.margin == pytest.approx(0.00005) and mean.seeds == (0, 1)
+    worst = rows[("bars[1]", "NG+P", "sphere", "chamfer", "max")]
+    assert worst.figure == pytest.approx(0.0105) and worst.verdict == "fail"
+    assert worst.reason == "chamfer beyond the bar"
+    # f1 = 1 − 10 chamfer: 0.9 and 0.895 -> mean 0.8975 < 0.898
+    f1 = rows[("bars[0]", "NG+P", "sphere", "f1", "min")]
+    assert f1.figure == pytest.approx(0.8975) and f1.verdict == "fail"
+    assert f1.margin == pytest.approx(-0.0005)
+    # the wildcard covers every variant on sphere; AG's f1: 0.85, 0.8425
+    ag = rows[("bars[2]", "AG", "sphere", "f1", "min")]
+    assert ag.figure == pytest.approx(0.84625) and ag.verdict == "pass"
+    fail = rows[("bars[2]", "FAIL", "sphere", "f1", "min")]
+    assert fail.verdict == "fail" and fail.figure is None
+    assert fail.reason.startswith("seed 0: failed (RuntimeError: stub failure on FAIL)")
+    assert {b.subject for b in s.bars if b.where == "bars[2]"} == {
+        "NG+P", "AG", "MS", "MS-frozen", "FAIL"}  # fmt: skip
+    assert s.exit_code == 1 and s.failed_bars == 4  # worst, f1, FAIL's min and max
+
+
+def test_ratio_bars_and_missing_runs(store):
+    s = _check(
+        store,
+        """\
+aggregate: worst
+ratios:
+  - {ratio: AG / NG+P, scene: sphere, chamfer: {max: 1.4}}
+  - {ratio: AG / NG+P, scene: sphere, aggregate: mean, chamfer: {max: 1.6}}
+bars:
+  - {variant: "MS*", scene: bowl, chamfer: {max: 1}}
+""",
+    )
+    rows = _rows(s)
+    # AG's chamfer is 1.5 × NG+P's on every seed: the worst per-seed ratio and mean/mean
+    tight = rows[("ratios[0]", "AG / NG+P", "sphere", "chamfer", "max")]
+    assert tight.figure == pytest.approx(1.5) and tight.verdict == "fail"
+    loose = rows[("ratios[1]", "AG / NG+P", "sphere", "chamfer", "max")]
+    assert loose.figure == pytest.approx(1.5) and loose.verdict == "pass"
+    assert loose.aggregate == "mean" and tight.aggregate == "worst"
+    # bowl never ran: a missing run fails its bar, with the reason
+    for vid in ("MS", "MS-frozen"):
+        b = rows[("bars[0]", vid, "bowl", "chamfer", "max")]
+        assert b.verdict == "fail" and b.reason == "seed 0: not run; seed 1: not run"
+    assert s.failed_bars == 3
+
+
+def test_bars_outside_the_selection_are_not_selected_and_check_md(store):
+    s = _check(store, """\
+description: Held by hand.
+bars:
+  - {variant: "*", scene: sphere, chamfer: {max: 0.02}, note: from the stub}
+""", only=["NG+P", "AG"])  # fmt: skip
+    verdicts = {b.subject: b.verdict for b in s.bars}
+    assert verdicts == {"NG+P": "pass", "AG": "pass", "MS": "not selected",
+                        "MS-frozen": "not selected", "FAIL": "not selected"}  # fmt: skip
+    assert s.exit_code == 0
+    md = s.check_report.read_text()
+    assert "5 limits: failed 0, passed 2, not selected 3" in md and "Held by hand." in md
+    # NG+P: mean 0.01025 against 0.02: room 0.00975, 48.8 % of the bar
+    row = "| pass | NG+P chamfer on sphere ≤ 0.0200 (mean) | 0.0103 | +0.00975 (+48.8 %) | 0,1 |"
+    assert row in md and "from the stub" in md
+
+
+def test_a_malformed_file_lists_every_problem_once_with_a_did_you_mean(store, capsys):
+    text = """\
+matrix: other
+agregate: mean
+bars:
+  - {variant: NG-P, scene: sphre, chmafer: {max: 0.01}}
+  - {variant: NG+P, chamfer: {maxx: 0.01}}
+  - {variant: "XX*", f1: {}}
+  - {variant: AG, f1: {min: 0.9, max: 0.5}, psnr: {min: "high"}}
+ratios:
+  - {ratio: AG NG+P, chamfer: {max: 1}}
+"""
+    (store / "bad.yaml").write_text(text)
+    argv = ["--matrix", str(store / "m.yaml"), "--out", str(store / "out"), "--trainer", STUB,
+            "--report-only", "--no-progress", "--check", str(store / "bad.yaml")]  # fmt: skip
+    assert main(argv) == 2
+    err = capsys.readouterr().err.splitlines()
+    f = f"ablate: error: {store / 'bad.yaml'}"
+    assert err == [
+        f"{f}: bars[0].chmafer: unknown key 'chmafer'. Did you mean 'chamfer'?",
+        f"{f}: bars[1].chamfer.maxx: unknown key 'maxx'. Did you mean 'max'?",
+        f"{f}: bars[2].f1: give max, min or both",
+        f"{f}: bars[3].f1: min 0.9 is above max 0.5",
+        f"{f}: bars[3].psnr.min: Input should be a valid number",
+        f"{f}: agregate: unknown key 'agregate'. Did you mean 'aggregate'?",
+    ]
+    # the names are checked once the structure holds
+    (store / "bad.yaml").write_text("""\
+matrix: other
+bars:
+  - {variant: NG-P, scene: sphre, chamfer: {max: 0.01}}
+  - {variant: "XX*", f1: {min: 0.5}}
+ratios:
+  - {ratio: AG NG+P, chamfer: {max: 1}}
+  - {ratio: AG / NG, chamfer: {max: 1}}
+""")
+    assert main(argv) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert err == [
+        f"{f}: matrix: the bars are for matrix 'other', not 'c'",
+        f"{f}: bars[0].variant: unknown variant 'NG-P'. Did you mean 'NG+P'?",
+        f"{f}: bars[0].scene: unknown scene 'sphre'. Did you mean 'sphere'?",
+        f"{f}: bars[1].variant: matches no variant 'XX*'.",
+        f"{f}: ratios[0].ratio: 'AG NG+P': write it as 'A / B' (two variant ids)",
+        f"{f}: ratios[1].ratio: unknown variant 'NG'. Did you mean 'NG+P', 'AG'?",
+    ]
+    (store / "bad.yaml").write_text("bars: [\n")
+    assert main(argv) == 2
+    (line,) = capsys.readouterr().err.splitlines()
+    assert line.startswith(f"{f}: not valid YAML")
+
+
+def test_cli_check_exit_codes(store, capsys):
+    argv = ["--matrix", str(store / "m.yaml"), "--out", str(store / "out"), "--trainer", STUB,
+            "--report-only", "--no-progress", "--only", "NG+P", "--check"]  # fmt: skip
+    (store / "ok.yaml").write_text('bars: [{variant: "*", scene: sphere, chamfer: {max: 0.011}}]\n')
+    assert main([*argv, str(store / "ok.yaml")]) == 0
+    assert "check: fail 0, pass 1, not selected 4" in capsys.readouterr().out
+    assert (store / "out" / "check.md").is_file()
+    (store / "no.yaml").write_text("bars: [{variant: NG+P, scene: sphere, f1: {min: 0.95}}]\n")
+    assert main([*argv, str(store / "no.yaml")]) == 1
+    out = capsys.readouterr().out
+    assert "check: FAIL NG+P f1 on sphere ≥ 0.950 (mean): f1 beyond the bar" in out
+    assert main([*argv, str(store / "nowhere.yaml")]) == 2
+
+
+def test_proposed_bars_follow_the_rule_and_read_back(store):
+    out = store / "proposed.yaml"
+    s = run_matrix(store / "m.yaml", store / "out", trainer=StubTrainer(), progress=False,
+                   report=False, report_only=True, propose=out, sigmas=3)  # fmt: skip
+    text = out.read_text()
+    # NG+P chamfer 0.01, 0.0105: mean 0.01025, std 0.00035355 (above the floor 2 % = 0.000205)
+    # -> max 0.01025 + 3 × 0.00035355 = 0.0113107, rounded up to 4 digits: 0.01132
+    assert "chamfer: {max: 0.01132}" in text
+    # f1 0.9, 0.895: std 0.0035355 is under the floor 2 % × 0.8975 = 0.01795
+    # -> min 0.8975 − 3 × 0.01795 = 0.84365, rounded down: 0.8436
+    assert "f1: {min: 0.8436}" in text and "σ used 0.018 (floored)" in text
+    # train_s, a cost figure: 1.0 on every seed, floored at 50 %: max 1 + 3 × 0.5 = 2.5
+    assert "train_s: {max: 2.5}" in text
+    assert "3 seed standard deviations" in text and f"from the store {store / 'out'}" in text
+    assert "FAIL on sphere" not in text and "bowl" not in text  # no ok run, no bar
+    # the file reads back, and its own store holds every bar
+    assert s.proposed == out
+    tf = load_thresholds(out, build_plan(store / "m.yaml", StubTrainer()))
+    assert {b.variant for b in tf.bars} == {"NG+P", "AG", "MS", "MS-frozen"}
+    again = _check(store, text, scenes=["sphere"])
+    assert again.bars and {b.verdict for b in again.bars} == {"pass"}
+
+
+def test_a_single_seed_bar_is_never_the_runs_exact_figure():
+    from ablations.bars import spread_floor
+
+    # chamfer 0.0171 alone: σ = 2 % of it -> max 0.0171 + 3 × 0.000342 = 0.018126 -> 0.01813
+    assert spread_floor("chamfer", 0.0171) == pytest.approx(0.000342)
+    assert spread_floor("f1", 0.0) == 0.0005  # half a unit of F1's last table digit
+    assert spread_floor("train_s", 40.0) == 20.0
+
+
+def test_metrics_at_their_bound_are_warned_about_and_get_no_bar(tmp_path):
+    (tmp_path / "m.yaml").write_text(MATRIX.replace("{stub.fail: true}", "{stub.no_surface: true}"))
+    s = run_matrix(tmp_path / "m.yaml", tmp_path / "out", trainer=StubTrainer(), progress=False,
+                   report=False, only=["FAIL", "NG+P"], scenes=["sphere"],
+                   propose=tmp_path / "p.yaml")  # fmt: skip
+    assert s.warnings == []  # NG+P's runs formed a surface: the scene is not saturated
+    s = run_matrix(tmp_path / "m.yaml", tmp_path / "o2", trainer=StubTrainer(), progress=False,
+                   report=False, only=["FAIL"], scenes=["sphere"],
+                   propose=tmp_path / "p.yaml")  # fmt: skip
+    assert s.warnings == [
+        "sphere: chamfer equals the protocol's distance clamp 0.1 in every ok run (2): every "
+        "distance is beyond the clamp, so it cannot show a change (give the matrix a budget at "
+        "which a surface forms)",
+        "sphere: f1 is 0 in every ok run (2): it sits at its bound, so it cannot show a change "
+        "(give the matrix a budget at which a surface forms)",
+    ]
+    text = (tmp_path / "p.yaml").read_text()
+    assert "chamfer: no bar, chamfer equals the protocol's distance clamp" in text
+    assert "f1: {min" not in text and "train_s: {max: 2.5}" in text
