@@ -11,6 +11,7 @@ from __future__ import annotations
 import datetime as dt
 import json
 import math
+import textwrap
 from collections import Counter
 from collections.abc import Mapping, Sequence
 from decimal import ROUND_CEILING, ROUND_FLOOR, Decimal
@@ -120,26 +121,26 @@ def _bar(name: str, values: list[float], sigmas: float, recs) -> tuple[str, str]
 def _header(plan: Plan, store: str, sigmas: float, recs: list[RunRecord], today: str) -> list[str]:
     m = plan.matrix
     revs = Counter(
-        f"{r.env.get('git_rev', 'unknown')[:12]}{' (dirty)' if r.env.get('git_dirty') else ''}"
+        f"{r.env.get('git_rev', 'unknown')[:12]}{' dirty' if r.env.get('git_dirty') else ''}"
         for r in recs
     )
     revs_text = ", ".join(f"{k} ({n})" for k, n in sorted(revs.items())) or "none"
-    pct = f"{REL_FLOOR * 100:g} %"
-    return [
-        f"# Bars proposed by `ablate --matrix {m.name} --propose-bars` on {today}",
-        f"# from the store {store} (matrix {m.name}, sha256 {m.hash}; {len(recs)} ok runs;",
-        f"# git revisions of the runs: {revs_text}).",
-        "# Rule: per (variant, scene, metric), over the seeds that ran ok, a bar sits",
-        f"# {sigmas:g} seed standard deviations beyond the mean in the metric's bad direction",
-        f"# (max = mean + {sigmas:g}σ where lower is better, min = mean − {sigmas:g}σ where "
-        "higher is better),",
-        "# rounded outward to 4 significant digits. σ is the sample std (ddof 1), floored at",
-        f"# {pct} of |mean| (cost figures: {COST_REL_FLOOR * 100:g} %) and at half a unit of the "
-        "metric's last",
-        "# table digit, so that a zero spread or a single seed never puts a bar on a run's exact",
-        "# figure. A metric at its worst bound (F1 0, a distance at the clamp) gets no bar.",
-        "# Review before committing: a bar is a promise that the method does at least this well.",
-    ]
+    k = f"{sigmas:g}"
+    text = (
+        f"Bars proposed by `ablate --matrix {m.name} --propose-bars` on {today} from the store "
+        f"{store} (matrix {m.name}, sha256 {m.hash}; {len(recs)} ok runs; git revisions of the "
+        f"runs: {revs_text}). Rule: per (variant, scene, metric), over the seeds that ran ok, a "
+        f"bar sits {k} seed standard deviations beyond the mean in the metric's bad direction "
+        f"(max = mean + {k}σ where lower is better, min = mean − {k}σ where higher is better), "
+        "rounded outward to 4 significant digits. σ is the sample std (ddof 1), floored at "
+        f"{REL_FLOOR * 100:g} % of |mean| (cost figures: {COST_REL_FLOOR * 100:g} %) and at half "
+        "a unit of the metric's last table digit, so that a zero spread or a single seed never "
+        "puts a bar on a run's exact figure. A metric at its worst bound (F1 0, a distance at the "
+        "clamp) gets no bar. Review before committing: a bar is a promise that the method does "
+        "at least this well."
+    )
+    lines = textwrap.wrap(text, 96, break_on_hyphens=False, break_long_words=False)
+    return [f"# {line}" for line in lines]
 
 
 def propose_bars(

@@ -175,10 +175,11 @@ def _flat(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
 
 
 def _differs(a: Mapping[str, Any], b: Mapping[str, Any]) -> set[str]:
-    """Config keys (dotted) whose values differ, besides the seed and train.steps."""
+    """Config keys (dotted) whose values differ, besides the seed and train.steps. A key only
+    one of them has is a knob added since the older run was made: not a difference."""
     fa, fb = _flat(a), _flat(b)
-    keys = (fa.keys() | fb.keys()) - {"seed", "train.steps"}
-    return {k for k in keys if fa.get(k) != fb.get(k)}
+    keys = (fa.keys() & fb.keys()) - {"seed", "train.steps"}
+    return {k for k in keys if fa[k] != fb[k]}
 
 
 def _estimate(spec: RunSpec, same: list, everyone: list) -> tuple[float | None, str, tuple]:

@@ -5,6 +5,7 @@ failing them when the core gets worse (a test-only trainer that flips the eikona
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 from typing import Any
 from unittest import mock
@@ -236,7 +237,8 @@ def test_proposed_bars_follow_the_rule_and_read_back(store):
     assert "f1: {min: 0.8436}" in text and "σ used 0.018 (floored)" in text
     # train_s, a cost figure: 1.0 on every seed, floored at 50 %: max 1 + 3 × 0.5 = 2.5
     assert "train_s: {max: 2.5}" in text
-    assert "3 seed standard deviations" in text and f"from the store {store / 'out'}" in text
+    head = " ".join(x[2:] for x in text.splitlines() if x.startswith("# "))
+    assert "3 seed standard deviations" in head and f"from the store {store / 'out'}" in head
     assert "FAIL on sphere" not in text and "bowl" not in text  # no ok run, no bar
     # the file reads back, and its own store holds every bar
     assert s.proposed == out
@@ -274,3 +276,21 @@ def test_metrics_at_their_bound_are_warned_about_and_get_no_bar(tmp_path):
     text = (tmp_path / "p.yaml").read_text()
     assert "chamfer: no bar, chamfer equals the protocol's distance clamp" in text
     assert "f1: {min" not in text and "train_s: {max: 2.5}" in text
+
+
+PAPER_STORE = Path(__file__).parent.parent / "reports" / "paper" / "results.sqlite"
+
+
+def test_the_committed_paper_store_holds_its_bars(tmp_path):
+    """`ablate --matrix paper --report-only --check tests/thresholds/paper.yaml` on a copy of the
+    committed store, without rebuilding the report (report=False): seconds, not minutes."""
+    shutil.copy(PAPER_STORE, tmp_path / "results.sqlite")
+    s = run_matrix("paper", tmp_path, report_only=True, report=False, progress=False,
+                   check=THRESHOLDS / "paper.yaml")  # fmt: skip
+    assert s.bars and s.failed_bars == 0 and s.exit_code == 0, [
+        (b.subject, b.scene_key, b.metric, b.reason) for b in s.bars if b.verdict == "fail"
+    ]
+    # the 1-thread runs kept their ids; MegaSurf's now hold the prior's version
+    done = {r.spec.variant for r in s.plan if not r.will_run}
+    assert done == {"NG+P", "NG", "AG+P", "AG", "NG+P-curv", "NG+P-warmup"}
+    assert s.left == 36 and {b.subject for b in s.bars} == done

@@ -7,8 +7,10 @@ import datetime as dt
 from collections import Counter
 from pathlib import Path
 
+from ablations.bars import saturation_warnings
 from ablations.matrix import TableSpec
 from ablations.plan import Plan
+from ablations.report.claims import claims_page
 from ablations.report.html import Page, TablePage, to_index_html, to_index_markdown
 from ablations.report.paired import PAIRED_NOTE, paired_blocks
 from ablations.report.parts import part_blocks, parts_csv
@@ -28,6 +30,7 @@ __all__ = ["build_report", "representative", "write_atomic", "INDEX_HTML", "INDE
 
 INDEX_HTML = "index.html"
 INDEX_MD = "index.md"
+CLAIMS_MD = "claims.md"
 GT_DIR = "gt"
 
 
@@ -149,6 +152,7 @@ def _iso(t: float | None) -> str:
 def _provenance(plan: Plan, records: dict[str, RunRecord], store: Store) -> tuple:
     m = plan.matrix
     recs = list(records.values())
+    warnings = saturation_warnings(plan, records)  # metrics at their bound: they show nothing
     revs = Counter(
         f"{r.env.get('git_rev', 'unknown')}{' (dirty)' if r.env.get('git_dirty') else ''}"
         for r in recs
@@ -176,7 +180,7 @@ def _provenance(plan: Plan, records: dict[str, RunRecord], store: Store) -> tupl
             "overrides for every variant (--set)",
             ", ".join(f"{k}={v}" for k, v in plan.sets.items()) or "none",
         ),
-    )
+    ) + ((("warnings", "; ".join(warnings)),) if warnings else ())
 
 
 def _run_rows(plan: Plan, records: dict[str, RunRecord]) -> tuple[dict[str, str], ...]:
@@ -218,4 +222,7 @@ def build_report(plan: Plan, store: Store, out_dir: Path) -> Path:
     )  # fmt: skip
     write_atomic(out_dir / INDEX_MD, to_index_markdown(page))
     write_atomic(out_dir / INDEX_HTML, to_index_html(page))
+    claims = claims_page(plan, store, out_dir)
+    if claims is not None:
+        write_atomic(out_dir / CLAIMS_MD, claims)
     return out_dir / INDEX_HTML
