@@ -329,6 +329,10 @@ def run_matrix(
     """
     t0 = time.time()
     _check_options(workers, tolerance_pct, sigmas, propose)
+    if propose is not None and dry_run:
+        raise UsageError(
+            "--propose-bars reads the store: leave out --dry-run (or use --report-only)"
+        )
     if trainer is None:
         from ablations.recon_trainer import ReconTrainer
 

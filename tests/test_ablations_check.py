@@ -222,6 +222,9 @@ def test_cli_check_exit_codes(store, capsys):
     out = capsys.readouterr().out
     assert "check: FAIL NG+P f1 on sphere ≥ 0.950 (mean): f1 beyond the bar" in out
     assert main([*argv, str(store / "nowhere.yaml")]) == 2
+    assert "--check" in capsys.readouterr().err
+    assert main([*argv[:-1], "--dry-run", "--propose-bars", str(store / "p.yaml")]) == 2
+    assert "leave out --dry-run" in capsys.readouterr().err
 
 
 def test_proposed_bars_follow_the_rule_and_read_back(store):

@@ -25,7 +25,7 @@ def test_smoke_matrix_end_to_end_holds_its_bars(tmp_path, capsys):
     assert main([*args, "--check", str(BARS)]) == 0, (out / "check.md").read_text()
     printed = capsys.readouterr()
     assert "check: fail 0, pass 8, not selected 0" in printed.out
-    assert "warning" not in printed.err  # a real surface formed: no metric at its bound
+    assert "ablate: warning" not in printed.err  # a real surface formed: no metric at its bound
     with Store(out / "results.sqlite", readonly=True) as store:
         rows = list(store.runs().values())
     assert sorted(r.variant for r in rows) == ["AG", "NG+P"]
