@@ -5,7 +5,9 @@ select it with `ablate --trainer test_ablations_stub:StubTrainer` and PYTHONPATH
 metrics depend only on the variant overrides and the seed:
 chamfer = 0.01 · (1 + 0.5·analytic + 0.3·(not progressive) + 0.2·(curvature 0) + 0.1·(warmup 0))
 · (1 + 0.05·seed). `stub.fail` raises, `stub.diverge` diverges, `stub.sleep_s` (plus the env var
-SURFBENCH_STUB_SLEEP) sleeps; SURFBENCH_STUB_CALLS names a file that logs "start/done <run id>".
+SURFBENCH_STUB_SLEEP) sleeps, `stub.alloc_mb` holds that much memory during the run;
+SURFBENCH_STUB_CALLS names a file that logs "start/done <run id>". Like recon, a run with
+`prior.enabled` has the prior's version (STUB_PRIOR_VERSION) in its context (`Trainer.context`).
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from ablations.trainer import RunOutcome, RunSpec, Trainer
 from schema import Neutral, StrictModel, apply_overrides, to_dict
 
 SCENES = ["sphere", "csg-object", "thin-rods", "bowl", "textureless-planes"]
+STUB_PRIOR_VERSION = 1  # what recon.prior.cache.PRIOR_VERSION is to ReconTrainer
 
 
 class GradCfg(StrictModel):
@@ -33,6 +36,29 @@ class GradCfg(StrictModel):
 class ScheduleCfg(StrictModel):
     progressive: bool = Field(True, description="coarse-to-fine levels")
     curvature_warmup: int = Field(500, description="curvature warm-up steps")
+    start_levels: int = Field(4, description="levels active at step 0")
+    level_every: int = Field(150, description="steps per new level")
+    lr_warmup: int = Field(50, description="learning-rate warm-up steps")
+
+
+class EncodingCfg(StrictModel):
+    levels: int = Field(8, description="hash levels")
+    log2_table_size: int = Field(15, description="log2 of the table size")
+    finest_resolution: int = Field(256, description="finest grid resolution")
+
+
+class ColorCfg(StrictModel):
+    grid_levels: int = Field(8, description="colour grid levels")
+    grid_log2_table_size: int = Field(15, description="log2 of the colour table size")
+    grid_finest_resolution: int = Field(256, description="finest colour grid resolution")
+
+
+class RenderCfg(StrictModel):
+    anneal_end: int = Field(500, description="NeuS cosine anneal steps")
+
+
+class SdfCfg(StrictModel):
+    init_radius: float = Field(0.2, description="initial sphere radius")
 
 
 class LossCfg(StrictModel):
@@ -48,6 +74,7 @@ class TrainCfg(StrictModel):
 class SamplingCfg(StrictModel):
     mode: str = Field("grid", description="sampler")
     march_steps: int = Field(128, description="grid lookups per ray")
+    importance_samples: int = Field(24, description="importance samples per ray")
     grid_resolution: int = Field(64, description="cached SDF grid resolution")
 
 
@@ -72,12 +99,20 @@ class BehaviourCfg(StrictModel):
     fail: bool = Field(False, description="raise inside run()")
     diverge: bool = Field(False, description="return status diverged")
     sleep_s: float = Field(0.0, description="sleep inside run()")
+    alloc_mb: int = Field(0, description="hold this many MB (touched) during run()")
+    no_surface: bool = Field(
+        False, description="metrics of a run that formed no surface (F1 0, the clamp)"
+    )
 
 
 class StubConfig(StrictModel):
     seed: int = Field(0, description="seed")
     grad: GradCfg = Field(GradCfg(), description="gradients")
     schedule: ScheduleCfg = Field(ScheduleCfg(), description="schedules")
+    encoding: EncodingCfg = Field(EncodingCfg(), description="hash encoding")
+    color: ColorCfg = Field(ColorCfg(), description="colour network")
+    render: RenderCfg = Field(RenderCfg(), description="volume rendering")
+    sdf: SdfCfg = Field(SdfCfg(), description="SDF network")
     loss: LossCfg = Field(LossCfg(), description="losses")
     train: TrainCfg = Field(TrainCfg(), description="training")
     sampling: SamplingCfg = Field(SamplingCfg(), description="samples along rays")
@@ -142,10 +177,16 @@ class StubTrainer:
     def resolve(self, overrides: dict[str, Any]) -> dict[str, Any]:
         return to_dict(apply_overrides(StubConfig(), overrides))
 
+    def context(self, resolved: dict[str, Any]) -> dict[str, Any]:
+        return {"prior_version": STUB_PRIOR_VERSION} if resolved["prior"]["enabled"] else {}
+
     def run(self, spec: RunSpec, out_dir: Path) -> RunOutcome:
         cfg = apply_overrides(StubConfig(), {**spec.overrides, "seed": spec.seed})
         _log_call("start", spec.run_id)
+        held = bytearray(cfg.stub.alloc_mb * 2**20)
+        held[::4096] = b"x" * len(held[::4096])  # touch every page: it counts as resident
         time.sleep(cfg.stub.sleep_s + float(os.environ.get("SURFBENCH_STUB_SLEEP", "0")))
+        del held
         if cfg.stub.fail:
             raise RuntimeError(f"stub failure on {spec.variant}")
         if spec.gt_path is not None and not spec.gt_path.exists():
@@ -174,10 +215,15 @@ def _metrics(cfg: StubConfig, chamfer: float) -> dict[str, Any]:
         "steps_per_s": cfg.train.steps / train_s, "params": 12345, "device": "cpu",
         "peak_mem_mb": 100.0 + 50.0 * analytic,
     }  # fmt: skip
+    if cfg.stub.no_surface:  # every distance beyond the synthetic protocol's clamp
+        return {"acc": 0.1, "comp": 0.1, "chamfer": 0.1, "f1": 0.0, "normal_consistency": 0.0,
+                "psnr": 12.0, "protocol": "synthetic", "protocol_params": {"clamp_dist": 0.1},
+                "status": "ok", "reason": "", "cost": cost}  # fmt: skip
     return {
         "acc": chamfer * 0.9, "comp": chamfer * 1.1, "chamfer": chamfer, "f1": 1.0 - 10 * chamfer,
         "normal_consistency": 1.0 - 5 * chamfer, "psnr": 30.0 - 100 * chamfer, "ssim": 0.9,
-        "tau": 0.01, "protocol": "synthetic", "status": "ok", "reason": "", "cost": cost,
+        "tau": 0.01, "protocol": "synthetic", "protocol_params": {"clamp_dist": 0.1},
+        "status": "ok", "reason": "", "cost": cost,
         "parts": {"objects[0]:sphere": {"comp": chamfer * 1.1, "acc": chamfer * 0.9,
                                         "f1": 1.0 - 10 * chamfer, "share_comp": 1.0,
                                         "share_acc": 1.0}},

@@ -9,9 +9,11 @@ from collections import Counter
 from collections.abc import Callable
 from pathlib import Path
 
+from ablations.bars import saturation_warnings
 from ablations.matrix import SceneEntry, TableSpec
 from ablations.plan import Plan
 from ablations.report.charts import Chart
+from ablations.report.claims import claims_page
 from ablations.report.curves import DEFAULT_QUANTILES, time_to_blocks, time_to_csv
 from ablations.report.html import (
     Image,
@@ -41,6 +43,7 @@ __all__ = ["build_report", "representative", "write_atomic", "INDEX_HTML", "INDE
 
 INDEX_HTML = "index.html"
 INDEX_MD = "index.md"
+CLAIMS_MD = "claims.md"
 GT_DIR = "gt"
 
 Say = Callable[[str], None]
@@ -175,6 +178,7 @@ def _revisions(recs: list[RunRecord]) -> Counter:
 def _provenance(plan: Plan, records: dict[str, RunRecord], store: Store) -> tuple:
     m = plan.matrix
     recs = list(records.values())
+    warnings = saturation_warnings(plan, records)  # metrics at their bound: they show nothing
     revs = [f"{rev} ({n} run{'s' * (n != 1)})" for rev, n in sorted(_revisions(recs).items())]
     machines = sorted({f"{r.env.get('hostname', '?')} ({r.env.get('device', '?')})" for r in recs})
     return (
@@ -191,7 +195,7 @@ def _provenance(plan: Plan, records: dict[str, RunRecord], store: Store) -> tupl
             "overrides for every variant (--set)",
             ", ".join(f"{k}={v}" for k, v in plan.sets.items()) or "none",
         ),
-    )
+    ) + ((("warnings", "; ".join(warnings)),) if warnings else ())
 
 
 def _run_counts(plan: Plan, recs: list[RunRecord]) -> str:
@@ -319,6 +323,9 @@ def build_report(plan: Plan, store: Store, out_dir: Path, say: Say | None = None
     say("index.md, index.html")
     write_atomic(out_dir / INDEX_MD, to_index_markdown(page))
     write_atomic(out_dir / INDEX_HTML, to_index_html(page))
+    claims = claims_page(plan, store, out_dir)
+    if claims is not None:
+        write_atomic(out_dir / CLAIMS_MD, claims)
     return out_dir / INDEX_HTML
 
 
