@@ -277,10 +277,12 @@ def test_recon_run_ids_ignore_a_knob_at_its_neutral_value():
 
 # run ids of the paper matrix as the dataclass configs gave them (the committed report's runs
 # are stored under them): one per variant on csg-object, seed 0
+# the Neuralangelo runs' ids are those of reports/paper's store; the MegaSurf ones also hash the
+# prior's version (version 2), so they differ from that store's version-1 runs on purpose
 PINNED_RUN_IDS = {
     "NG+P": "712b3ea569736977", "NG": "f70293e2a3f6eeb0", "AG+P": "1c817723d68f7d50",
     "AG": "27779261c49ca0d1", "NG+P-curv": "52e512886060f446", "NG+P-warmup": "cf8449595f5a161a",
-    "MS": "89f818830c83e9d9", "MS-frozen": "a4d457edeedeafef", "MS-nocc": "bbc28dd34ee2fee5",
+    "MS": "f1890b8ed21eda17", "MS-frozen": "b19cd695a936f008", "MS-nocc": "96ec34c1f746a9c0",
 }  # fmt: skip
 
 

@@ -138,9 +138,9 @@ def test_threads_auto_splits_the_cores_and_changes_the_ids(tmp_path, calls):
 
 def test_a_run_id_holds_what_changes_the_result_outside_the_config(tmp_path, monkeypatch):
     import test_ablations_stub as stub_module
-    from recon.configtools import config_hash
 
     from ablations.plan import run_id
+    from schema import config_hash
 
     text = MATRIX.replace("{stub.fail: true}", "{prior.enabled: true}")
     (tmp_path / "m.yaml").write_text(text)
