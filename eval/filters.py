@@ -1,5 +1,9 @@
 """Point-set filters used by the protocols: DTU thinning, observation mask, ground plane, TnT crop
 and voxel down-sampling. Each returns a boolean mask or index array so normals follow the points.
+
+`SceneObs` is the synthetic scenes' counterpart of DTU's ObsMask (built by synthetic.visibility):
+the protocol `synthetic-obs` turns it into an `ObsMask` and culls with `obs_mask_filter`, the
+same code as DTU's.
 """
 
 from __future__ import annotations
@@ -12,6 +16,7 @@ from scipy.spatial import cKDTree
 
 __all__ = [
     "ObsMask",
+    "SceneObs",
     "thin_radius",
     "obs_mask_filter",
     "above_plane",
@@ -28,6 +33,27 @@ class ObsMask(NamedTuple):
     mask: np.ndarray  # [X, Y, Z] bool
     bb: np.ndarray  # [2, 3] (min corner, max corner)
     res: float
+
+
+class SceneObs(NamedTuple):
+    """What the training cameras of a synthetic scene saw (docs/metrics.md, `synthetic-obs`).
+
+    counts[i, j, l] is the number of training cameras that observe the voxel centre
+    bb[0] + (i, j, l)·res (in front of the first surface along the camera's ray, or at most
+    `margin` behind it, and inside the image); gt_counts[m] is the number of training cameras
+    that see GT point m unoccluded. `obs_mask(k)` is the DTU-style ObsMask of the voxels seen
+    by at least k cameras (grid index round((p − bb[0]) / res), as DTU's).
+    """
+
+    counts: np.ndarray  # [X, Y, Z] uint16
+    bb: np.ndarray  # [2, 3]: the centres of the first and the last voxel
+    res: float  # voxel size, scene units
+    margin: float  # how far behind the first surface a voxel still counts as observed
+    gt_counts: np.ndarray  # [M] uint16, one per GT point of the evaluation
+    key: str = ""  # the cache key it was built under (provenance)
+
+    def obs_mask(self, k: int) -> ObsMask:
+        return ObsMask(self.counts >= k, np.asarray(self.bb, dtype=np.float64), float(self.res))
 
 
 def thin_radius(points: np.ndarray, radius: float) -> np.ndarray:

@@ -18,6 +18,7 @@ import trimesh
 
 from eval import protocols
 from eval.meshio import GtLike, MeshLike, as_gt, load_mesh, mesh_problem
+from eval.metadata import RECORD_KEYS
 from eval.nn import morton_order, nn_query
 from eval.sampling import PointSet
 
@@ -36,11 +37,6 @@ __all__ = [
     "record_to_json",
 ]
 
-RECORD_KEYS = (
-    "acc", "comp", "chamfer", "precision", "recall", "f1", "tau", "f1_at",
-    "acc50", "acc95", "comp50", "comp95", "overall50", "overall95", "normal_consistency",
-    "protocol", "protocol_params", "status", "reason",
-)  # fmt: skip
 P_AVERAGES = (50, 95)  # the p of the p % Averages in the record (MegaSurf's tables)
 
 
@@ -61,36 +57,45 @@ def chamfer(a: np.ndarray, b: np.ndarray) -> float:
     return 0.5 * (float(nn_distances(a, b).mean()) + float(nn_distances(b, a).mean()))
 
 
-def _floor_share(n: int, p: float) -> int:
-    """⌊n·p/100⌋ as UrbanScene3D's `(int)(size * 0.95)`, in integer arithmetic for integer p
-    (so 95 % of 20 is exactly 19)."""
+def _share_count(n: int, p: float, rule: str = "floor") -> int:
+    """How many of n sorted distances "p %" covers.
+
+    - "floor": ⌊n·p/100⌋, in integer arithmetic for integer p (so 95 % of 20 is exactly 19);
+      the `synthetic`, `dtu` and `tnt` protocols.
+    - "urban": UrbanScene3D's `(n / 100) * p` with C++ integer division, (n // 100)·p: equal to
+      the floor rule when 100 divides n, smaller otherwise (n = 1999, p = 95: 1805, not 1899).
+    """
     if not 0 < p <= 100:
         raise ValueError(f"p must be a percentage in (0, 100], got {p}")
+    if rule == "urban":
+        return math.floor((n // 100) * p)
     return n * int(p) // 100 if float(p).is_integer() else math.floor(n * p / 100)
 
 
-def _trimmed_means(d: np.ndarray, ps: Sequence[float]) -> list[float]:
+def _trimmed_means(d: np.ndarray, ps: Sequence[float], rule: str = "floor") -> list[float]:
     """p % Averages for several p with one O(n) partition instead of a sort."""
     d = np.asarray(d, dtype=np.float64).reshape(-1)
     if len(d) == 0:
         raise ValueError("trimmed_mean: the distance array is empty")
-    ks = [max(1, _floor_share(len(d), p)) for p in ps]  # at least 1: one point has an average
+    ks = [max(1, _share_count(len(d), p, rule)) for p in ps]  # at least 1: one point has an average
     part = np.partition(d, sorted({k - 1 for k in ks}))
     return [float(part[:k].sum() / k) for k in ks]
 
 
-def trimmed_mean(d: np.ndarray, p: float) -> float:
-    """UrbanScene3D's "p % Average": the mean of the smallest k = max(1, ⌊n·p/100⌋) distances.
+def trimmed_mean(d: np.ndarray, p: float, rule: str = "floor") -> float:
+    """UrbanScene3D's "p % Average": the mean of the smallest k = max(1, ⌊n·p/100⌋) distances
+    (`rule="urban"`: k = max(1, (n // 100)·p), the official index; see `_share_count`).
 
     >>> trimmed_mean(np.array([4.0, 1.0, 3.0, 2.0]), 50)  # mean of {1, 2}
     1.5
     """
-    return _trimmed_means(d, [p])[0]
+    return _trimmed_means(d, [p], rule)[0]
 
 
-def percentile(d: np.ndarray, p: float) -> float:
+def percentile(d: np.ndarray, p: float, rule: str = "floor") -> float:
     """The plain p-th percentile as an order statistic: sorted(d)[min(n − 1, ⌊n·p/100⌋)]
-    (UrbanScene3D's "p % Accuracy"; no interpolation, unlike numpy's default).
+    (UrbanScene3D's "p % Accuracy"; no interpolation, unlike numpy's default). `rule="urban"`
+    takes the official index (n // 100)·p instead (`_share_count`).
 
     >>> percentile(np.array([4.0, 1.0, 3.0, 2.0]), 50)  # sorted[2]
     3.0
@@ -98,7 +103,7 @@ def percentile(d: np.ndarray, p: float) -> float:
     d = np.asarray(d, dtype=np.float64).reshape(-1)
     if len(d) == 0:
         raise ValueError("percentile: the distance array is empty")
-    k = min(len(d) - 1, _floor_share(len(d), p))
+    k = min(len(d) - 1, _share_count(len(d), p, rule))
     return float(np.partition(d, k)[k])
 
 
@@ -132,15 +137,15 @@ def _cut_mean(d: np.ndarray, max_dist: float | None) -> float:
 
 def _normal_consistency(sets: protocols.Prepared, idx_acc, idx_comp) -> float | None:
     """NC = ½ (mean_i |n_i · n_nn(i)| over pred → GT + the same over GT → pred); None without
-    normals on both sides."""
+    normals on both sides. Distances are exact, so every point has a nearest neighbour and every
+    point scores |n · n_nn|, however far that neighbour is (the definition of Occupancy
+    Networks' normal consistency; a clamp no longer zeroes far points)."""
     parts = (sets.acc_src, sets.acc_tgt, sets.comp_src, sets.comp_tgt)
     if any(ps.normals is None for ps in parts):
         return None
 
     def side(src: np.ndarray, tgt: np.ndarray, idx: np.ndarray) -> float:
-        # a point beyond the clamp distance (idx −1) has no matched normal: it scores 0
-        dots = np.abs(np.einsum("ij,ij->i", src, tgt[np.maximum(idx, 0)]))
-        return float(np.where(idx >= 0, dots, 0.0).mean())
+        return float(np.abs(np.einsum("ij,ij->i", src, tgt[idx])).mean())
 
     nc_acc = side(sets.acc_src.normals, sets.acc_tgt.normals, idx_acc)
     nc_comp = side(sets.comp_src.normals, sets.comp_tgt.normals, idx_comp)
@@ -154,9 +159,12 @@ def _record(protocol: str, params: dict, taus: Sequence[float], **metrics: Any) 
 
 
 def failed_record(reason: str, protocol: str, params: dict, taus: Sequence[float]) -> dict:
-    """The record of an evaluation that could not run: distances inf, scores 0, status failed."""
+    """The record of an evaluation that could not run: distances inf, scores 0, status failed
+    (the clamped figures inf too where the protocol has a clamp, else None)."""
     inf = math.inf
     dists = dict.fromkeys(("acc", "comp", "chamfer", "acc50", "acc95", "comp50", "comp95"), inf)
+    if params.get("clamp_dist") is not None:
+        dists.update(dict.fromkeys(("chamfer_clamped", "acc_clamped", "comp_clamped"), inf))
     return _record(
         protocol, params, taus, **dists, overall50=inf, overall95=inf,
         precision=0.0, recall=0.0, f1=0.0, f1_at={tau_key(t): 0.0 for t in sorted(taus)},
@@ -164,8 +172,9 @@ def failed_record(reason: str, protocol: str, params: dict, taus: Sequence[float
     )  # fmt: skip
 
 
-def _distances(sets: protocols.Prepared, clamp: float | None = None):
-    """Both directions, each point set put in Morton order once (pred and GT appear twice)."""
+def _distances(sets: protocols.Prepared):
+    """Exact distances in both directions, each point set put in Morton order once (pred and GT
+    appear twice)."""
     orders: dict[int, np.ndarray] = {}
 
     def order(points: np.ndarray) -> np.ndarray:
@@ -174,31 +183,68 @@ def _distances(sets: protocols.Prepared, clamp: float | None = None):
         return orders[id(points)]
 
     pairs = ((sets.acc_src, sets.acc_tgt), (sets.comp_src, sets.comp_tgt))
-    return [nn_query(s.points, t.points, order(s.points), order(t.points), clamp) for s, t in pairs]
+    return [nn_query(s.points, t.points, order(s.points), order(t.points)) for s, t in pairs]
 
 
-def _metrics(sets: protocols.Prepared, res: protocols.Resolved, percentiles: bool) -> dict:
-    (d_acc, idx_acc), (d_comp, idx_comp) = _distances(sets, res.knobs.get("clamp_dist"))
+def _combine(res: protocols.Resolved, acc: float, comp: float) -> float:
+    return acc + comp if res.spec.chamfer == "sum" else (acc + comp) / 2
+
+
+def _clamped(res: protocols.Resolved, d_acc: np.ndarray, d_comp: np.ndarray) -> dict:
+    """The clamped figures: means of min(d, clamp_dist), None without a clamp. Bit for bit the
+    figures the bounded query used to give as acc / comp / chamfer (it returned exact distances
+    below the bound and the bound beyond)."""
+    clamp = res.knobs.get("clamp_dist")
+    if clamp is None:
+        return {}
+    acc = float(np.minimum(d_acc, clamp).mean())
+    comp = float(np.minimum(d_comp, clamp).mean())
+    return {"acc_clamped": acc, "comp_clamped": comp, "chamfer_clamped": _combine(res, acc, comp)}
+
+
+def _f1_at(sets, res: protocols.Resolved, d_acc, d_comp, pred: PointSet, gt: PointSet) -> dict:
+    """F-score at every τ. TnT's voxel size follows each τ (the official EvaluateHisto is run
+    with voxel τ/2 for its τ), so under `tnt` without a fixed `voxel` every other τ gets its own
+    down-sampling and distances; elsewhere all τ share one set of distances."""
+    out = {}
+    for t in res.taus:
+        if t == res.taus[0] or not res.knobs.get("voxel_per_tau"):
+            out[t] = precision_recall_f1(d_acc, d_comp, t)[2]
+            continue
+        sets_t = protocols.prepare(pred, gt, res, gt_sampled=True, voxel=t / 2.0)
+        if any(len(ps.points) == 0 for ps in sets_t[:4]):
+            out[t] = 0.0
+            continue
+        (da, _), (dc, _) = _distances(sets_t)
+        out[t] = precision_recall_f1(da, dc, t)[2]
+    return {tau_key(t): out[t] for t in sorted(res.taus)}
+
+
+def _metrics(
+    sets: protocols.Prepared, res: protocols.Resolved, percentiles: bool, inputs: tuple
+) -> dict:
+    (d_acc, idx_acc), (d_comp, idx_comp) = _distances(sets)
     acc, comp = _cut_mean(d_acc, sets.max_dist), _cut_mean(d_comp, sets.max_dist)
     if math.isinf(acc) or math.isinf(comp):
         side = "prediction" if math.isinf(acc) else "ground-truth"
         reason = f"no {side} point is closer than max_dist={sets.max_dist} to the other surface"
         return failed_record(reason, res.spec.name, res.params, res.taus)
-    scores = {t: precision_recall_f1(d_acc, d_comp, t) for t in res.taus}
-    a50, a95 = _trimmed_means(d_acc, P_AVERAGES)
-    c50, c95 = _trimmed_means(d_comp, P_AVERAGES)
-    p, r, f = scores[res.taus[0]]
+    p, r, f = precision_recall_f1(d_acc, d_comp, res.taus[0])
+    rule = res.spec.share_rule
+    a50, a95 = _trimmed_means(d_acc, P_AVERAGES, rule)
+    c50, c95 = _trimmed_means(d_comp, P_AVERAGES, rule)
     rec = _record(
         res.spec.name, res.params, res.taus,
-        acc=acc, comp=comp, chamfer=acc + comp if res.spec.chamfer == "sum" else (acc + comp) / 2,
-        precision=p, recall=r, f1=f, f1_at={tau_key(t): scores[t][2] for t in sorted(res.taus)},
+        acc=acc, comp=comp, chamfer=_combine(res, acc, comp),
+        precision=p, recall=r, f1=f, f1_at=_f1_at(sets, res, d_acc, d_comp, *inputs),
         acc50=a50, acc95=a95, comp50=c50, comp95=c95,
         overall50=(a50 + c50) / 2, overall95=(a95 + c95) / 2,
         normal_consistency=_normal_consistency(sets, idx_acc, idx_comp), status="ok", reason="",
+        **_clamped(res, d_acc, d_comp),
     )  # fmt: skip
     if percentiles:
-        rec.update({f"acc_p{q}": percentile(d_acc, q) for q in P_AVERAGES})
-        rec.update({f"comp_p{q}": percentile(d_comp, q) for q in P_AVERAGES})
+        rec.update({f"acc_p{q}": percentile(d_acc, q, rule) for q in P_AVERAGES})
+        rec.update({f"comp_p{q}": percentile(d_comp, q, rule) for q in P_AVERAGES})
     return _guard_finite(rec)
 
 
@@ -218,14 +264,16 @@ def _guard_finite(rec: dict) -> dict:
 def _evaluate_sets(
     pred: PointSet, gt: PointSet, res: protocols.Resolved, gt_sampled: bool, percentiles: bool
 ) -> dict:
+    pred = protocols.register(pred, gt, res)  # tnt refine=icp; the identity elsewhere
     sets = protocols.prepare(pred, gt, res, gt_sampled)
     res.params["points"] = {"pred": len(sets.acc_src.points), "gt": len(sets.comp_src.points)}
+    res.params["points"].update(protocols.counted_points(gt, res))
     for ps, what in ((sets.acc_src, "prediction"), (sets.acc_tgt, "ground-truth"),
                      (sets.comp_src, "ground-truth"), (sets.comp_tgt, "prediction")):  # fmt: skip
         if len(ps.points) == 0:
             reason = f"no {what} points left after the {res.spec.name} protocol's filters"
             return failed_record(reason, res.spec.name, res.params, res.taus)
-    return _metrics(sets, res, percentiles)
+    return _metrics(sets, res, percentiles, (pred, gt))
 
 
 def evaluate_points(

@@ -1,13 +1,32 @@
-"""Metric metadata: direction, unit and format live next to the metric names.
+"""Metric metadata and the one list of metric keys.
 
-Tables use `higher_is_better` to decide which cell is bold and which arrow (↑/↓) a column gets.
+Every place that names the keys of a geometry record (eval.geometry's RECORD_KEYS, recon's
+metrics.json keys, the matrix `metrics:` list) derives them from this module. Tables use
+`higher_is_better` to decide which cell is bold and which arrow (↑/↓) a column gets.
+
+Nested records are named with dots: `visible.chamfer` is `record["visible"]["chamfer"]`, the
+chamfer of the observation-masked record (protocol `synthetic-obs`, docs/metrics.md);
+`metric_value(record, name)` resolves such names.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
+from typing import Any
 
-__all__ = ["MetricInfo", "METRICS", "COST_METRICS", "metric_info"]
+__all__ = [
+    "MetricInfo",
+    "METRICS",
+    "COST_METRICS",
+    "GEOMETRY_METRICS",
+    "GEOMETRY_KEYS",
+    "RECORD_KEYS",
+    "NESTED_RECORDS",
+    "metric_info",
+    "metric_value",
+]
 
 
 @dataclass(frozen=True)
@@ -17,20 +36,30 @@ class MetricInfo:
     label: str  # short column label
     unit: str = ""  # "scene units", "dB", "s", ...
     fmt: str = ".4f"  # format spec for tables
+    note: str = ""  # what a reader must know beyond the name (e.g. a clamp)
 
     @property
     def arrow(self) -> str:
         return "↑" if self.higher_is_better else "↓"
 
 
-def _m(name: str, hib: bool, label: str, unit: str = "", fmt: str = ".4f") -> MetricInfo:
-    return MetricInfo(name, hib, label, unit, fmt)
+def _m(
+    name: str, hib: bool, label: str, unit: str = "", fmt: str = ".4f", note: str = ""
+) -> MetricInfo:
+    return MetricInfo(name, hib, label, unit, fmt, note)
 
 
+_CLAMP_NOTE = (
+    "mean of min(d, clamp_dist): every distance clamped at the protocol's clamp_dist "
+    "(recorded in protocol_params.clamp_dist; 0.1 scene units in `synthetic`); a lower bound "
+    "of the unclamped mean"
+)
+
+# The scalar geometry metrics of a record, in record order.
 _GEOMETRY = [
-    _m("acc", False, "Acc", "scene units"),
-    _m("comp", False, "Comp", "scene units"),
-    _m("chamfer", False, "Chamfer", "scene units"),
+    _m("acc", False, "Acc", "scene units", note="mean prediction → GT distance, unclamped"),
+    _m("comp", False, "Comp", "scene units", note="mean GT → prediction distance, unclamped"),
+    _m("chamfer", False, "Chamfer", "scene units", note="(acc + comp) / 2, unclamped"),
     _m("precision", True, "Prec", "", ".3f"),
     _m("recall", True, "Rec", "", ".3f"),
     _m("f1", True, "F1", "", ".3f"),
@@ -41,6 +70,9 @@ _GEOMETRY = [
     _m("overall50", False, "Overall50", "scene units"),
     _m("overall95", False, "Overall95", "scene units"),
     _m("normal_consistency", True, "NC", "", ".3f"),
+    _m("chamfer_clamped", False, "Chamfer(clamp)", "scene units", note=_CLAMP_NOTE),
+    _m("acc_clamped", False, "Acc(clamp)", "scene units", note=_CLAMP_NOTE),
+    _m("comp_clamped", False, "Comp(clamp)", "scene units", note=_CLAMP_NOTE),
 ]
 _IMAGE = [
     _m("psnr", True, "PSNR", "dB", ".2f"),
@@ -55,7 +87,33 @@ _COST = [
     _m("peak_mem_mb", False, "Mem", "MB", ".0f"),
 ]
 
-METRICS: dict[str, MetricInfo] = {m.name: m for m in _GEOMETRY + _IMAGE}
+GEOMETRY_METRICS: tuple[str, ...] = tuple(m.name for m in _GEOMETRY)
+# The geometry keys of a run's metrics.json (DESIGN.md): the scalar metrics plus the primary τ
+# and the F-score at every τ.
+GEOMETRY_KEYS: tuple[str, ...] = (
+    *GEOMETRY_METRICS[:6], "tau", "f1_at", *GEOMETRY_METRICS[6:],
+)  # fmt: skip
+# A record of eval.geometry: the metrics and what it was computed under.
+RECORD_KEYS: tuple[str, ...] = (*GEOMETRY_KEYS, "protocol", "protocol_params", "status", "reason")
+
+# Nested records of metrics.json and what they hold beyond the geometry metrics.
+_VISIBLE_EXTRA = [
+    _m("gt_fraction", True, "GT seen", "", ".3f", "share of GT points seen by ≥ k cameras"),
+]
+NESTED_RECORDS: dict[str, str] = {
+    "visible": "the record of protocol synthetic-obs: only what ≥ k training cameras saw",
+}
+
+
+def _nested(prefix: str, infos: list[MetricInfo]) -> list[MetricInfo]:
+    return [
+        replace(m, name=f"{prefix}.{m.name}", label=f"{m.label} (vis)", note=m.note) for m in infos
+    ]
+
+
+METRICS: dict[str, MetricInfo] = {
+    m.name: m for m in _GEOMETRY + _IMAGE + _nested("visible", _GEOMETRY + _VISIBLE_EXTRA)
+}
 COST_METRICS: dict[str, MetricInfo] = {m.name: m for m in _COST}
 
 
@@ -67,3 +125,27 @@ def metric_info(name: str) -> MetricInfo:
         return COST_METRICS[name]
     known = ", ".join([*METRICS, *COST_METRICS])
     raise KeyError(f"unknown metric {name!r}; known: {known}")
+
+
+def metric_value(record: Mapping[str, Any] | None, name: str) -> float | None:
+    """The finite number a record holds for `name`, else None; dotted names reach into nested
+    records (`visible.chamfer` → record["visible"]["chamfer"]).
+
+    >>> metric_value({"chamfer": 0.02, "visible": {"chamfer": 0.015}}, "visible.chamfer")
+    0.015
+    >>> metric_value({"chamfer": None}, "chamfer") is None
+    True
+    """
+    value: Any = record
+    for part in _split(name):
+        value = value.get(part) if isinstance(value, Mapping) else None
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return None
+    return float(value) if math.isfinite(value) else None
+
+
+def _split(name: str) -> list[str]:
+    """`visible.chamfer` → ["visible", "chamfer"]; names without a nested-record prefix are one
+    key (so a future key with a dot in it is not split)."""
+    head, dot, rest = name.partition(".")
+    return [head, rest] if dot and head in NESTED_RECORDS else [name]

@@ -1,17 +1,25 @@
 """Exact nearest-neighbour distances between point sets, fast on a small CPU.
 
 Backend: scipy's cKDTree (query with workers=-1), chosen against open3d side by side with
-`python -m bench eval_metrics --repeat 5` (1M vs 1M points, both directions, this 2-core machine;
-docs/metrics.md has the table). open3d's compute_point_cloud_distance returns the same distances
-with ~11 % less CPU (1.8 vs 2.06 s on Morton-ordered points) but no neighbour index, which normal
-consistency needs; open3d's index-returning `core.nns` search used more CPU (2.36 vs 2.06 s).
-Choices that matter more, all exact:
+`python -m bench eval_metrics` (docs/metrics.md has the tables). Choices that matter, all exact
+(same distances and indices as a default cKDTree query, `nn_query_plain`, the reference twin):
 
+- `compact_nodes=False`. With scipy's default (True) every node's box is shrunk to its points,
+  but the query bounds a far child by the distance to the *splitting plane*; the shrunken boxes
+  leave empty space that no bound accounts for, and a query point far from every target (a GT
+  point over a hole of the reconstruction) visits a large part of the tree. On a real pair
+  (csg-object AG+P seed 0, 1M + 1M points) the GT points more than 0.1 from the reconstruction
+  ran about 25x faster without compaction, for the same answers; on near-surface data the two
+  are within a few per cent (docs/metrics.md, "Speed", has the measured figures).
 - points are put in Morton (Z-curve) order before the tree is built and before they are queried,
-  so neighbouring queries walk neighbouring memory: 4.4–6.0 s → 2.06 s CPU (same benchmark);
-  results are mapped back to the caller's order;
-- balanced_tree=False (sliding-midpoint splits) and leafsize=32 were slightly faster than the
-  defaults in a one-off probe on Morton-ordered data (not part of the benchmark), same answers.
+  so neighbouring queries walk neighbouring memory: 4.4–6.0 s → 2.06 s CPU on 1M + 1M
+  near-surface points; results are mapped back to the caller's order;
+- balanced_tree=False (sliding-midpoint splits) and leafsize=32 (16, 64 and 128 and median
+  splits were no faster on either pair).
+
+No exact method is cheap for a query point at the centre of a nearly spherical target set (a
+collapsed reconstruction inside its GT): every target is about equally near, and cKDTree,
+open3d and scikit-learn all took 67–111 s CPU for 100k such points against 100k.
 """
 
 from __future__ import annotations
@@ -19,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-__all__ = ["morton_order", "nn_query"]
+__all__ = ["morton_order", "nn_query", "nn_query_plain"]
 
 _BITS = 10  # 1024 cells per axis: plenty for locality, and 30 bits fit a uint64 key
 
@@ -51,14 +59,10 @@ def nn_query(
     b: np.ndarray,
     order_a: np.ndarray | None = None,
     order_b: np.ndarray | None = None,
-    clamp: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """For every point of a [N, 3], the distance to and index of its nearest neighbour in b [M, 3]:
-    d_i = min_j ‖a_i − b_j‖₂, idx_i = argmin_j. Pass `morton_order` permutations to reuse them.
-
-    With `clamp`, d_i = min(d_i, clamp) and idx_i = −1 where the true distance is ≥ clamp: the
-    tree then prunes every branch beyond the bound, which keeps queries from far-away points
-    (e.g. inside a collapsed surface) from visiting the whole target set.
+    d_i = min_j ‖a_i − b_j‖₂, idx_i = argmin_j. Exact (no bound, no clamp). Pass `morton_order`
+    permutations to reuse them.
 
     >>> nn_query(np.zeros((1, 3)), np.array([[0.0, 0, 3], [0, 4, 0]]))
     (array([3.]), array([0]))
@@ -71,15 +75,22 @@ def nn_query(
         return np.zeros(0), np.zeros(0, dtype=np.int64)
     oa = morton_order(a) if order_a is None else order_a
     ob = morton_order(b) if order_b is None else order_b
-    bound = np.inf if clamp is None else float(clamp)
-    d_sorted, i_sorted = cKDTree(b[ob], leafsize=32, balanced_tree=False).query(
-        a[oa], k=1, workers=-1, distance_upper_bound=bound
-    )
-    far = ~np.isfinite(d_sorted)  # only possible with a finite bound
-    d_sorted[far] = bound
-    i_sorted = np.where(far, -1, i_sorted)
+    tree = cKDTree(b[ob], leafsize=32, balanced_tree=False, compact_nodes=False)
+    d_sorted, i_sorted = tree.query(a[oa], k=1, workers=-1)
     d = np.empty(len(a))
     idx = np.empty(len(a), dtype=np.int64)
     d[oa] = d_sorted
-    idx[oa] = np.where(i_sorted >= 0, ob[np.maximum(i_sorted, 0)], -1)
+    idx[oa] = ob[i_sorted]
     return d, idx
+
+
+def nn_query_plain(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Reference twin of `nn_query`: scipy's cKDTree with its defaults, points as given."""
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    if len(b) == 0:
+        raise ValueError("nn_query: the target point set is empty")
+    if len(a) == 0:
+        return np.zeros(0), np.zeros(0, dtype=np.int64)
+    d, idx = cKDTree(b).query(a, k=1)
+    return d, idx.astype(np.int64)

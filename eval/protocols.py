@@ -3,11 +3,16 @@
 Every result records the protocol by name (`protocol`) and its resolved parameters
 (`protocol_params`), because evaluation details alone reorder rankings (STYLE.md, nerfbaselines).
 
-- synthetic: this project's default, scene units; uniform sampling, no filter.
+- synthetic: this project's default, scene units; uniform sampling, no filter, no clamp (a
+  clamped figure under its own keys).
+- synthetic-obs: synthetic restricted to what the training cameras saw: GT points seen by ≥ k
+  cameras (completeness) and predicted points in the observed volume (accuracy, DTU's culling).
 - dtu: DTU's MATLAB evaluation and its Python port (DTUeval-python eval.py); subdivision
   sampling, radius thinning, observation mask, ground plane, outlier cut.
-- tnt: Tanks and Temples python_toolbox (evaluation.py); uniform sampling, crop box, voxel τ/2.
-- urban: UrbanScene3D evaluate_model.cpp; uniform sampling, no filter, Chamfer = acc + comp.
+- tnt: Tanks and Temples python_toolbox (evaluation.py, run.py); uniform sampling, crop box,
+  voxel τ/2 per τ, optional ICP refinement (refine=icp).
+- urban: UrbanScene3D evaluate_model.cpp; uniform sampling, no filter, Chamfer = acc + comp,
+  the official p % index.
 
 docs/metrics.md describes each one against its official tool.
 """
@@ -26,6 +31,7 @@ from eval import filters
 from eval.sampling import PointSet, sample_dtu_oriented, sample_uniform
 
 __all__ = ["ProtocolSpec", "Resolved", "Prepared", "PROTOCOLS", "resolve", "sample", "prepare"]
+__all__ += ["register", "counted_points"]
 
 SYNTHETIC_TAUS = (0.01, 0.005, 0.02)  # scene units; the first is the primary τ
 DTU_TAUS_MM = (1.0, 0.5, 2.0)  # millimetres, DTU's unit
@@ -41,6 +47,7 @@ class ProtocolSpec:
     sampling: Literal["uniform", "dtu"]
     chamfer: Literal["mean", "sum"]  # (acc + comp) / 2, or UrbanScene3D's acc + comp
     knobs: dict[str, Any] = field(default_factory=dict)
+    share_rule: Literal["floor", "urban"] = "floor"  # the p % index (eval.geometry._share_count)
 
 
 PROTOCOLS: dict[str, ProtocolSpec] = {
@@ -50,11 +57,20 @@ PROTOCOLS: dict[str, ProtocolSpec] = {
         SYNTHETIC_TAUS,
         "uniform",
         "mean",
-        # clamp_dist: distances are exact up to this bound and recorded as the bound beyond it.
-        # An exact NN query from points far inside a surface (a collapsed early reconstruction)
-        # must visit nearly every target point: 200k vs 200k took 277 s here, 0.45 s with the
-        # bound. 0.1 scene units is 5x the largest τ, so every F1 and p% figure below it is exact.
+        # clamp_dist: the clamp of chamfer_clamped / acc_clamped / comp_clamped only (means of
+        # min(d, clamp_dist)); acc, comp, chamfer and the p % Averages are unclamped.
         {"clamp_dist": 0.1},
+    ),
+    "synthetic-obs": ProtocolSpec(
+        "synthetic-obs",
+        "surfbench DESIGN.md (observation mask after DTU's ObsMask)",
+        SYNTHETIC_TAUS,
+        "uniform",
+        "mean",
+        # k: cameras that must see a GT point / a voxel; voxel, margin: the observed volume's
+        # voxel size and how far behind the first surface it reaches; obs: the eval.filters.
+        # SceneObs that synthetic.visibility built with those voxel and margin values.
+        {"clamp_dist": 0.1, "k": 2, "voxel": 0.02, "margin": 0.05, "obs": None},
     ),
     "dtu": ProtocolSpec(
         "dtu",
@@ -79,10 +95,17 @@ PROTOCOLS: dict[str, ProtocolSpec] = {
         SYNTHETIC_TAUS,
         "uniform",
         "mean",
-        {"crop": None, "voxel": None},  # voxel None → τ/2 of the primary τ, as run.py
+        # voxel None → τ/2 of each τ, as run.py calls EvaluateHisto; refine "icp": run.py's
+        # three-stage point-to-point ICP with scale before evaluating
+        {"crop": None, "voxel": None, "refine": None},
     ),
     "urban": ProtocolSpec(
-        "urban", "UrbanScene3D evaluate_model.cpp", SYNTHETIC_TAUS, "uniform", "sum"
+        "urban",
+        "UrbanScene3D evaluate_model.cpp",
+        SYNTHETIC_TAUS,
+        "uniform",
+        "sum",
+        share_rule="urban",
     ),
 }
 
@@ -138,7 +161,7 @@ def _check_knobs(spec: ProtocolSpec, kwargs: dict[str, Any]) -> dict[str, Any]:
         known = ", ".join(spec.knobs) or "none"
         raise ValueError(f"protocol {spec.name!r} has no parameter {key!r}{hint} (known: {known})")
     knobs = {**spec.knobs, **kwargs}
-    for key in ("spacing", "thin", "patch", "voxel", "max_dist", "clamp_dist"):
+    for key in ("spacing", "thin", "patch", "voxel", "max_dist", "clamp_dist", "margin"):
         value = knobs.get(key)
         if value is None or key not in spec.knobs:
             continue
@@ -149,6 +172,12 @@ def _check_knobs(spec: ProtocolSpec, kwargs: dict[str, Any]) -> dict[str, Any]:
         if isinstance(value, bool) or not (np.isfinite(number) and number > 0):
             raise ValueError(f"protocol {spec.name!r}: {key} must be a number > 0, got {value!r}")
         knobs[key] = number
+    k = knobs.get("k")
+    if "k" in spec.knobs and (isinstance(k, bool) or not isinstance(k, int) or k < 1):
+        raise ValueError(f"protocol {spec.name!r}: k must be an integer >= 1 (cameras), got {k!r}")
+    refine = knobs.get("refine")
+    if "refine" in spec.knobs and refine not in (None, "icp"):
+        raise ValueError(f"protocol {spec.name!r}: refine must be 'icp' or unset, got {refine!r}")
     return knobs
 
 
@@ -172,6 +201,12 @@ def _load_knob_files(knobs: dict[str, Any]) -> dict[str, Any]:
         knobs["plane"] = np.asarray(plane, dtype=np.float64).reshape(-1)
         if knobs["plane"].shape != (4,):
             raise ValueError(f"plane must have 4 coefficients (a, b, c, d), got {plane!r}")
+    obs = knobs.get("obs")
+    if obs is not None and not isinstance(obs, filters.SceneObs):
+        raise ValueError(
+            "protocol 'synthetic-obs' needs obs=eval.filters.SceneObs (build it with "
+            f"synthetic.visibility.scene_obs), got {type(obs).__name__}"
+        )
     crop = knobs.get("crop")
     if crop is not None:
         knobs["crop"] = np.asarray(crop, dtype=np.float64).reshape(-1)
@@ -184,6 +219,10 @@ def _load_knob_files(knobs: dict[str, Any]) -> dict[str, Any]:
 def _json_knob(value: Any, raw: Any) -> Any:
     if value is None:
         return None
+    if isinstance(value, filters.SceneObs):
+        return {"key": value.key, "shape": list(value.counts.shape),
+                "bb": np.asarray(value.bb).tolist(), "res": value.res, "margin": value.margin,
+                "gt_points": len(value.gt_counts)}  # fmt: skip
     if isinstance(value, filters.ObsMask):
         src = str(raw) if isinstance(raw, (str, Path)) else "array"
         return {
@@ -194,7 +233,25 @@ def _json_knob(value: Any, raw: Any) -> Any:
         }
     if isinstance(value, np.ndarray):
         return value.tolist()
+    if isinstance(value, (bool, int, np.integer)):
+        return value if isinstance(value, bool) else int(value)
     return float(value) if isinstance(value, (int, float, np.number)) else str(value)
+
+
+def _check_obs(knobs: dict[str, Any]) -> None:
+    obs = knobs["obs"]
+    if obs is None:
+        raise ValueError(
+            "protocol 'synthetic-obs' needs obs=... (an eval.filters.SceneObs from "
+            "synthetic.visibility.scene_obs(scene, voxel=..., margin=...))"
+        )
+    for key in ("voxel", "margin"):
+        built = obs.res if key == "voxel" else obs.margin
+        if not np.isclose(built, knobs[key], rtol=1e-9, atol=0):
+            raise ValueError(
+                f"protocol 'synthetic-obs': {key}={knobs[key]} but obs was built with "
+                f"{key}={built}; pass the same value to both"
+            )
 
 
 def resolve(
@@ -220,6 +277,9 @@ def resolve(
     knobs = _load_knob_files(_check_knobs(spec, kwargs))
     if spec.name == "tnt" and knobs["voxel"] is None:
         knobs["voxel"] = taus_[0] / 2.0
+        knobs["voxel_per_tau"] = True  # every τ of f1_at gets voxel τ/2, as the official tool
+    if spec.name == "synthetic-obs":
+        _check_obs(knobs)
     params: dict[str, Any] = {
         "follows": spec.follows,
         "sampling": spec.sampling,
@@ -264,20 +324,71 @@ def _prepare_dtu(pred: PointSet, gt: PointSet, res: Resolved, gt_sampled: bool) 
     return Prepared(pred_obs, gt, gt_above, pred_in, k["max_dist"])
 
 
-def _prepare_tnt(pred: PointSet, gt: PointSet, res: Resolved) -> Prepared:
+def _prepare_tnt(pred: PointSet, gt: PointSet, res: Resolved, voxel: float) -> Prepared:
     k = res.knobs
     if k["crop"] is not None:
         pred = _take(pred, filters.crop_box(pred.points, k["crop"]))
         gt = _take(gt, filters.crop_box(gt.points, k["crop"]))
-    pred = PointSet(*filters.voxel_downsample(pred.points, pred.normals, k["voxel"]))
-    gt = PointSet(*filters.voxel_downsample(gt.points, gt.normals, k["voxel"]))
+    pred = PointSet(*filters.voxel_downsample(pred.points, pred.normals, voxel))
+    gt = PointSet(*filters.voxel_downsample(gt.points, gt.normals, voxel))
     return Prepared(pred, gt, gt, pred, None)
 
 
-def prepare(pred: PointSet, gt: PointSet, res: Resolved, gt_sampled: bool) -> Prepared:
-    """Apply the protocol's filters to sampled (or given) point sets."""
+def _prepare_obs(pred: PointSet, gt: PointSet, res: Resolved) -> Prepared:
+    """DTU's culling with the scene's observation data: accuracy over the predicted points in
+    the observed volume (against all GT points), completeness over the GT points seen by ≥ k
+    cameras (against the box-filtered prediction, as DTU's `data_in`)."""
+    k, obs = res.knobs["k"], res.knobs["obs"]
+    in_box, in_obs = filters.obs_mask_filter(pred.points, obs.obs_mask(k), res.knobs["margin"])
+    return Prepared(
+        _take(pred, in_obs), gt, _take(gt, _gt_seen(gt, res)), _take(pred, in_box), None
+    )
+
+
+def _gt_seen(gt: PointSet, res: Resolved) -> np.ndarray:
+    obs = res.knobs["obs"]
+    if len(obs.gt_counts) != len(gt.points):
+        raise ValueError(
+            f"protocol 'synthetic-obs': obs holds camera counts for {len(obs.gt_counts)} GT "
+            f"points but the ground truth has {len(gt.points)}; build obs for these points "
+            "(synthetic.visibility.scene_obs(scene, gt_points=...))"
+        )
+    return obs.gt_counts >= res.knobs["k"]
+
+
+def counted_points(gt: PointSet, res: Resolved) -> dict[str, Any]:
+    """Extra point counts a record keeps: under synthetic-obs the GT total and the share of GT
+    points that count (gt_fraction)."""
+    if res.spec.name != "synthetic-obs":
+        return {}
+    seen = int(_gt_seen(gt, res).sum())
+    return {"gt_total": len(gt.points), "gt_fraction": seen / len(gt.points)}
+
+
+def register(pred: PointSet, gt: PointSet, res: Resolved) -> PointSet:
+    """tnt with refine=icp: the prediction moved by run.py's registration refinement (recorded
+    in protocol_params.icp); every other case returns `pred` unchanged."""
+    if res.spec.name != "tnt" or res.knobs.get("refine") != "icp":
+        return pred
+    from eval.registration import refine_icp
+
+    found = refine_icp(pred.points, gt.points, res.taus[0], res.knobs["crop"])
+    if found is None:  # nothing in the crop box: the filters then fail the record
+        res.params["icp"] = None
+        return pred
+    res.params["icp"] = found.record()
+    return PointSet(*found.apply(pred.points, pred.normals))
+
+
+def prepare(
+    pred: PointSet, gt: PointSet, res: Resolved, gt_sampled: bool, voxel: float | None = None
+) -> Prepared:
+    """Apply the protocol's filters to sampled (or given) point sets. `voxel` overrides tnt's
+    voxel size (the per-τ F-scores)."""
     if res.spec.name == "dtu":
         return _prepare_dtu(pred, gt, res, gt_sampled)
     if res.spec.name == "tnt":
-        return _prepare_tnt(pred, gt, res)
+        return _prepare_tnt(pred, gt, res, res.knobs["voxel"] if voxel is None else voxel)
+    if res.spec.name == "synthetic-obs":
+        return _prepare_obs(pred, gt, res)
     return Prepared(pred, gt, gt, pred, None)

@@ -348,25 +348,100 @@ def test_gt_as_points_with_normals_and_as_file(tmp_path):
     assert from_file["acc"] == pytest.approx(0.0108, abs=0.0005)
 
 
-def test_clamp_bounds_far_distances_exactly():
-    # hand-made: b has points at distance 1 and 3 from the origin query
+def test_nn_query_is_exact_for_far_points():
+    # hand-made: b has points at distance 1 and 3 from the two queries; no bound, no clamp
     a = np.zeros((2, 3))
     a[1] = [0.0, 0.0, 10.0]
     b = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 13.0]])
     d, idx = nn_query(a, b)
     assert np.allclose(d, [1.0, 3.0]) and list(idx) == [0, 1]
-    d, idx = nn_query(a, b, clamp=2.0)
-    assert np.allclose(d, [1.0, 2.0]) and list(idx) == [0, -1]
 
 
-def test_synthetic_protocol_records_and_applies_clamp():
-    rng = np.random.default_rng(0)
+def shell_pair(seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """GT on the unit sphere, prediction on a sphere of radius 0.5: every distance is 0.5."""
+    rng = np.random.default_rng(seed)
     gt = rng.normal(size=(2000, 3))
     gt /= np.linalg.norm(gt, axis=1, keepdims=True)
-    pred = gt * 0.5  # every prediction point 0.5 away: beyond the 0.1 clamp
+    return gt * 0.5, gt
+
+
+def test_synthetic_headline_is_unclamped_and_the_clamped_figure_has_its_own_keys():
+    pred, gt = shell_pair()  # every prediction point 0.5 away: beyond the 0.1 clamp
     rec = evaluate_points(pred, gt)
     assert rec["protocol_params"]["clamp_dist"] == 0.1
-    assert rec["acc"] == pytest.approx(0.1) and rec["comp"] == pytest.approx(0.1)
+    # the standard means: the true distance is 0.5 up to the spacing of the 2000 GT points
+    assert rec["acc"] == pytest.approx(0.5, abs=0.02) and rec["comp"] == pytest.approx(0.5)
+    assert rec["chamfer"] == (rec["acc"] + rec["comp"]) / 2
+    # the p % Averages on unclamped distances too
+    assert rec["acc50"] > 0.45 and rec["comp95"] == pytest.approx(0.5)
+    assert rec["overall95"] == (rec["acc95"] + rec["comp95"]) / 2
+    # the clamped figure: every distance clamped at 0.1
+    for key in ("acc_clamped", "comp_clamped", "chamfer_clamped"):
+        assert rec[key] == pytest.approx(0.1, rel=1e-12)
     assert rec["f1"] == 0.0
-    exact = evaluate_points(pred, gt, clamp_dist=10.0)
-    assert exact["acc"] == pytest.approx(0.5, abs=0.02)
+    assert evaluate_points(pred, gt, clamp_dist=None)["chamfer_clamped"] is None
+    other = evaluate_points(pred, gt, clamp_dist=0.3)
+    assert other["chamfer_clamped"] == pytest.approx(0.3) and other["chamfer"] == rec["chamfer"]
+
+
+def old_clamped_figures(pred: np.ndarray, gt: np.ndarray, clamp: float) -> tuple:
+    """The synthetic protocol's former acc / comp / chamfer: a bounded cKDTree query that gives
+    exact distances below the bound and the bound beyond, then plain means."""
+    from scipy.spatial import cKDTree
+
+    def side(a, b):
+        d = cKDTree(b).query(a, k=1, distance_upper_bound=clamp)[0]
+        d[~np.isfinite(d)] = clamp
+        return float(d.mean())
+
+    acc, comp = side(pred, gt), side(gt, pred)
+    return acc, comp, 0.5 * (acc + comp)
+
+
+def test_chamfer_clamped_reproduces_the_old_clamped_figure_bit_for_bit():
+    # a reconstruction with a hole and a floater: many distances on both sides of the clamp
+    gt_mesh = trimesh.creation.icosphere(subdivisions=3, radius=0.5)
+    pred_mesh = gt_mesh.copy()
+    pred_mesh.vertices *= 1.01
+    keep = pred_mesh.triangles_center[:, 2] < 0.3  # a hole over the north cap
+    pred_mesh.update_faces(keep)
+    floater = trimesh.creation.icosphere(subdivisions=1, radius=0.05)
+    floater.apply_translation([0.0, 0.0, 0.9])
+    pred_mesh = trimesh.util.concatenate([pred_mesh, floater])
+    rec = evaluate_mesh(pred_mesh, gt_mesh, n_points=20_000, seed=4)
+    pred, _ = sample_uniform(pred_mesh, 20_000, seed=[4, 0])
+    gt, _ = sample_uniform(gt_mesh, 20_000, seed=[4, 1])
+    acc, comp, cd = old_clamped_figures(pred, gt, 0.1)
+    assert (rec["acc_clamped"], rec["comp_clamped"], rec["chamfer_clamped"]) == (acc, comp, cd)
+    assert rec["chamfer"] > 1.2 * rec["chamfer_clamped"]  # the clamp had hidden a lot
+
+
+def test_normal_consistency_counts_far_points_with_their_nearest_normal():
+    # every prediction point is 0.5 from the GT (beyond the old clamp, which scored 0 there):
+    # now each scores |n · n_nn|
+    pts = grid(0.0, n=3)
+    up = np.tile([0.0, 0.0, 1.0], (9, 1))
+    tilted = np.tile([0.6, 0.0, -0.8], (9, 1))
+    rec = evaluate_points(pts + [0.0, 0.0, 0.5], pts, pred_normals=tilted, gt_normals=up)
+    assert rec["normal_consistency"] == pytest.approx(0.8)
+
+
+def test_urban_p_index_is_the_official_integer_one():
+    # n = 1999: (n / 100) * p in C++ integer arithmetic is 19 * 95 = 1805 (floor rule: 1899)
+    d = np.arange(1, 2000, dtype=np.float64)  # 1 .. 1999, the k smallest are 1 .. k
+    assert trimmed_mean(d, 95, rule="urban") == (1805 + 1) / 2
+    assert trimmed_mean(d, 95) == (1899 + 1) / 2
+    assert percentile(d, 95, rule="urban") == 1806.0  # sorted[1805]
+    assert percentile(d, 50, rule="urban") == 951.0  # sorted[19 * 50]
+    # equal when 100 divides n
+    d2 = np.arange(1, 2001, dtype=np.float64)
+    assert trimmed_mean(d2, 95, rule="urban") == trimmed_mean(d2, 95)
+    # in the records: urban takes the official index, synthetic keeps ⌊n·p/100⌋
+    gt = np.zeros((1999, 3))
+    pred = np.stack([d, np.zeros(1999), np.zeros(1999)], axis=-1) * 1e-3  # d_acc = d / 1000
+    urban = evaluate_points(pred, gt[:1], protocol="urban", percentiles=True)
+    synth = evaluate_points(pred, gt[:1], percentiles=True)
+    assert urban["acc95"] == pytest.approx(0.903, rel=1e-12)  # mean of 1 .. 1805, / 1000
+    assert synth["acc95"] == pytest.approx(0.950, rel=1e-12)  # mean of 1 .. 1899, / 1000
+    assert urban["acc_p95"] == pytest.approx(1.806, rel=1e-12)
+    assert synth["acc_p95"] == pytest.approx(1.900, rel=1e-12)
