@@ -16,14 +16,13 @@ side).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
 from ablations.store import STORE_NAME, RunRecord, Store
 from ablations.trainer import RunSpec
-from eval.metadata import COST_METRICS, metric_info
+from eval.metadata import COST_METRICS, metric_info, metric_value
 
 __all__ = ["Change", "load_baseline", "compare_to_baseline", "format_changes", "BAD_VERDICTS"]
 
@@ -58,9 +57,7 @@ def load_baseline(path: str | Path) -> dict[Key, RunRecord]:
 
 
 def _value(rec: RunRecord, name: str) -> float | None:
-    v = (rec.cost if name in COST_METRICS else rec.metrics).get(name)
-    ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-    return float(v) if ok else None
+    return metric_value(rec.cost if name in COST_METRICS else rec.metrics, name)
 
 
 def compare_to_baseline(

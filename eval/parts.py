@@ -9,11 +9,14 @@ the label of their part; a predicted point takes the label of its nearest GT poi
 - share_comp = Σ_part d_comp / Σ_all d_comp and share_acc likewise: the part's share of the
   summed distances, i.e. of n · comp (or n · acc), which is what a scene-level mean adds up.
 
-Distances are eval.nn's exact nearest neighbours clamped at `clamp` as in the synthetic protocol
-(its `clamp_dist`): d = min(d, clamp). A predicted point at or beyond the clamp has no nearest GT
-point within reach (nn_query gives index −1), so it belongs to no part: it counts in the
-denominator of share_acc, and `evaluate_parts` reports it under `unassigned`; with clamp=None
-every point is labelled (exact, but slow for points far inside a collapsed surface).
+Distances are eval.nn's exact nearest neighbours, unclamped by default, as the synthetic
+protocol's headline figures. With a `clamp`, d = min(d, clamp) and a predicted point at or
+beyond the clamp belongs to no part: it counts in the denominator of share_acc, and
+`evaluate_parts` reports it under `unassigned` (without a clamp every point is labelled).
+
+`visible_fraction` (evaluate_parts): the share of the part's GT points that at least k training
+cameras see (synthetic.visibility, k of the protocol synthetic-obs), so a table can tell a part
+that was reconstructed badly from one the cameras never saw.
 """
 
 from __future__ import annotations
@@ -31,7 +34,7 @@ __all__ = ["PART_KEYS", "DEFAULT_CLAMP", "per_part_metrics", "evaluate_parts"]
 
 PART_KEYS = ("comp", "acc", "recall", "precision", "f1", "n_gt", "n_pred", "share_comp")
 PART_KEYS += ("share_acc",)
-DEFAULT_CLAMP = protocols.PROTOCOLS["synthetic"].knobs["clamp_dist"]  # 0.1 scene units
+DEFAULT_CLAMP = None  # exact distances, as the synthetic protocol's acc / comp / chamfer
 
 
 def _check_points(points: Any, what: str) -> np.ndarray:
@@ -100,8 +103,11 @@ def _part_table(
     tau_ = _check_positive(tau, "tau", allow_none=False)
     clamp_ = _check_positive(clamp, "clamp", allow_none=True)
     order_pred, order_gt = morton_order(pred), morton_order(gt)  # shared by both directions
-    d_comp, _ = nn_query(gt, pred, order_gt, order_pred, clamp_)  # [M]
-    d_acc, idx = nn_query(pred, gt, order_pred, order_gt, clamp_)  # [N]; idx −1 beyond clamp
+    d_comp, _ = nn_query(gt, pred, order_gt, order_pred)  # [M]
+    d_acc, idx = nn_query(pred, gt, order_pred, order_gt)  # [N]
+    if clamp_ is not None:
+        idx = np.where(d_acc < clamp_, idx, -1)  # beyond the clamp: no part
+        d_comp, d_acc = np.minimum(d_comp, clamp_), np.minimum(d_acc, clamp_)
     pred_labels = np.where(idx >= 0, labels[np.maximum(idx, 0)], -1)  # [N]
     totals = (float(d_comp.sum()), float(d_acc.sum()))
     parts = {
@@ -128,9 +134,9 @@ def per_part_metrics(
     acc_k = mean over the predicted points whose nearest GT point has label k, precision_k
     likewise; f1 = 2PR / (P + R) (0 when both are 0); share_comp_k = Σ_k d_comp / Σ d_comp
     (0 when the sum is 0). A part with no GT point has n_gt 0, n_pred 0 and None metrics; a part
-    with GT points but no predicted point has acc and precision None and f1 0. Distances are
-    clamped at `clamp` (module docstring); the shares of the parts' acc then sum to 1 minus the
-    share of the unassigned predicted points. Raises ValueError on empty or malformed inputs.
+    with GT points but no predicted point has acc and precision None and f1 0. With a `clamp`
+    (module docstring) the shares of the parts' acc sum to 1 minus the share of the unassigned
+    predicted points. Raises ValueError on empty or malformed inputs.
 
     >>> gt = np.array([[0.0, 0, 0], [1.0, 0, 0]])
     >>> rec = per_part_metrics(gt + [0, 0, 0.02], gt, np.array([0, 1]), ["a", "b"], tau=0.01)
@@ -144,7 +150,7 @@ def _failed(reason: str, names: list[str], base: dict) -> dict:
     """A record that could not be computed: distances inf and scores 0 per part (as
     eval.geometry.failed_record), counts and shares None."""
     inf = math.inf
-    part = {**dict.fromkeys(PART_KEYS), "comp": inf, "acc": inf}
+    part = {**dict.fromkeys(PART_KEYS), "comp": inf, "acc": inf, "visible_fraction": None}
     part.update(recall=0.0, precision=0.0, f1=0.0)
     return {**base, "status": "failed", "reason": reason, "unassigned": None,
             "parts": {name: dict(part) for name in names}}  # fmt: skip
@@ -157,6 +163,7 @@ def evaluate_parts(
     tau: float = 0.01,
     seed: int = 0,
     clamp: float | None = DEFAULT_CLAMP,
+    visible: bool = True,
 ) -> dict:
     """Per-part metrics of a reconstructed mesh against a synthetic scene's ground truth.
 
@@ -164,18 +171,22 @@ def evaluate_parts(
     with `n_points` points uniformly by area, exactly as the synthetic protocol samples them
     (same seeded streams, so the points equal evaluate_mesh's); the GT points are labelled with
     synthetic.parts.surface_labels. Returns {"status", "reason", "protocol", "tau", "n_points",
-    "seed", "clamp", "parts": per_part_metrics(...), "unassigned": {"n_pred", "share_acc"}}.
+    "seed", "clamp", "k", "parts": per_part_metrics(...) each with `visible_fraction`,
+    "unassigned": {"n_pred", "share_acc"}}. `visible=False` skips the camera counts
+    (visible_fraction None).
     A mesh with no faces, NaN vertices or zero area gives status "failed" with the reason; bad
     arguments and a broken ground truth raise ValueError.
     """
     # synthetic is imported here: eval's modules stay importable over plain arrays and meshes.
     from synthetic.groundtruth import ground_truth
     from synthetic.parts import part_names, surface_labels
+    from synthetic.visibility import scene_obs
 
     tau, clamp = _check_positive(tau, "tau", False), _check_positive(clamp, "clamp", True)
     res = protocols.resolve("synthetic", tau, n_points, seed, clamp_dist=clamp)
+    obs_knobs = protocols.PROTOCOLS["synthetic-obs"].knobs
     base = {"protocol": "synthetic", "tau": res.taus[0], "n_points": res.n_points,
-            "seed": res.seed, "clamp": res.knobs["clamp_dist"]}  # fmt: skip
+            "seed": res.seed, "clamp": res.knobs["clamp_dist"], "k": obs_knobs["k"]}  # fmt: skip
     names = part_names(scene)
     pred_mesh = load_mesh(mesh)
     problem = mesh_problem(pred_mesh)
@@ -186,4 +197,12 @@ def evaluate_parts(
     gt = protocols.sample(gt_mesh, res, "gt").points  # [N, 3]
     labels = surface_labels(scene, gt)  # [N]
     parts, unassigned = _part_table(pred, gt, labels, names, res.taus[0], base["clamp"])
+    seen = None
+    if visible:
+        obs = scene_obs(scene, gt, obs_knobs["voxel"], obs_knobs["margin"])
+        seen = obs.gt_counts >= obs_knobs["k"]
+    for k, name in enumerate(names):
+        mine = labels == k
+        ok = seen is not None and mine.any()
+        parts[name]["visible_fraction"] = float(seen[mine].mean()) if ok else None
     return {**base, "status": "ok", "reason": "", "parts": parts, "unassigned": unassigned}

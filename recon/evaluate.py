@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from eval import metadata
 from recon.fields import Frame
 from recon.model import SurfaceModel
 from recon.rays import view_rays
@@ -24,24 +25,8 @@ __all__ = [
     "part_figures",
 ]
 
-# DESIGN.md "Files and entry points": the flat keys of metrics.json besides psnr/ssim/cost.
-GEOMETRY_KEYS = (
-    "acc",
-    "comp",
-    "chamfer",
-    "precision",
-    "recall",
-    "f1",
-    "tau",
-    "f1_at",
-    "acc50",
-    "acc95",
-    "comp50",
-    "comp95",
-    "overall50",
-    "overall95",
-    "normal_consistency",
-)
+# DESIGN.md "Files and entry points": the flat geometry keys of metrics.json (eval.metadata).
+GEOMETRY_KEYS = metadata.GEOMETRY_KEYS
 
 
 def render_view(
@@ -99,23 +84,55 @@ def render_views(
 def empty_metrics() -> dict[str, Any]:
     """metrics.json with every metric key present and None (a run without that measurement)."""
     out: dict[str, Any] = {k: None for k in GEOMETRY_KEYS}
-    out.update(psnr=None, ssim=None, protocol=None, parts=None)
+    out.update(psnr=None, ssim=None, protocol=None, parts=None, visible=None)
     return out
 
 
 def geometry_figures(mesh: Any, dataset: Dataset, n_points: int | None = None) -> dict[str, Any]:
-    """eval.geometry.evaluate_mesh against the dataset's ground truth ({} when it has none)."""
+    """eval.geometry.evaluate_mesh against the dataset's ground truth ({} when it has none).
+
+    For a dataset rendered from a synthetic scene, `visible` holds the record of protocol
+    synthetic-obs on the same points (only what ≥ k training cameras saw; synthetic.visibility,
+    cached per scene) with the same metric keys plus `gt_fraction`, the share of GT points
+    that count; None for imported data.
+    """
     gt = dataset.gt_mesh if dataset.gt_mesh is not None else dataset.gt_points
     if gt is None:
         return {}
     from eval.geometry import evaluate_mesh
+    from eval.meshio import as_gt
+    from eval.protocols import resolve, sample
 
-    return dict(evaluate_mesh(mesh, gt, protocol="synthetic", n_points=n_points))
+    if dataset.scene is None or dataset.gt_mesh is None:
+        return {**evaluate_mesh(mesh, gt, protocol="synthetic", n_points=n_points), "visible": None}
+    # sample the GT once, as the protocol would, so both records and the camera counts share it
+    gt_set = sample(as_gt(dataset.gt_mesh), resolve("synthetic", n_points=n_points), "gt")
+    out = dict(evaluate_mesh(mesh, gt_set, protocol="synthetic", n_points=n_points))
+    out["visible"] = _visible_record(mesh, dataset, gt_set, n_points)
+    return out
+
+
+def _visible_record(mesh: Any, dataset: Dataset, gt_set: Any, n_points: int | None) -> dict:
+    from eval.filters import SceneObs
+    from eval.geometry import evaluate_mesh
+    from eval.protocols import PROTOCOLS
+    from synthetic.visibility import scene_obs
+
+    knobs = PROTOCOLS["synthetic-obs"].knobs
+    obs = SceneObs(*scene_obs(dataset.scene, gt_set.points, knobs["voxel"], knobs["margin"]))
+    rec = evaluate_mesh(mesh, gt_set, protocol="synthetic-obs", n_points=n_points, obs=obs)
+    visible = {k: rec[k] for k in GEOMETRY_KEYS}
+    visible.update(
+        gt_fraction=rec["protocol_params"]["points"].get("gt_fraction"),
+        protocol=rec["protocol"], status=rec["status"], reason=rec["reason"],
+    )  # fmt: skip
+    return visible
 
 
 def part_figures(mesh: Any, dataset: Dataset, n_points: int) -> dict[str, Any] | None:
-    """Per-part comp / acc / F1 at 0.01 and each part's share of the error (eval.parts), for a
-    dataset rendered from a synthetic scene; None for imported data or a failed mesh."""
+    """Per-part comp / acc / F1 at 0.01, each part's share of the error and the share of its GT
+    seen by ≥ k training cameras (eval.parts), for a dataset rendered from a synthetic scene;
+    None for imported data or a failed mesh."""
     if dataset.scene is None:
         return None
     from eval.parts import evaluate_parts
@@ -123,7 +140,7 @@ def part_figures(mesh: Any, dataset: Dataset, n_points: int) -> dict[str, Any] |
     rec = evaluate_parts(mesh, dataset.scene, n_points=n_points)
     if rec["status"] != "ok":
         return None
-    keep = ("comp", "acc", "f1", "share_comp", "share_acc")
+    keep = ("comp", "acc", "f1", "share_comp", "share_acc", "visible_fraction")
     return {name: {k: part[k] for k in keep} for name, part in rec["parts"].items()}
 
 

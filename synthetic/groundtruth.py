@@ -29,7 +29,8 @@ from synthetic.meshsdf import MeshShape
 from synthetic.scene import Scene
 from synthetic.trace import intra_op_threads, sdf_and_grad
 
-__all__ = ["ground_truth", "cache_dir", "marching_cubes_sdf", "project_to_surface", "GT_VERSION"]
+__all__ = ["ground_truth", "cache_dir", "gt_key", "save_atomic", "marching_cubes_sdf"]
+__all__ += ["project_to_surface", "GT_VERSION"]
 
 GT_VERSION = 1  # bump when the GT construction changes: old cache entries are then ignored
 BLOCK = 8
@@ -39,6 +40,12 @@ EVAL_CHUNK = 1 << 20
 
 def cache_dir() -> Path:
     return Path(os.environ.get("SURFBENCH_CACHE", "~/.cache/surfbench")).expanduser() / "gt"
+
+
+def gt_key(scene: Scene) -> str:
+    """The cache key of a scene's GT; files derived from the GT (synthetic.visibility) start
+    with it, so they sit beside the GT entry they belong to."""
+    return f"{scene.geometry_key()}-v{GT_VERSION}"
 
 
 def _grid(bbox: np.ndarray, resolution: int) -> tuple[np.ndarray, np.ndarray]:
@@ -186,7 +193,7 @@ def ground_truth(
     """
     import trimesh
 
-    key = f"{scene.geometry_key()}-v{GT_VERSION}"
+    key = gt_key(scene)
     path = cache_dir() / f"{key}.npz"
     if use_cache and path.is_file():
         with np.load(path, allow_pickle=False) as z:
@@ -196,7 +203,9 @@ def ground_truth(
         with intra_op_threads(threads):
             verts, faces, pts, dropped, source = _build(scene)
         if use_cache:
-            _save_atomic(path, verts, faces, pts, dropped, source)
+            save_atomic(
+                path, vertices=verts, faces=faces, points=pts, dropped=dropped, source=source
+            )
     info = {
         "gt_mesh_resolution": scene.gt.mesh_resolution if source == "marching_cubes" else None,
         "gt_mesh_source": source,
@@ -208,12 +217,14 @@ def ground_truth(
     return trimesh.Trimesh(verts, faces, process=False), pts, info
 
 
-def _save_atomic(path: Path, verts, faces, pts, dropped: int, source: str) -> None:
+def save_atomic(path: Path, **arrays: Any) -> None:
+    """np.savez to a temporary file in the same folder, then an atomic rename: a reader never
+    sees half a cache entry, and two builders racing leave one whole file."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp.npz")
     os.close(fd)
     try:
-        np.savez(tmp, vertices=verts, faces=faces, points=pts, dropped=dropped, source=source)
+        np.savez(tmp, **arrays)
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):

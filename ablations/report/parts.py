@@ -23,6 +23,7 @@ __all__ = ["PART_FIGURES", "part_blocks", "parts_csv"]
 PART_FIGURES = (
     ("comp", False, "completeness per part (mean GT → prediction distance)"),
     ("f1", True, "F1 at 0.01 per part"),
+    ("visible_fraction", True, "share of each part's GT seen by ≥ k training cameras"),
 )
 
 

@@ -21,6 +21,7 @@ from typing import Any
 
 from ablations.matrix import Matrix, TableSpec
 from eval.metadata import COST_METRICS, MetricInfo, metric_info
+from eval.metadata import metric_value as lookup
 
 __all__ = [
     "Result",
@@ -94,11 +95,7 @@ def mean_std(values: Sequence[float]) -> Stat:
 
 def metric_value(result: Result, name: str) -> float | None:
     """The finite number recorded for `name` (cost figures from the cost JSON), else None."""
-    source = result.cost if name in COST_METRICS else result.metrics
-    v = source.get(name)
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        return None
-    return float(v)
+    return lookup(result.cost if name in COST_METRICS else result.metrics, name)
 
 
 def _scene_stat(results: Sequence[Result], name: str) -> Stat:
