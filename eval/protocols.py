@@ -176,8 +176,10 @@ def _check_knobs(spec: ProtocolSpec, kwargs: dict[str, Any]) -> dict[str, Any]:
     if "k" in spec.knobs and (isinstance(k, bool) or not isinstance(k, int) or k < 1):
         raise ValueError(f"protocol {spec.name!r}: k must be an integer >= 1 (cameras), got {k!r}")
     refine = knobs.get("refine")
-    if "refine" in spec.knobs and refine not in (None, "icp"):
-        raise ValueError(f"protocol {spec.name!r}: refine must be 'icp' or unset, got {refine!r}")
+    if "refine" in spec.knobs and refine not in (None, "icp", "icp-official"):
+        raise ValueError(
+            f"protocol {spec.name!r}: refine must be 'icp', 'icp-official' or unset, got {refine!r}"
+        )
     return knobs
 
 
@@ -368,11 +370,13 @@ def counted_points(gt: PointSet, res: Resolved) -> dict[str, Any]:
 def register(pred: PointSet, gt: PointSet, res: Resolved) -> PointSet:
     """tnt with refine=icp: the prediction moved by run.py's registration refinement (recorded
     in protocol_params.icp); every other case returns `pred` unchanged."""
-    if res.spec.name != "tnt" or res.knobs.get("refine") != "icp":
+    refine = res.knobs.get("refine")
+    if res.spec.name != "tnt" or refine is None:
         return pred
     from eval.registration import refine_icp
 
-    found = refine_icp(pred.points, gt.points, res.taus[0], res.knobs["crop"])
+    official = refine == "icp-official"
+    found = refine_icp(pred.points, gt.points, res.taus[0], res.knobs["crop"], official)
     if found is None:  # nothing in the crop box: the filters then fail the record
         res.params["icp"] = None
         return pred

@@ -10,10 +10,16 @@ stage's transform:
 3. the clouds as they are (uniformly down-sampled only beyond 4,000,000 points), threshold 2 τ.
 
 The trajectory step needs the capture's camera logs and is not reproduced: `refine_icp` starts
-from the identity, so the prediction must be roughly aligned already (within ~80 τ). The
-convergence criteria are passed as the official code does, `ICPConvergenceCriteria(1e-6, 20)`:
-positionally that is relative_fitness = 1e-6 and relative_rmse = 20 (open3d's third argument,
-max_iteration, keeps its default 30), so a stage stops when the fitness stops changing.
+from the identity, so the prediction must be roughly aligned already (within ~80 τ).
+
+Convergence: run.py passes `ICPConvergenceCriteria(1e-6, max_itr)` with max_itr = 20, which
+positionally is relative_fitness = 1e-6 and relative_rmse = 20 (max_iteration keeps open3d's
+default 30). open3d stops when both changes are below their bounds, so each stage stops as soon
+as the fitness stops changing; with stage 1's threshold of 80 τ every point has a
+correspondence from the first iteration on, and stages 1 and 2 run a single iteration.
+`official=True` reproduces that call; the default passes what the code evidently means,
+relative_fitness = relative_rmse = 1e-6 and max_iteration = 20 (`refine=icp` against
+`refine=icp-official` in the tnt protocol).
 """
 
 from __future__ import annotations
@@ -29,7 +35,8 @@ __all__ = ["IcpResult", "refine_icp", "STAGES", "MAX_POINTS"]
 # (voxel size / τ or None for the uniform stage, correspondence threshold / τ)
 STAGES = ((1.0, 80.0), (0.5, 20.0), (None, 2.0))
 MAX_POINTS = 4_000_000  # run.py's MAX_POINT_NUMBER for the uniform stage
-CRITERIA = (1e-6, 20)  # as run.py passes them (see the module docstring)
+CRITERIA = {"relative_fitness": 1e-6, "relative_rmse": 1e-6, "max_iteration": 20}
+CRITERIA_OFFICIAL = (1e-6, 20)  # positionally, as run.py passes them (module docstring)
 
 
 class IcpResult(NamedTuple):
@@ -74,7 +81,11 @@ def _cloud(points: np.ndarray, crop: np.ndarray | None, voxel: float | None):
 
 
 def refine_icp(
-    pred: np.ndarray, gt: np.ndarray, tau: float, crop: np.ndarray | None = None
+    pred: np.ndarray,
+    gt: np.ndarray,
+    tau: float,
+    crop: np.ndarray | None = None,
+    official: bool = False,
 ) -> IcpResult | None:
     """run.py's three ICP stages from the identity: pred [N, 3] onto gt [M, 3] at threshold τ.
 
@@ -99,7 +110,13 @@ def refine_icp(
             threshold_over_tau * tau,
             np.eye(4),
             reg.TransformationEstimationPointToPoint(True),
-            reg.ICPConvergenceCriteria(*CRITERIA),
+            _criteria(reg, official),
         )
         total = np.asarray(result.transformation) @ total
     return IcpResult(total, float(result.fitness), float(result.inlier_rmse))
+
+
+def _criteria(reg, official: bool):
+    if official:
+        return reg.ICPConvergenceCriteria(*CRITERIA_OFFICIAL)
+    return reg.ICPConvergenceCriteria(**CRITERIA)

@@ -6,7 +6,7 @@ import trimesh
 from scipy.io import savemat
 
 from eval.filters import ObsMask, above_plane, crop_box, obs_mask_filter, thin_radius
-from eval.geometry import RECORD_KEYS, evaluate_mesh, evaluate_points
+from eval.geometry import RECORD_KEYS, evaluate_mesh, evaluate_points, tau_key
 from eval.protocols import PROTOCOLS, resolve
 from eval.sampling import sample_dtu, sample_dtu_oriented
 
@@ -251,3 +251,70 @@ def test_resolve_rejects_bad_names_and_values():
         resolve("dtu", spacing="fine")
     with pytest.raises(ValueError, match="plane"):
         resolve("dtu", plane=[0, 0, 1])
+
+
+# --- TnT: per-τ voxels and the ICP refinement ------------------------------------------------
+
+
+def noisy_plane(seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """GT: 4,000 points on the unit square; prediction: 4,000 others scattered 0.012 around it,
+    so that F-scores at 0.005 and 0.02 depend on how the clouds are voxelized."""
+    rng = np.random.default_rng(seed)
+    gt = np.concatenate([rng.random((4000, 2)), np.zeros((4000, 1))], axis=1)
+    pred = np.concatenate([rng.random((4000, 2)), rng.normal(0, 0.012, (4000, 1))], axis=1)
+    return pred, gt
+
+
+def test_tnt_f1_at_each_tau_uses_voxel_half_that_tau():
+    pred, gt = noisy_plane()
+    rec = evaluate_points(pred, gt, protocol="tnt", taus=[0.01, 0.005, 0.02])
+    assert rec["protocol_params"]["voxel"] == 0.005 and rec["protocol_params"]["voxel_per_tau"]
+    for tau in (0.005, 0.02):  # each as if the official tool ran with that τ
+        alone = evaluate_points(pred, gt, protocol="tnt", taus=[tau])
+        assert rec["f1_at"][tau_key(tau)] == alone["f1"]
+        shared = evaluate_points(pred, gt, protocol="tnt", taus=[tau], voxel=0.005)
+        assert shared["f1"] != alone["f1"]  # the former shared-voxel figure differs here
+    assert rec["f1_at"]["0.01"] == rec["f1"]
+    # a fixed voxel is used for every τ, as given
+    fixed = evaluate_points(pred, gt, protocol="tnt", taus=[0.01, 0.02], voxel=0.005)
+    assert "voxel_per_tau" not in fixed["protocol_params"]
+    assert fixed["f1_at"]["0.02"] == shared["f1"]
+
+
+def asymmetric_mesh() -> trimesh.Trimesh:
+    """A box with a ball on one corner and a post on another: no symmetry for ICP to slide on."""
+    box = trimesh.creation.box(extents=(1.0, 0.6, 0.3))
+    ball = trimesh.creation.icosphere(subdivisions=3, radius=0.2)
+    ball.apply_translation([0.4, 0.25, 0.2])
+    post = trimesh.creation.cylinder(radius=0.05, height=0.5)
+    post.apply_translation([-0.4, -0.2, 0.3])
+    return trimesh.util.concatenate([box, ball, post])
+
+
+def test_tnt_refine_icp_recovers_a_small_rigid_and_scale_displacement():
+    from scipy.spatial.transform import Rotation
+
+    gt = asymmetric_mesh()
+    moved = np.eye(4)
+    moved[:3, :3] = 1.01 * Rotation.from_euler("xyz", [1.0, -1.5, 2.0], degrees=True).as_matrix()
+    moved[:3, 3] = [0.01, -0.008, 0.006]
+    pred = gt.copy()
+    pred.apply_transform(moved)
+    plain = evaluate_mesh(pred, gt, protocol="tnt", n_points=50_000, taus=[0.01])
+    rec = evaluate_mesh(pred, gt, protocol="tnt", n_points=50_000, taus=[0.01], refine="icp")
+    icp = rec["protocol_params"]["icp"]
+    found = np.asarray(icp["transform"])
+    assert np.allclose(found @ moved, np.eye(4), atol=2e-3)  # pred → GT undoes the displacement
+    assert icp["scale"] == pytest.approx(1 / 1.01, abs=1e-3)
+    assert icp["fitness"] > 0.99 and icp["inlier_rmse"] < 0.01
+    assert rec["f1"] > 0.95 > plain["f1"]
+    assert "icp" not in plain["protocol_params"]
+    # run.py's own call stops each stage once the fitness stops changing (eval.registration):
+    # one iteration in stages 1 and 2, so it moves less of the way
+    official = evaluate_mesh(
+        pred, gt, protocol="tnt", n_points=50_000, taus=[0.01], refine="icp-official"
+    )
+    off = np.asarray(official["protocol_params"]["icp"]["transform"]) @ moved
+    assert np.abs(off - np.eye(4)).max() > np.abs(found @ moved - np.eye(4)).max()
+    with pytest.raises(ValueError, match="refine"):
+        resolve("tnt", refine="p2plane")

@@ -231,15 +231,16 @@ def test_per_part_shares_and_strict_tau():
 
 def test_part_without_predicted_points_and_clamp():
     # the prediction is part A exactly plus one point 3 away from everything; part B's GT points
-    # are 1, 1 and √2 from it, clamped to 0.1
+    # are 1, 1 and √2 from it, clamped to 0.1 (the default is exact: below)
     pred = np.concatenate([GT_A, [[0.0, 0.0, 3.0]]])
-    rec = per_part_metrics(pred, GT, LABELS, ["a", "b"], tau=0.01)
+    rec = per_part_metrics(pred, GT, LABELS, ["a", "b"], tau=0.01, clamp=0.1)
     assert rec["b"]["comp"] == pytest.approx(0.1)  # three clamped distances
     assert (rec["b"]["acc"], rec["b"]["precision"], rec["b"]["f1"]) == (None, None, 0.0)
     assert rec["b"]["recall"] == 0.0 and rec["b"]["n_pred"] == 0
     # the far point is beyond the clamp: it belongs to no part but counts in the acc shares
     assert rec["a"]["n_pred"] == 2 and rec["a"]["share_acc"] == 0.0
-    exact = per_part_metrics(pred, GT, LABELS, ["a", "b"], tau=0.01, clamp=None)
+    exact = per_part_metrics(pred, GT, LABELS, ["a", "b"], tau=0.01)
+    assert exact == per_part_metrics(pred, GT, LABELS, ["a", "b"], tau=0.01, clamp=None)
     assert exact["a"]["n_pred"] == 3 and exact["a"]["acc"] == pytest.approx(3.0 / 3)
     assert exact["b"]["comp"] == pytest.approx((2 + math.sqrt(2)) / 3)
 

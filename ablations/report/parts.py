@@ -59,6 +59,8 @@ def part_blocks(results: Sequence[Result], m: Matrix) -> list[Block]:
                 rows.append(
                     Row(v.id, v.label, stats, (), fails, len(recorded), v.id == m.reference)
                 )
+            if not any(st.n for row in rows for st in row.stats):
+                continue  # runs from before the figure existed (visible_fraction) add no block
             best = tuple(_best(rows, k, info) for k, info in enumerate(infos))
             blocks.append(Block(f"{s.label}: {what}", s.key, infos, (), tuple(rows), best))
     return blocks
@@ -69,7 +71,8 @@ def parts_csv(blocks: Sequence[Block]) -> str:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["scope", "figure", "variant", "part", "mean", "std", "n", "runs", "fails"])
-    for b, (key, _, _) in zip(blocks, PART_FIGURES * len(blocks)):
+    for b in blocks:
+        key = next(k for k, _, what in PART_FIGURES if b.title.endswith(what))
         for row in b.rows:
             for info, st in zip(b.metrics, row.stats):
                 mean = "" if st.mean is None else repr(st.mean)
