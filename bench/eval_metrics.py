@@ -1,4 +1,4 @@
-"""`python -m bench eval_metrics [--what speed|floor|ssim] [--points N] [--repeat R]`.
+"""`python -m bench eval_metrics [--what speed|floor|ssim|real] [--points N] [--repeat R]`.
 
 --what speed (default): nearest-neighbour backends and the full geometry metrics on N points
 per side (a sphere against one 0.5 % larger), measured side by side in one process; the best of R
@@ -17,6 +17,23 @@ sampled from independent seeded streams) with N points per side, beside ½·√(
 nearest-neighbour distance of N uniform points on the surface. `--mesh PATH` adds a mesh file
 (scaled to a largest extent of 1).
 
+--what real --mesh M.ply --gt G.ply|scene:NAME: a real reconstruction against its GT (a mesh
+file, or `scene:NAME` for a synthetic scene's GT mesh from the GT cache), N points per side
+sampled as the synthetic protocol does, both directions, side by side in one process:
+- old_clamped: the former synthetic path, a bounded query (distance_upper_bound = 0.1) on
+  scipy's default (compacted) tree in Morton order, distances beyond the bound set to it;
+- exact_plain: `eval.nn.nn_query_plain`, scipy's cKDTree with its defaults (the reference);
+- exact_fast: `eval.nn.nn_query`, what eval uses (Morton order, uncompacted tree);
+- sklearn_dtu: DTUeval-python's call, sklearn NearestNeighbors(n_neighbors=1,
+  algorithm="kd_tree", n_jobs=-1) fit + kneighbors (skipped with a note without scikit-learn);
+- open3d_tnt: Tanks and Temples' call, open3d compute_point_cloud_distance;
+- metrics: `evaluate_points` on the sampled sets (everything but the sampling), and
+  evaluate_mesh: `evaluate_mesh` on the two meshes (sampling included).
+`*_over_exact_fast` are wall-time ratios (> 1: slower than eval's path); exact_fast_equal says
+whether its distances and indices equal the reference's exactly, old_clamped_equal whether
+the old path equals min(exact, 0.1); far_gt / far_pred count the points beyond 0.1; loadavg
+is os.getloadavg() before and after (the machine is shared).
+
 --what ssim: how much SSIM moves with each convention choice on one image pair (skimage's
 astronaut, blurred σ = 0.7 px + Gaussian noise σ = 0.02), as differences against eval.image.ssim.
 """
@@ -24,6 +41,7 @@ astronaut, blurred σ = 0.7 px + Gaussian noise σ = 0.02), as differences again
 from __future__ import annotations
 
 import argparse
+import os
 import time
 from pathlib import Path
 
@@ -34,7 +52,7 @@ from scipy.spatial import cKDTree
 from eval.geometry import evaluate_mesh, evaluate_points
 from eval.image import ssim
 from eval.meshio import load_mesh
-from eval.nn import morton_order, nn_query
+from eval.nn import morton_order, nn_query, nn_query_plain
 from eval.sampling import sample_uniform
 
 
@@ -195,11 +213,111 @@ def _ssim(args: argparse.Namespace) -> dict:
     return {"ssim": round(ours, 4), **{k: round(float(v) - ours, 4) for k, v in variants.items()}}
 
 
+def _old_clamped(a: np.ndarray, b: np.ndarray, clamp: float = 0.1):
+    """The synthetic protocol's former query: bounded, on scipy's default (compacted) tree."""
+
+    def side(x, y):
+        ox, oy = morton_order(x), morton_order(y)
+        d_sorted = cKDTree(y[oy], leafsize=32, balanced_tree=False).query(
+            x[ox], k=1, workers=-1, distance_upper_bound=clamp
+        )[0]
+        d_sorted[~np.isfinite(d_sorted)] = clamp
+        d = np.empty(len(x))
+        d[ox] = d_sorted
+        return d
+
+    return side(a, b), side(b, a)
+
+
+def _exact_plain(a: np.ndarray, b: np.ndarray):
+    return nn_query_plain(a, b), nn_query_plain(b, a)
+
+
+def _exact_fast(a: np.ndarray, b: np.ndarray):
+    oa, ob = morton_order(a), morton_order(b)
+    return nn_query(a, b, oa, ob), nn_query(b, a, ob, oa)
+
+
+def _sklearn_dtu(a: np.ndarray, b: np.ndarray):
+    from sklearn.neighbors import NearestNeighbors
+
+    engine = NearestNeighbors(n_neighbors=1, algorithm="kd_tree", n_jobs=-1)
+    d_ab = engine.fit(b).kneighbors(a, n_neighbors=1, return_distance=True)[0][:, 0]
+    d_ba = engine.fit(a).kneighbors(b, n_neighbors=1, return_distance=True)[0][:, 0]
+    return d_ab, d_ba
+
+
+def _gt_geometry(spec: str):
+    if spec.startswith("scene:"):
+        import synthetic
+        from synthetic.groundtruth import ground_truth
+
+        return ground_truth(synthetic.load_scene(spec.split(":", 1)[1]))[0]
+    return load_mesh(spec)
+
+
+def _real(args: argparse.Namespace) -> dict:
+    if not args.mesh or not args.gt:
+        raise SystemExit("--what real needs --mesh M.ply and --gt G.ply (or --gt scene:NAME)")
+    load_before = os.getloadavg()
+    pred_mesh, gt_mesh = load_mesh(args.mesh), _gt_geometry(args.gt)
+    pred, pred_n = sample_uniform(pred_mesh, args.points, seed=[0, 0])  # the protocol's streams
+    gt, gt_n = sample_uniform(gt_mesh, args.points, seed=[0, 1])
+    _open3d(pred[:1000], gt[:1000])  # import and warm up open3d outside the timings
+    jobs = {
+        "old_clamped": (_old_clamped, (pred, gt), {}),
+        "exact_plain": (_exact_plain, (pred, gt), {}),
+        "exact_fast": (_exact_fast, (pred, gt), {}),
+        "open3d_tnt": (_open3d, (pred, gt), {}),
+    }
+    out: dict = {"points": args.points, "repeat": args.repeat, "mesh": args.mesh, "gt": args.gt}
+    try:
+        import sklearn  # noqa: F401
+
+        jobs["sklearn_dtu"] = (_sklearn_dtu, (pred, gt), {})
+    except ImportError:
+        out["sklearn_dtu"] = "skipped: scikit-learn is not installed"
+    kw = {"pred_normals": pred_n, "gt_normals": gt_n}
+    jobs["metrics"] = (evaluate_points, (pred, gt), kw)
+    jobs["evaluate_mesh"] = (evaluate_mesh, (pred_mesh, gt_mesh), {"n_points": args.points})
+    wall, cpu = dict.fromkeys(jobs, np.inf), dict.fromkeys(jobs, np.inf)
+    results = {}
+    for _ in range(args.repeat):  # interleaved, so a burst of load hits every candidate alike
+        for name, (fn, fargs, fkwargs) in jobs.items():
+            (w, c), results[name] = _timed(fn, *fargs, **fkwargs)
+            wall[name], cpu[name] = min(wall[name], w), min(cpu[name], c)
+    (ref_ab, ref_ba), (fast_ab, fast_ba) = results["exact_plain"], results["exact_fast"]
+    out["exact_fast_equal"] = all(
+        np.array_equal(x, y) for x, y in zip((*ref_ab, *ref_ba), (*fast_ab, *fast_ba))
+    )
+    old = results["old_clamped"]
+    out["old_clamped_equal"] = bool(
+        np.array_equal(old[0], np.minimum(ref_ab[0], 0.1))
+        and np.array_equal(old[1], np.minimum(ref_ba[0], 0.1))
+    )
+    for name in ("open3d_tnt", "sklearn_dtu"):
+        if name in results:
+            got = results[name]
+            out[f"{name}_max_abs_diff"] = max(
+                float(np.abs(got[0] - ref_ab[0]).max()), float(np.abs(got[1] - ref_ba[0]).max())
+            )
+    out["far_pred"], out["far_gt"] = int((ref_ab[0] >= 0.1).sum()), int((ref_ba[0] >= 0.1).sum())
+    rec = results["metrics"]
+    out.update(chamfer=rec["chamfer"], chamfer_clamped=rec["chamfer_clamped"])
+    out.update({f"{k}_s": round(v, 3) for k, v in wall.items()})
+    out.update({f"{k}_cpu_s": round(v, 3) for k, v in cpu.items()})
+    base = wall["exact_fast"]
+    out.update({f"{k}_over_exact_fast": round(wall[k] / base, 3) for k in jobs})
+    out["loadavg"] = [round(x, 2) for x in (*load_before, *os.getloadavg())]
+    return out
+
+
 def run(argv: list[str]) -> dict:
     ap = argparse.ArgumentParser(prog="python -m bench eval_metrics")
-    ap.add_argument("--what", choices=["speed", "floor", "ssim"], default="speed")
+    ap.add_argument("--what", choices=["speed", "floor", "ssim", "real"], default="speed")
     ap.add_argument("--points", type=int, default=1_000_000, help="points per side")
     ap.add_argument("--repeat", type=int, default=2, help="interleaved repeats; the best counts")
-    ap.add_argument("--mesh", help="--what floor: an extra mesh file")
+    ap.add_argument("--mesh", help="--what floor: an extra mesh file; --what real: the prediction")
+    ap.add_argument("--gt", help="--what real: the GT mesh file, or scene:NAME (the GT cache)")
     args = ap.parse_args(argv)
-    return {"speed": _speed, "floor": _floor, "ssim": _ssim}[args.what](args)
+    return {"speed": _speed, "floor": _floor, "ssim": _ssim, "real": _real}[args.what](args)

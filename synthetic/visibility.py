@@ -11,8 +11,13 @@ this package never imports eval). docs/metrics.md has the definitions:
   the scene's exact SDF (ray-cast for scenes made only of meshes, as the renderer does), starting
   `offset` along the segment so the point's own surface is not hit at once;
 - a voxel centre x is *observed* by c when it projects inside c's image and lies in front of the
-  first surface along that pixel's ray, or at most `margin` behind it: ‖x − c‖ ≤ t_pixel +
-  margin, with t_pixel the ray depth of the pixel x falls in (inf where the ray misses).
+  first surface along the ray from c through x, or at most `margin` behind it: t_hit ≥ ‖x − c‖ −
+  margin. Equivalently the segment from x' = x moved `margin` towards c, to c, is unoccluded,
+  which is how undecided voxels are traced. Most voxels are decided by the camera's depth map:
+  with t_min, t_max the smallest and largest ray depth over the 3×3 pixels around x's pixel,
+  ‖x − c‖ ≤ t_min + margin is observed and ‖x − c‖ > t_max + margin is not; only the voxels in
+  between (near surfaces and silhouettes) are sphere-traced. (A surface thinner than a pixel
+  that hides x from every one of those 9 pixel rays can be missed by the first rule.)
 
 Counts are stored (not a yes/no at some k): the protocol applies its own k. Cached beside the GT
 cache (`$SURFBENCH_CACHE/gt/<gt key>-obs-<key>.npz`), keyed by the training cameras, the image
@@ -127,6 +132,8 @@ def volume_grid(scene: Scene, voxel: float, margin: float) -> tuple[np.ndarray, 
 
 def volume_counts(scene: Scene, voxel: float, margin: float) -> tuple[np.ndarray, np.ndarray]:
     """(counts [X, Y, Z] uint16, bb [2, 3]): training cameras observing each voxel centre."""
+    from scipy.ndimage import maximum_filter, minimum_filter
+
     shape, bb = volume_grid(scene, voxel, margin)
     axes = [bb[0, i] + np.arange(shape[i]) * voxel for i in range(3)]
     centres = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
@@ -136,12 +143,19 @@ def volume_counts(scene: Scene, voxel: float, margin: float) -> tuple[np.ndarray
     with torch.no_grad():
         for k, pose in zip(K, c2w):
             depth = _ray_depth(scene, k, pose)  # [H, W]
+            lo = minimum_filter(depth, size=3, mode="nearest")
+            hi = maximum_filter(depth, size=3, mode="nearest")
             uv, inside = _project(centres, k, pose, hw)
             idx = np.flatnonzero(inside)
             pix = uv[idx].astype(np.int64)  # floor: the pixel the centre falls in
-            t_pix = depth[pix[:, 1], pix[:, 0]]
-            dist = np.linalg.norm(centres[idx] - pose[:3, 3], axis=-1)
-            counts[idx[dist <= t_pix + margin]] += 1
+            eye = pose[:3, 3]
+            dist = np.linalg.norm(centres[idx] - eye, axis=-1)
+            sure = dist <= lo[pix[:, 1], pix[:, 0]] + margin
+            open_ = ~sure & (dist <= hi[pix[:, 1], pix[:, 0]] + margin)  # undecided: trace
+            moved = centres[idx[open_]] + margin * (eye - centres[idx[open_]]) / dist[open_, None]
+            traced = _unoccluded(scene, moved, eye, 0.0)
+            counts[idx[sure]] += 1
+            counts[idx[open_][traced]] += 1
     return counts.reshape(*shape), bb
 
 

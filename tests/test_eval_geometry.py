@@ -19,7 +19,7 @@ from eval.geometry import (
     tau_key,
     trimmed_mean,
 )
-from eval.nn import morton_order, nn_query
+from eval.nn import morton_order, nn_query, nn_query_plain
 from eval.sampling import sample_uniform
 
 
@@ -445,3 +445,20 @@ def test_urban_p_index_is_the_official_integer_one():
     assert synth["acc95"] == pytest.approx(0.950, rel=1e-12)  # mean of 1 .. 1899, / 1000
     assert urban["acc_p95"] == pytest.approx(1.806, rel=1e-12)
     assert synth["acc_p95"] == pytest.approx(1.900, rel=1e-12)
+
+
+def test_fast_exact_query_equals_the_plain_reference_on_many_far_points():
+    # GT: a sphere; prediction: the sphere with its north cap missing (GT points up to ~0.35
+    # from it), a floater far outside and a blob at the centre (every GT point ~0.5 away): most
+    # distances are far beyond any bound the old path used
+    gt, _ = sample_uniform(trimesh.creation.icosphere(subdivisions=4, radius=0.5), 30_000, seed=1)
+    pred = gt[gt[:, 2] < 0.2] * 1.002
+    rng = np.random.default_rng(3)
+    floater = rng.normal(size=(2000, 3)) * 0.02 + [0.0, 0.0, 1.2]
+    blob = rng.normal(size=(500, 3)) * 0.01
+    pred = np.concatenate([pred, floater, blob])
+    for a, b in ((pred, gt), (gt, pred)):
+        d, idx = nn_query(a, b)
+        d_ref, idx_ref = nn_query_plain(a, b)
+        assert (d >= 0.1).sum() > 2000  # many far points on each side
+        assert np.array_equal(d, d_ref) and np.array_equal(idx, idx_ref)

@@ -1,0 +1,49 @@
+"""metrics.json's `visible` record and the per-part visible fraction (recon.evaluate over
+eval and synthetic.visibility) on the bundled sanity sphere."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+
+from eval.metadata import GEOMETRY_KEYS, metric_value
+from recon.evaluate import empty_metrics, geometry_figures, part_figures
+
+
+@pytest.fixture(autouse=True, scope="module")
+def own_cache(tmp_path_factory):
+    # one cache for the module: the three tests share the GT points, so the camera counts are
+    # built once
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("SURFBENCH_CACHE", str(tmp_path_factory.mktemp("cache")))
+        yield
+
+
+def test_geometry_figures_add_the_masked_record_under_visible(tiny_sphere):
+    mesh = tiny_sphere.gt_mesh
+    out = geometry_figures(mesh, tiny_sphere, n_points=5000)
+    vis = out["visible"]
+    assert set(vis) == {*GEOMETRY_KEYS, "gt_fraction", "protocol", "status", "reason"}
+    assert vis["protocol"] == "synthetic-obs" and vis["status"] == "ok"
+    # a sphere under cameras all around it: every GT point is seen by at least two of the 12
+    assert vis["gt_fraction"] == 1.0
+    assert vis["chamfer"] == pytest.approx(out["chamfer"], rel=1e-12)
+    assert metric_value(out, "visible.chamfer") == vis["chamfer"]
+    assert set(empty_metrics()) >= {*GEOMETRY_KEYS, "visible"}
+
+
+def test_the_masked_record_drops_what_the_cameras_cannot_see(tiny_sphere):
+    # a floater inside the sphere: no camera sees into the sphere, so it is out of the observed
+    # volume and out of the masked accuracy, while the unmasked record counts it
+    inner = trimesh.creation.icosphere(subdivisions=2, radius=0.1)
+    mesh = trimesh.util.concatenate([tiny_sphere.gt_mesh, inner])
+    out = geometry_figures(mesh, tiny_sphere, n_points=5000)
+    assert out["acc"] > 1.5 * out["visible"]["acc"]
+    assert out["visible"]["comp"] == pytest.approx(out["comp"], rel=1e-12)
+
+
+def test_part_figures_carry_the_visible_fraction(tiny_sphere):
+    parts = part_figures(tiny_sphere.gt_mesh, tiny_sphere, 5000)
+    assert parts["objects[0]:sphere"]["visible_fraction"] == 1.0
+    assert np.isfinite(parts["objects[0]:sphere"]["comp"])
