@@ -5,7 +5,10 @@
 
 `--param` passes a protocol parameter (values parsed as JSON, else kept as a string), e.g.
 `--param obs_mask=ObsMask24_10.mat --param plane=Plane24.mat` (dtu) or
-`--param crop=[[0,0,0],[1,1,1]]` (tnt). A degenerate mesh is a result (status "failed", exit 0);
+`--param crop=[[0,0,0],[1,1,1]]` or `--param refine=icp` (tnt). `synthetic-obs` needs the
+scene's observation data (an eval.filters.SceneObs) and is used from Python (recon's
+metrics.json `visible`); here it exits 2 saying so. A degenerate mesh is a result (status
+"failed", exit 0);
 bad paths, unreadable files and bad values exit 2 with a one-line message.
 """
 

@@ -20,9 +20,10 @@ this package never imports eval). docs/metrics.md has the definitions:
   that hides x from every one of those 9 pixel rays can be missed by the first rule.)
 
 Counts are stored (not a yes/no at some k): the protocol applies its own k. Cached beside the GT
-cache (`$SURFBENCH_CACHE/gt/<gt key>-obs-<key>.npz`), keyed by the training cameras, the image
-size, the rule's parameters (voxel, margin, offset, tracing settings), the points and
-`OBS_VERSION`, so any change of cameras or rule builds anew.
+cache (`$SURFBENCH_CACHE/gt/<gt key>-obsvol-<key>.npz` for the volume, `-obspts-` for the point
+counts), keyed by the training cameras, the image size, the rule's parameters (voxel, margin,
+offset, tracing settings), the points (point counts only) and `OBS_VERSION`, so any change of
+cameras or rule builds anew.
 """
 
 from __future__ import annotations
@@ -159,15 +160,28 @@ def volume_counts(scene: Scene, voxel: float, margin: float) -> tuple[np.ndarray
     return counts.reshape(*shape), bb
 
 
-def _key(scene: Scene, points: np.ndarray, voxel: float, margin: float, offset: float) -> str:
+def _key(scene: Scene, rule: tuple, points: np.ndarray | None = None) -> str:
+    """Hash of the training cameras, the image size, the rule's parameters, the tracing settings,
+    the GT key and (for point counts) the points' bytes."""
     K, c2w = train_cameras(scene)
     rs = scene.render
     h = hashlib.sha256()
-    for part in (K, c2w, np.asarray(points, dtype=np.float64)):
+    for part in (K, c2w) if points is None else (K, c2w, np.asarray(points, dtype=np.float64)):
         h.update(np.ascontiguousarray(part).tobytes())
-    rule = (OBS_VERSION, scene.image.height, scene.image.width, voxel, margin, offset)
-    h.update(repr((rule, rs.hit_eps, rs.max_steps, rs.step_scale, gt_key(scene))).encode())
+    size = (scene.image.height, scene.image.width)
+    h.update(repr((OBS_VERSION, size, rule, rs.hit_eps, rs.max_steps, rs.step_scale)).encode())
+    h.update(gt_key(scene).encode())
     return h.hexdigest()[:20]
+
+
+def _cached(path, use_cache: bool, build) -> dict[str, np.ndarray]:
+    if use_cache and path.is_file():
+        with np.load(path, allow_pickle=False) as z:
+            return {k: z[k] for k in z.files}
+    arrays = build()
+    if use_cache:
+        save_atomic(path, **arrays)
+    return arrays
 
 
 def scene_obs(
@@ -182,23 +196,30 @@ def scene_obs(
 
     gt_points [M, 3]: the GT points of the evaluation (e.g. eval.protocols.sample of the GT
     mesh); voxel, margin: the observed volume's voxel size and margin (the protocol
-    synthetic-obs records both and checks they match its own). `threads`: torch intra-op threads
+    synthetic-obs records both and checks they match its own). The volume and the point counts
+    are cached apart (`<gt key>-obsvol-<key>.npz`, `<gt key>-obspts-<key>.npz`), so evaluations
+    on other points (per-part figures) reuse the volume. `threads`: torch intra-op threads
     while tracing.
     """
     if not (voxel > 0 and margin >= 0):
         raise ValueError(f"scene_obs: voxel must be > 0 and margin >= 0, got {voxel}, {margin}")
     offset = OFFSET * scene.scale
-    key = _key(scene, gt_points, voxel, margin, offset)
-    path = cache_dir() / f"{gt_key(scene)}-obs-{key}.npz"
-    if use_cache and path.is_file():
-        with np.load(path, allow_pickle=False) as z:
-            return Observation(z["counts"], z["bb"], voxel, margin, z["gt_counts"], key)
+    vol_key = _key(scene, ("volume", voxel, margin))
+    pts_key = _key(scene, ("points", offset), gt_points)
+    folder = cache_dir()
     with intra_op_threads(threads):
-        counts, bb = volume_counts(scene, voxel, margin)
-        gt_counts = point_camera_counts(scene, gt_points, offset)
-    if use_cache:
-        save_atomic(path, counts=counts, bb=bb, gt_counts=gt_counts)
-    return Observation(counts, bb, voxel, margin, gt_counts, key)
+        vol = _cached(
+            folder / f"{gt_key(scene)}-obsvol-{vol_key}.npz",
+            use_cache,
+            lambda: dict(zip(("counts", "bb"), volume_counts(scene, voxel, margin))),
+        )
+        pts = _cached(
+            folder / f"{gt_key(scene)}-obspts-{pts_key}.npz",
+            use_cache,
+            lambda: {"gt_counts": point_camera_counts(scene, gt_points, offset)},
+        )
+    key = f"{vol_key}-{pts_key}"
+    return Observation(vol["counts"], vol["bb"], voxel, margin, pts["gt_counts"], key)
 
 
 def describe(obs: Observation, k: int) -> dict[str, Any]:

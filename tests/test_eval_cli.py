@@ -50,6 +50,25 @@ def test_tau_protocol_and_params_are_passed_on(meshes, capsys):
     assert rec["protocol_params"]["seed"] == 3 and "acc_p95" in rec
 
 
+def test_icp_refinement_is_a_protocol_parameter(meshes, capsys):
+    pred, gt = meshes  # a sphere 1 % larger: ICP with scale maps it back
+    argv = ["--mesh", str(pred), "--gt", str(gt), "--protocol", "tnt", "--points", "20000"]
+    assert main(argv + ["--tau", "0.02", "--param", "refine=icp"]) == 0
+    rec = strict_json(capsys.readouterr().out)
+    assert rec["protocol_params"]["refine"] == "icp"
+    icp = rec["protocol_params"]["icp"]
+    assert np.asarray(icp["transform"]).shape == (4, 4)
+    assert icp["scale"] == pytest.approx(1 / 1.01, abs=2e-3)
+    assert main(argv + ["--param", "refine=p2plane"]) == 2
+    assert "refine must be" in capsys.readouterr().err
+
+
+def test_synthetic_obs_without_observation_data_exits_2(meshes, capsys):
+    pred, gt = meshes
+    assert main(["--mesh", str(pred), "--gt", str(gt), "--protocol", "synthetic-obs"]) == 2
+    assert "needs obs" in capsys.readouterr().err
+
+
 def test_missing_file_exits_2_naming_the_path(meshes, tmp_path, capsys):
     _, gt = meshes
     missing = tmp_path / "missing_mesh.ply"
