@@ -34,6 +34,12 @@ whether its distances and indices equal the reference's exactly, old_clamped_equ
 the old path equals min(exact, 0.1); far_gt / far_pred count the points beyond 0.1; loadavg
 is os.getloadavg() before and after (the machine is shared).
 
+--what obs --scene NAME [--mesh M.ply]: what the first build of the synthetic-obs observation
+data costs for the scene's evaluation GT points (N per side, the protocol's sampling), volume and
+point counts timed apart (synthetic.visibility, 1 torch thread), and the cached load after it;
+with --mesh also the unmasked and the masked records' figures (chamfer, acc, comp, F1,
+gt_fraction). It writes the cache entries it builds.
+
 --what ssim: how much SSIM moves with each convention choice on one image pair (skimage's
 astronaut, blurred σ = 0.7 px + Gaussian noise σ = 0.02), as differences against eval.image.ssim.
 """
@@ -312,12 +318,49 @@ def _real(args: argparse.Namespace) -> dict:
     return out
 
 
+def _obs(args: argparse.Namespace) -> dict:
+    import synthetic
+    from eval.filters import SceneObs
+    from eval.protocols import PROTOCOLS, resolve, sample
+    from synthetic import visibility
+    from synthetic.groundtruth import ground_truth
+
+    if not args.scene:
+        raise SystemExit("--what obs needs --scene NAME")
+    scene = synthetic.load_scene(args.scene)
+    gt_mesh = ground_truth(scene)[0]
+    gt = sample(gt_mesh, resolve("synthetic", n_points=args.points), "gt")
+    knobs = PROTOCOLS["synthetic-obs"].knobs
+    out: dict = {"scene": args.scene, "points": args.points, "loadavg_before": os.getloadavg()}
+    (w, c), _ = _timed(visibility.volume_counts, scene, knobs["voxel"], knobs["margin"])
+    out.update(volume_s=round(w, 1), volume_cpu_s=round(c, 1))
+    (w, c), _ = _timed(visibility.point_camera_counts, scene, gt.points)
+    out.update(point_counts_s=round(w, 1), point_counts_cpu_s=round(c, 1))
+    visibility.scene_obs(scene, gt.points, knobs["voxel"], knobs["margin"])  # fill the cache
+    (w, _), obs = _timed(visibility.scene_obs, scene, gt.points, knobs["voxel"], knobs["margin"])
+    out["cached_s"] = round(w, 3)
+    out.update(visibility.describe(obs, knobs["k"]))
+    if args.mesh:
+        mesh = load_mesh(args.mesh)
+        plain = evaluate_mesh(mesh, gt, n_points=args.points)
+        vis = evaluate_mesh(
+            mesh, gt, protocol="synthetic-obs", n_points=args.points, obs=SceneObs(*obs)
+        )
+        for key in ("chamfer", "chamfer_clamped", "acc", "comp", "f1"):
+            out[key], out[f"visible_{key}"] = plain[key], vis[key]
+        out["visible_points"] = vis["protocol_params"]["points"]
+    out["loadavg_after"] = os.getloadavg()
+    return out
+
+
 def run(argv: list[str]) -> dict:
     ap = argparse.ArgumentParser(prog="python -m bench eval_metrics")
-    ap.add_argument("--what", choices=["speed", "floor", "ssim", "real"], default="speed")
+    ap.add_argument("--what", choices=["speed", "floor", "ssim", "real", "obs"], default="speed")
     ap.add_argument("--points", type=int, default=1_000_000, help="points per side")
     ap.add_argument("--repeat", type=int, default=2, help="interleaved repeats; the best counts")
     ap.add_argument("--mesh", help="--what floor: an extra mesh file; --what real: the prediction")
     ap.add_argument("--gt", help="--what real: the GT mesh file, or scene:NAME (the GT cache)")
+    ap.add_argument("--scene", help="--what obs: a bundled scene name")
     args = ap.parse_args(argv)
-    return {"speed": _speed, "floor": _floor, "ssim": _ssim, "real": _real}[args.what](args)
+    modes = {"speed": _speed, "floor": _floor, "ssim": _ssim, "real": _real, "obs": _obs}
+    return modes[args.what](args)

@@ -88,7 +88,7 @@ _COST = [
 ]
 
 GEOMETRY_METRICS: tuple[str, ...] = tuple(m.name for m in _GEOMETRY)
-# The geometry keys of a run's metrics.json (DESIGN.md): the scalar metrics plus the primary τ
+# The geometry keys of a run's metrics.json (docs/metrics.md): the scalar metrics plus the primary τ
 # and the F-score at every τ.
 GEOMETRY_KEYS: tuple[str, ...] = (
     *GEOMETRY_METRICS[:6], "tau", "f1_at", *GEOMETRY_METRICS[6:],

@@ -63,7 +63,7 @@ PROTOCOLS: dict[str, ProtocolSpec] = {
     ),
     "synthetic-obs": ProtocolSpec(
         "synthetic-obs",
-        "surfbench DESIGN.md (observation mask after DTU's ObsMask)",
+        "surfbench docs/metrics.md (observation mask after DTU's ObsMask)",
         SYNTHETIC_TAUS,
         "uniform",
         "mean",

@@ -25,7 +25,7 @@ __all__ = [
     "part_figures",
 ]
 
-# DESIGN.md "Files and entry points": the flat geometry keys of metrics.json (eval.metadata).
+# The flat geometry keys of metrics.json (docs/metrics.md), from eval.metadata.
 GEOMETRY_KEYS = metadata.GEOMETRY_KEYS
 
 
