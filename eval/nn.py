@@ -8,9 +8,10 @@ Backend: scipy's cKDTree (query with workers=-1), chosen against open3d side by 
   but the query bounds a far child by the distance to the *splitting plane*; the shrunken boxes
   leave empty space that no bound accounts for, and a query point far from every target (a GT
   point over a hole of the reconstruction) visits a large part of the tree. On a real pair
-  (csg-object AG+P seed 0, 1M + 1M points) the GT points more than 0.1 from the reconstruction
-  ran about 25x faster without compaction, for the same answers; on near-surface data the two
-  are within a few per cent (docs/metrics.md, "Speed", has the measured figures).
+  (csg-object AG+P seed 0, 1M + 1M points, 16.7 % of the GT points more than 0.1 from the
+  reconstruction) both directions took 202 s CPU on the default tree and 6.6 s without
+  compaction, for the same answers; on near-surface data the two are within a few per cent
+  (docs/metrics.md, "Speed").
 - points are put in Morton (Z-curve) order before the tree is built and before they are queried,
   so neighbouring queries walk neighbouring memory: 4.4–6.0 s → 2.06 s CPU on 1M + 1M
   near-surface points; results are mapped back to the caller's order;

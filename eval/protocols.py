@@ -206,8 +206,8 @@ def _load_knob_files(knobs: dict[str, Any]) -> dict[str, Any]:
     obs = knobs.get("obs")
     if obs is not None and not isinstance(obs, filters.SceneObs):
         raise ValueError(
-            "protocol 'synthetic-obs' needs obs=eval.filters.SceneObs (build it with "
-            f"synthetic.visibility.scene_obs), got {type(obs).__name__}"
+            "protocol 'synthetic-obs' needs obs=eval.filters.SceneObs(*synthetic.visibility."
+            f"scene_obs(scene, gt_points)), got {type(obs).__name__}"
         )
     crop = knobs.get("crop")
     if crop is not None:
@@ -244,8 +244,8 @@ def _check_obs(knobs: dict[str, Any]) -> None:
     obs = knobs["obs"]
     if obs is None:
         raise ValueError(
-            "protocol 'synthetic-obs' needs obs=... (an eval.filters.SceneObs from "
-            "synthetic.visibility.scene_obs(scene, voxel=..., margin=...))"
+            "protocol 'synthetic-obs' needs obs=eval.filters.SceneObs(*synthetic.visibility."
+            "scene_obs(scene, gt_points, voxel, margin))"
         )
     for key in ("voxel", "margin"):
         built = obs.res if key == "voxel" else obs.margin
@@ -353,7 +353,7 @@ def _gt_seen(gt: PointSet, res: Resolved) -> np.ndarray:
         raise ValueError(
             f"protocol 'synthetic-obs': obs holds camera counts for {len(obs.gt_counts)} GT "
             f"points but the ground truth has {len(gt.points)}; build obs for these points "
-            "(synthetic.visibility.scene_obs(scene, gt_points=...))"
+            "(synthetic.visibility.scene_obs(scene, gt_points))"
         )
     return obs.gt_counts >= res.knobs["k"]
 
