@@ -36,7 +36,8 @@ is os.getloadavg() before and after (the machine is shared).
 
 --what obs --scene NAME [--mesh M.ply]: what the first build of the synthetic-obs observation
 data costs for the scene's evaluation GT points (N per side, the protocol's sampling), volume and
-point counts timed apart (synthetic.visibility, 1 torch thread), and the cached load after it;
+point counts timed apart (synthetic.visibility, torch threads as OMP_NUM_THREADS sets them), and
+the cached load after it;
 with --mesh also the unmasked and the masked records' figures (chamfer, acc, comp, F1,
 gt_fraction). It writes the cache entries it builds.
 
