@@ -36,8 +36,8 @@ is os.getloadavg() before and after (the machine is shared).
 
 --what obs --scene NAME [--mesh M.ply]: what the first build of the synthetic-obs observation
 data costs for the scene's evaluation GT points (N per side, the protocol's sampling), volume and
-point counts timed apart (synthetic.visibility, torch threads as OMP_NUM_THREADS sets them), and
-the cached load after it;
+point counts timed apart (synthetic.visibility, 1 torch thread as scene_obs uses), and the
+cached load after it;
 with --mesh also the unmasked and the masked records' figures (chamfer, acc, comp, F1,
 gt_fraction). It writes the cache entries it builds.
 
@@ -325,6 +325,7 @@ def _obs(args: argparse.Namespace) -> dict:
     from eval.protocols import PROTOCOLS, resolve, sample
     from synthetic import visibility
     from synthetic.groundtruth import ground_truth
+    from synthetic.trace import intra_op_threads
 
     if not args.scene:
         raise SystemExit("--what obs needs --scene NAME")
@@ -333,10 +334,11 @@ def _obs(args: argparse.Namespace) -> dict:
     gt = sample(gt_mesh, resolve("synthetic", n_points=args.points), "gt")
     knobs = PROTOCOLS["synthetic-obs"].knobs
     out: dict = {"scene": args.scene, "points": args.points, "loadavg_before": os.getloadavg()}
-    (w, c), _ = _timed(visibility.volume_counts, scene, knobs["voxel"], knobs["margin"])
-    out.update(volume_s=round(w, 1), volume_cpu_s=round(c, 1))
-    (w, c), _ = _timed(visibility.point_camera_counts, scene, gt.points)
-    out.update(point_counts_s=round(w, 1), point_counts_cpu_s=round(c, 1))
+    with intra_op_threads(1):  # as scene_obs builds (synthetic.trace.intra_op_threads)
+        (w, c), _ = _timed(visibility.volume_counts, scene, knobs["voxel"], knobs["margin"])
+        out.update(volume_s=round(w, 1), volume_cpu_s=round(c, 1))
+        (w, c), _ = _timed(visibility.point_camera_counts, scene, gt.points)
+        out.update(point_counts_s=round(w, 1), point_counts_cpu_s=round(c, 1))
     visibility.scene_obs(scene, gt.points, knobs["voxel"], knobs["margin"])  # fill the cache
     (w, _), obs = _timed(visibility.scene_obs, scene, gt.points, knobs["voxel"], knobs["margin"])
     out["cached_s"] = round(w, 3)
