@@ -16,7 +16,7 @@ Convergence: run.py passes `ICPConvergenceCriteria(1e-6, max_itr)` with max_itr 
 positionally is relative_fitness = 1e-6 and relative_rmse = 20 (max_iteration keeps open3d's
 default 30). open3d stops when both changes are below their bounds, so each stage stops as soon
 as the fitness stops changing; with stage 1's threshold of 80 τ every point has a
-correspondence from the first iteration on, and stages 1 and 2 run a single iteration.
+correspondence from the first iteration on, so the stage stops almost at once.
 `official=True` reproduces that call; the default passes what the code evidently means,
 relative_fitness = relative_rmse = 1e-6 and max_iteration = 20 (`refine=icp` against
 `refine=icp-official` in the tnt protocol).
