@@ -202,7 +202,7 @@ def _clamped(res: protocols.Resolved, d_acc: np.ndarray, d_comp: np.ndarray) -> 
     return {"acc_clamped": acc, "comp_clamped": comp, "chamfer_clamped": _combine(res, acc, comp)}
 
 
-def _f1_at(sets, res: protocols.Resolved, d_acc, d_comp, pred: PointSet, gt: PointSet) -> dict:
+def _f1_at(res: protocols.Resolved, d_acc, d_comp, pred: PointSet, gt: PointSet) -> dict:
     """F-score at every τ. TnT's voxel size follows each τ (the official EvaluateHisto is run
     with voxel τ/2 for its τ), so under `tnt` without a fixed `voxel` every other τ gets its own
     down-sampling and distances; elsewhere all τ share one set of distances."""
@@ -236,7 +236,7 @@ def _metrics(
     rec = _record(
         res.spec.name, res.params, res.taus,
         acc=acc, comp=comp, chamfer=_combine(res, acc, comp),
-        precision=p, recall=r, f1=f, f1_at=_f1_at(sets, res, d_acc, d_comp, *inputs),
+        precision=p, recall=r, f1=f, f1_at=_f1_at(res, d_acc, d_comp, *inputs),
         acc50=a50, acc95=a95, comp50=c50, comp95=c95,
         overall50=(a50 + c50) / 2, overall95=(a95 + c95) / 2,
         normal_consistency=_normal_consistency(sets, idx_acc, idx_comp), status="ok", reason="",
