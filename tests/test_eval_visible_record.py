@@ -30,6 +30,12 @@ def test_geometry_figures_add_the_masked_record_under_visible(tiny_sphere):
     assert vis["gt_fraction"] == 1.0
     assert vis["chamfer"] == pytest.approx(out["chamfer"], rel=1e-12)
     assert metric_value(out, "visible.chamfer") == vis["chamfer"]
+    # the unmasked record is evaluate_mesh's own, though the GT was sampled once outside it
+    from eval.geometry import evaluate_mesh
+
+    assert {k: v for k, v in out.items() if k != "visible"} == evaluate_mesh(
+        mesh, tiny_sphere.gt_mesh, n_points=5000
+    )
     assert set(empty_metrics()) >= {*GEOMETRY_KEYS, "visible"}
 
 
