@@ -20,7 +20,6 @@ baseline run (nothing was compared), so a CI job can run it.
 
 from __future__ import annotations
 
-import math
 import re
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
@@ -29,7 +28,7 @@ from pathlib import Path
 from ablations.errors import UsageError
 from ablations.store import STORE_NAME, RunRecord, Store
 from ablations.trainer import RunSpec
-from eval.metadata import COST_METRICS, metric_info
+from eval.metadata import COST_METRICS, metric_info, metric_value
 
 __all__ = [
     "Change",
@@ -73,9 +72,7 @@ def load_baseline(path: str | Path) -> dict[Key, RunRecord]:
 
 
 def _value(rec: RunRecord, name: str) -> float | None:
-    v = (rec.cost if name in COST_METRICS else rec.metrics).get(name)
-    ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-    return float(v) if ok else None
+    return metric_value(rec.cost if name in COST_METRICS else rec.metrics, name)
 
 
 def compare_to_baseline(

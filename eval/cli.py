@@ -5,10 +5,12 @@
 
 `--param` passes a protocol parameter (values parsed as JSON, else kept as a string), e.g.
 `--param obs_mask=ObsMask24_10.mat --param plane=Plane24.mat` (dtu) or
-`--param crop=[[0,0,0],[1,1,1]]` (tnt). A degenerate mesh is a result (status "failed", exit 0).
-A user error (a bad option or parameter, a missing or unreadable file, unusable ground truth, a
-closed stdout) exits 2 with a one-line message; the inputs are checked before the evaluation,
-so an error inside it is a bug and shows its traceback.
+`--param crop=[[0,0,0],[1,1,1]]` or `--param refine=icp` (tnt). `synthetic-obs` needs the
+scene's observation data (an eval.filters.SceneObs) and is used from Python (recon's
+metrics.json `visible`); here it exits 2 saying so. A degenerate mesh is a result (status
+"failed", exit 0). A user error (a bad option or parameter, a missing or unreadable file,
+unusable ground truth, a closed stdout) exits 2 with a one-line message; the inputs are checked
+before the evaluation, so an error inside it is a bug and shows its traceback.
 """
 
 from __future__ import annotations

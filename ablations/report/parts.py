@@ -23,6 +23,7 @@ __all__ = ["PART_FIGURES", "part_blocks", "parts_csv"]
 PART_FIGURES = (
     ("comp", False, "completeness per part (mean GT → prediction distance)"),
     ("f1", True, "F1 at 0.01 per part"),
+    ("visible_fraction", True, "share of each part's GT seen by ≥ k training cameras"),
 )
 
 
@@ -58,6 +59,8 @@ def part_blocks(results: Sequence[Result], m: Matrix) -> list[Block]:
                 rows.append(
                     Row(v.id, v.label, stats, (), fails, len(recorded), v.id == m.reference)
                 )
+            if not any(st.n for row in rows for st in row.stats):
+                continue  # runs from before the figure existed (visible_fraction) add no block
             best = tuple(_best(rows, k, info) for k, info in enumerate(infos))
             blocks.append(Block(f"{s.label}: {what}", s.key, infos, (), tuple(rows), best))
     return blocks
@@ -65,10 +68,14 @@ def part_blocks(results: Sequence[Result], m: Matrix) -> list[Block]:
 
 def parts_csv(blocks: Sequence[Block]) -> str:
     """Long format, full precision: one line per (scene, figure, variant, part)."""
+
+    def figure(b: Block) -> str:
+        return next(k for k, _, what in PART_FIGURES if b.title.endswith(what))
+
     rows = [
-        {"scope": b.scope, "figure": key, "variant": row.variant, "part": info.name,
-         "mean": st.mean, "std": st.std, "n": st.n, "runs": row.runs, "fails": row.fails}
-        for b, (key, _, _) in zip(blocks, PART_FIGURES * len(blocks))
+        {"scope": b.scope, "figure": figure(b), "part": info.name, "mean": st.mean, "std": st.std,
+         "n": st.n, "runs": row.runs, "fails": row.fails}
+        for b in blocks
         for row in b.rows
         for info, st in zip(b.metrics, row.stats)
     ]  # fmt: skip

@@ -12,7 +12,6 @@ mean_ref) / |mean_ref| · 100 %. "fail" = runs not ok / runs recorded.
 from __future__ import annotations
 
 import html
-import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -21,6 +20,7 @@ import pandas as pd
 
 from ablations.matrix import Matrix, TableSpec
 from eval.metadata import COST_METRICS, MetricInfo, metric_info
+from eval.metadata import metric_value as lookup
 
 __all__ = [
     "Result",
@@ -99,11 +99,7 @@ def column_stat(values: pd.Series) -> Stat:
 
 def metric_value(result: Result, name: str) -> float | None:
     """The finite number recorded for `name` (cost figures from the cost JSON), else None."""
-    source = result.cost if name in COST_METRICS else result.metrics
-    v = source.get(name)
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        return None
-    return float(v)
+    return lookup(result.cost if name in COST_METRICS else result.metrics, name)
 
 
 def results_frame(results: Sequence[Result], names: Sequence[str]) -> pd.DataFrame:
