@@ -92,6 +92,11 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, OSError) as e:  # ConfigError, SceneError, CheckpointMismatch, paths
         print(f"recon-train: error: {e}", file=sys.stderr)
         return 2
+    from recon.curve import format_curve
+
+    curve = format_curve(result.metrics.get("curve") or [])
+    if curve:
+        print("geometry against training time (curve):\n" + curve)
     print(_summary(result))
     return 0 if result.status == "ok" else 1
 

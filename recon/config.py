@@ -27,6 +27,7 @@ __all__ = [
     "TrainConfig",
     "ExtractConfig",
     "EvalConfig",
+    "CurveConfig",
     "PriorConfig",
     "VARIANTS",
     "make_config",
@@ -115,6 +116,23 @@ class SamplingConfig:
     )
     coarse_samples: int = knob(32, "neus mode: uniform no-grad samples of the coarse pass")
     upsample_rounds: int = knob(2, "neus mode: up-sampling rounds (inv_s = 64 * 2^i)")
+    occupancy: bool = knob(
+        False,
+        "grid mode: empty-space skipping; samples only in the cells of an occupancy grid built "
+        "from the cached SDF grid, and rays that cross none see only the background",
+        neutral=False,
+    )
+    occupancy_start: int = knob(
+        100, "grid mode: steps during which every cell counts as occupied", neutral=100
+    )
+    occupancy_sharpness: float = knob(
+        8.0,
+        "grid mode: a cell is occupied where |f| < max(cell diagonal, this / inv_s) at a corner",
+        neutral=8.0,
+    )
+    occupancy_dilation: int = knob(
+        1, "grid mode: cells by which the occupancy grid is dilated (thin parts)", neutral=1
+    )
 
 
 @dataclass(frozen=True)
@@ -203,6 +221,30 @@ class EvalConfig:
 
 
 @dataclass(frozen=True)
+class CurveConfig:
+    """Geometry against training time (recon/curve.py): an output, not a change of the method."""
+
+    enabled: bool = knob(
+        True, "score cheap meshes at log-spaced training times (metrics.json 'curve')", neutral=True
+    )
+    times: tuple[float, ...] = knob(
+        (10.0, 20.0, 40.0, 80.0, 160.0, 320.0, 640.0, 1280.0, 2560.0),
+        "training seconds at which a curve point is taken (and one at the end)",
+        neutral=(10.0, 20.0, 40.0, 80.0, 160.0, 320.0, 640.0, 1280.0, 2560.0),
+    )
+    steps: tuple[int, ...] = knob(
+        (),
+        "steps after which a curve point is taken instead of `times` (reproducible on any "
+        "machine; empty = use `times`)",
+        neutral=(),
+    )
+    resolution: int = knob(128, "marching-cubes resolution of a curve point's mesh", neutral=128)
+    points: int = knob(
+        100_000, "points per surface of a curve point (a fixed, seeded GT subset)", neutral=100_000
+    )
+
+
+@dataclass(frozen=True)
 class PriorConfig:
     """MegaSurf (DESIGN.md `MS`): the MVS prior, the proposal networks and the two stages."""
 
@@ -276,6 +318,9 @@ class Config:
     train: TrainConfig = knob(TrainConfig(), "training loop")
     extract: ExtractConfig = knob(ExtractConfig(), "mesh extraction")
     eval: EvalConfig = knob(EvalConfig(), "held-out evaluation")
+    curve: CurveConfig = knob(
+        CurveConfig(), "geometry against training time", neutral=CurveConfig()
+    )
     prior: PriorConfig = knob(PriorConfig(), "MegaSurf's MVS prior", neutral=PriorConfig())
 
 
@@ -336,7 +381,18 @@ def _check(cfg: Config) -> None:
         ),
         (cfg.sampling.grid_resolution >= 4, "sampling.grid_resolution must be >= 4"),
         (cfg.sampling.grid_every >= 1, "sampling.grid_every must be >= 1"),
+        (
+            not cfg.sampling.occupancy or cfg.sampling.mode == "grid",
+            "sampling.occupancy needs sampling.mode=grid (it uses the cached SDF grid)",
+        ),
+        (cfg.sampling.occupancy_start >= 0, "sampling.occupancy_start must be >= 0"),
+        (cfg.sampling.occupancy_sharpness > 0, "sampling.occupancy_sharpness must be > 0"),
+        (cfg.sampling.occupancy_dilation >= 0, "sampling.occupancy_dilation must be >= 0"),
         (cfg.extract.resolution >= 8, "extract.resolution must be >= 8"),
+        (cfg.curve.resolution >= 8, "curve.resolution must be >= 8"),
+        (cfg.curve.points >= 1, "curve.points must be >= 1"),
+        (all(t > 0 for t in cfg.curve.times), "curve.times must be > 0 seconds"),
+        (all(t >= 1 for t in cfg.curve.steps), "curve.steps must be >= 1"),
         (0.0 <= cfg.train.error_sampling <= 1.0, "train.error_sampling must be in [0, 1]"),
         (cfg.render.init_inv_s > 0, "render.init_inv_s must be > 0"),
         (

@@ -10,7 +10,6 @@ import torch
 from recon.fields import Frame
 from recon.model import SurfaceModel
 from recon.rays import view_rays
-from recon.sampling import SDFGrid
 from recon.schedule import StepState
 from synthetic.dataset import Dataset
 
@@ -50,14 +49,13 @@ def render_view(
     view: int,
     frame: Frame,
     state: StepState,
-    grid: SDFGrid | None,
     chunk: int = 4096,
 ) -> np.ndarray:
     """One full-resolution image [H, W, 3] rendered in chunks of rays (deterministic samples)."""
     device = model.log_inv_s.device
     rays = view_rays(dataset, view, frame, device)
     out = torch.empty(len(rays), 3, device=device)
-    gc = model.cfg.grad
+    gc = model.grad_cfg
     analytic = gc.mode == "analytic" and gc.analytic_impl == "autograd"
     for s in range(0, len(rays), chunk):
         sl = slice(s, s + chunk)
@@ -69,7 +67,6 @@ def render_view(
                 rays.near[sl],
                 rays.far[sl],
                 state,
-                grid,
                 None,
                 None,
                 False,
@@ -86,14 +83,13 @@ def render_views(
     views: list[int],
     frame: Frame,
     state: StepState,
-    grid: SDFGrid | None,
     chunk: int = 4096,
 ) -> np.ndarray:
     """Renders of several views [V, H, W, 3]."""
     h, w = dataset.hw
     if not views:
         return np.zeros((0, h, w, 3), np.float32)
-    return np.stack([render_view(model, dataset, v, frame, state, grid, chunk) for v in views])
+    return np.stack([render_view(model, dataset, v, frame, state, chunk) for v in views])
 
 
 def empty_metrics() -> dict[str, Any]:

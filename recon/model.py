@@ -1,25 +1,36 @@
-"""The surface model: fields + learnable sharpness, and rendering of a batch of rays.
+"""The surface model: fields, learnable sharpness and a sampling strategy; rendering of rays.
 
-`SurfaceModel.render` places samples (recon/sampling.py), evaluates the SDF with its gradient and
-Laplacian at the section midpoints and at extra points (recon/gradients.py), turns them into
-opacities and composites colours (recon/rendering.py). All geometry is in the MLP frame.
+`SurfaceModel.render` asks its sampler (recon/samplers.py) for sections along the rays, evaluates
+the SDF with its gradient and Laplacian at the section midpoints and at extra points
+(recon/gradients.py), turns them into opacities and composites colours (recon/rendering.py). Rays
+the sampler gives no sections (empty space) see only the background. All geometry is in the MLP
+frame. Each part gets its own config section, never the whole run config.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from functools import partial
 from typing import NamedTuple
 
 import torch
 from torch import Tensor, nn
 
-from recon.config import Config
+from recon.config import (
+    BackgroundConfig,
+    ColorConfig,
+    Config,
+    EncodingConfig,
+    GradConfig,
+    RenderConfig,
+    SDFConfig,
+)
 from recon.fields import Background, ColorNetwork, SDFNetwork
 from recon.gradients import GradOut, sdf_grad_and_laplacian
-from recon.proposal import ProposalLevel, ProposalNetwork, proposal_samples
+from recon.proposal import ProposalLevel
 from recon.rendering import composite, neus_alphas, volsdf_alphas, weights_from_alphas
-from recon.sampling import SDFGrid, grid_samples, neus_samples, sections, stratified
+from recon.samplers import Sampler, make_sampler
 from recon.schedule import StepState
 
 __all__ = ["SurfaceModel", "RenderOut", "count_params"]
@@ -31,11 +42,16 @@ class RenderOut(NamedTuple):
     depth: Tensor  # [R] expected distance (MLP frame)
     grad: Tensor  # [P, 3] SDF gradients at the ray samples, then the extra points
     laplacian: Tensor | None  # [P]
-    weights: Tensor  # [R, S]
-    mids: Tensor | None = None  # [R, S] sample distances (section midpoints)
-    edges: Tensor | None = None  # [R, S + 1] section edges
-    sample_rgb: Tensor | None = None  # [R, S, 3] colours of the samples (None: not computed)
+    weights: Tensor  # [K, S] of the K rays that got samples
+    mids: Tensor | None = None  # [K, S] sample distances (section midpoints)
+    edges: Tensor | None = None  # [K, S + 1] section edges (gap-free samplers)
+    sample_rgb: Tensor | None = None  # [K, S, 3] colours of the samples (None: not computed)
     proposal: list[ProposalLevel] | None = None  # the proposal cascade (sampling.mode=proposal)
+    rays: Tensor | None = None  # [K] which of the R rays got samples (None: all, in order)
+
+    def per_sample_rays(self, x: Tensor) -> Tensor:
+        """A per-ray tensor [R, ...] restricted to the K rays that got samples."""
+        return x if self.rays is None else x[self.rays]
 
 
 def count_params(module: nn.Module) -> int:
@@ -44,29 +60,39 @@ def count_params(module: nn.Module) -> int:
 
 
 class SurfaceModel(nn.Module):
-    """SDF network, colour network, background and log(inv_s) of one reconstruction."""
+    """SDF network, colour network, background, log(inv_s) and the sampling strategy."""
 
-    def __init__(self, cfg: Config) -> None:
+    def __init__(
+        self,
+        encoding: EncodingConfig,
+        sdf: SDFConfig,
+        color: ColorConfig,
+        background: BackgroundConfig,
+        render: RenderConfig,
+        grad: GradConfig,
+        sampler: Callable[[], Sampler],
+    ) -> None:
+        """`sampler` builds the sampling strategy; it is called last, so that the fields are
+        initialised from the same random stream whatever the strategy."""
         super().__init__()
-        self.cfg = cfg
-        self.sdf_net = SDFNetwork(cfg.encoding, cfg.sdf)
-        self.color_net = ColorNetwork(cfg.sdf.feature_dim, cfg.color, cfg.encoding.base_resolution)
-        self.background = Background(cfg.background)
-        self.log_inv_s = nn.Parameter(torch.tensor(math.log(cfg.render.init_inv_s)))
-        pc = cfg.prior
-        self.proposals = nn.ModuleList(
-            [
-                ProposalNetwork(
-                    pc.proposal_levels,
-                    pc.proposal_finest,
-                    pc.proposal_log2_table,
-                    pc.proposal_hidden,
-                )
-                for _ in pc.proposal_samples
-            ]
-            if cfg.sampling.mode == "proposal"
-            else []
+        self.grad_cfg, self.density, self.color_progressive = (
+            grad,
+            render.density,
+            color.grid_progressive,
         )
+        self.sdf_net = SDFNetwork(encoding, sdf)
+        self.color_net = ColorNetwork(sdf.feature_dim, color, encoding.base_resolution)
+        self.background = Background(background)
+        self.log_inv_s = nn.Parameter(torch.tensor(math.log(render.init_inv_s)))
+        self.sampler = sampler()
+
+    @classmethod
+    def from_config(cls, cfg: Config) -> SurfaceModel:
+        """The model of a run config: each part gets its own section."""
+        return cls(
+            cfg.encoding, cfg.sdf, cfg.color, cfg.background, cfg.render, cfg.grad,
+            partial(make_sampler, cfg.sampling, cfg.prior),
+        )  # fmt: skip
 
     def inv_s(self) -> Tensor:
         return torch.exp(self.log_inv_s).clamp(1e-3, 1e6)
@@ -76,36 +102,15 @@ class SurfaceModel(nn.Module):
 
     def color_grid_levels(self, active_levels: int) -> int | None:
         """Active appearance-grid levels (None: all) for `active_levels` SDF levels."""
-        if not self.cfg.color.grid_progressive:
+        if not self.color_progressive:
             return None
         finest = self.sdf_net.encoding.resolutions[max(active_levels, 1) - 1]
         return self.color_net.grid_levels_upto(finest)
 
-    def place_samples(
-        self,
-        origins: Tensor,  # [R, 3]
-        dirs: Tensor,  # [R, 3]
-        near: Tensor,  # [R]
-        far: Tensor,  # [R]
-        state: StepState,
-        grid: SDFGrid | None,
-        generator: torch.Generator | None,
-    ) -> Tensor:
-        """Sorted sample distances [R, S] from the configured sampler (no gradient)."""
-        sc = self.cfg.sampling
-        if sc.mode == "proposal":
-            raise ValueError("sampling.mode=proposal places samples in render (proposal_levels)")
-        with torch.no_grad():
-            if sc.mode == "neus":
-                fn = partial(self.sdf, active_levels=state.active_levels)
-                n = (sc.coarse_samples, sc.importance_samples, sc.upsample_rounds)
-                return neus_samples(fn, origins, dirs, near, far, *n, generator)
-            if grid is None:
-                raise ValueError("sampling.mode=grid needs an SDFGrid (see SDFGrid.refresh)")
-            # the pdf is only as sharp as the network (inv_s) and the cached grid allow
-            inv_s = min(float(self.inv_s()), sc.grid_max_inv_s)
-            n = (sc.uniform_samples, sc.importance_samples, sc.march_steps)
-            return grid_samples(grid, origins, dirs, near, far, *n, inv_s, generator)
+    def update_sampler(self, state: StepState, step: int, force: bool = False) -> None:
+        """The sampler's per-step upkeep (cached SDF grid, occupancy) at `step`."""
+        sdf = partial(self.sdf, active_levels=state.active_levels)
+        self.sampler.update(sdf, state, step, float(self.inv_s().detach()), force)
 
     def render(
         self,
@@ -114,7 +119,6 @@ class SurfaceModel(nn.Module):
         near: Tensor,  # [R]
         far: Tensor,  # [R]
         state: StepState,
-        grid: SDFGrid | None = None,
         generator: torch.Generator | None = None,
         extra_points: Tensor | None = None,  # [E, 3] e.g. uniform points for the eikonal loss
         need_laplacian: bool = False,
@@ -127,86 +131,64 @@ class SurfaceModel(nn.Module):
         need_rgb = False skips the colour network and the background (MegaSurf's stage 1: rgb
         is zeros); train_proposal keeps the proposal densities in the autograd graph."""
         r = origins.shape[0]
-        levels = None
-        if self.cfg.sampling.mode == "proposal":
-            sc = self.cfg.sampling
-            counts = tuple(self.cfg.prior.proposal_samples)
-            levels = proposal_samples(
-                self.proposals,
-                origins,
-                dirs,
-                near,
-                far,
-                counts,
-                sc.importance_samples,
-                generator,
-                grad=train_proposal,
-            )
-            t = levels[-1].next_t
-            if grid is not None and self.cfg.prior.grid_samples > 0:
-                inv_s = min(float(self.inv_s().detach()), sc.grid_max_inv_s)
-                with torch.no_grad():
-                    t_g = grid_samples(
-                        grid,
-                        origins,
-                        dirs,
-                        near,
-                        far,
-                        0,
-                        self.cfg.prior.grid_samples,
-                        sc.march_steps,
-                        inv_s,
-                        generator,
-                    )
-                t = torch.cat([t, t_g], dim=-1)
-            if sc.uniform_samples > 0:
-                t_u = stratified(near, far, sc.uniform_samples, generator)
-                t = torch.cat([t, t_u], dim=-1)
-            t = torch.sort(t, dim=-1).values
-        else:
-            t = self.place_samples(origins, dirs, near, far, state, grid, generator)  # [R, S]
-        mids, deltas = sections(t, far)
-        pts = (origins[:, None] + dirs[:, None] * mids[..., None]).reshape(-1, 3)  # [R*S, 3]
+        sdf_fn = partial(self.sdf, active_levels=state.active_levels)
+        inv_s = float(self.inv_s().detach())
+        s = self.sampler(origins, dirs, near, far, sdf_fn, inv_s, generator, train_proposal)
+        o, d_ray = (origins, dirs) if s.rays is None else (origins[s.rays], dirs[s.rays])
+        k = o.shape[0]
+        mids, deltas = s.mids, s.deltas
+        pts = (o[:, None] + d_ray[:, None] * mids[..., None]).reshape(-1, 3)  # [K*S, 3]
         n_ray = pts.shape[0]
         if extra_points is not None:
             pts = torch.cat([pts, extra_points])
-        gc = self.cfg.grad
+        g = self._sdf_and_derivatives(pts, state, need_laplacian, create_graph)
+        sdf = g.sdf[:n_ray].reshape(k, -1)
+        grad = g.grad[:n_ray].reshape(k, -1, 3)
+        d = d_ray[:, None].expand_as(grad)
+        rgb = None
+        if need_rgb:
+            normals = grad / grad.norm(dim=-1, keepdim=True).clamp_min(1e-6)
+            rgb = self.color_net(
+                pts[:n_ray].reshape(k, -1, 3),
+                normals,
+                d,
+                g.feature[:n_ray].reshape(k, grad.shape[1], -1),
+                self.color_grid_levels(state.active_levels),
+            )
+        if self.density == "neus":
+            cos = (d * grad).sum(-1)
+            alphas = neus_alphas(sdf, cos, deltas, self.inv_s(), state.cos_anneal)
+        else:
+            alphas = volsdf_alphas(sdf, deltas, self.inv_s())
+        weights, trans_end = weights_from_alphas(alphas)
+        opacity, depth = weights.sum(-1), (weights * mids).sum(-1)
+        if rgb is None:
+            color = origins.new_zeros(r, 3)
+        else:
+            bg = self.background(dirs)
+            color = composite(weights, rgb, trans_end, bg if s.rays is None else bg[s.rays])
+            if s.rays is not None:  # rays through empty space see the background only
+                color = bg.index_copy(0, s.rays, color)
+        if s.rays is not None:
+            opacity = origins.new_zeros(r).index_copy(0, s.rays, opacity)
+            depth = origins.new_zeros(r).index_copy(0, s.rays, depth)
+        return RenderOut(
+            color, opacity, depth, g.grad, g.laplacian, weights, mids, s.edges, rgb, s.proposal,
+            s.rays,
+        )  # fmt: skip
+
+    def _sdf_and_derivatives(
+        self, pts: Tensor, state: StepState, need_laplacian: bool, create_graph: bool
+    ) -> GradOut:
+        """SDF, gradient, Laplacian and geometry feature at pts [P, 3] by the configured mode."""
+        gc = self.grad_cfg
+        if gc.mode == "analytic" and gc.analytic_impl == "forward":
+            out, grad_, lap = self.sdf_net.jet(pts, state.active_levels, need_laplacian)
+            return GradOut(out[:, 0], grad_, lap, out[:, 1:])
         # eps is in encoding units ([0, 1]^3); the MLP frame [-1, 1]^3 is twice as large
         eps = 2.0 * state.eps
 
         def fn(x: Tensor) -> Tensor:
             return self.sdf_net(x, state.active_levels)
 
-        if gc.mode == "analytic" and gc.analytic_impl == "forward":
-            out, grad_, lap = self.sdf_net.jet(pts, state.active_levels, need_laplacian)
-            g = GradOut(out[:, 0], grad_, lap, out[:, 1:])
-        else:
-            g = sdf_grad_and_laplacian(fn, pts, gc.mode, gc.taps, eps, need_laplacian, create_graph)
-        sdf = g.sdf[:n_ray].reshape(r, -1)
-        grad = g.grad[:n_ray].reshape(r, -1, 3)
-        d = dirs[:, None].expand_as(grad)
-        normals = grad / grad.norm(dim=-1, keepdim=True).clamp_min(1e-6)
-        rgb = None
-        if need_rgb:
-            rgb = self.color_net(
-                pts[:n_ray].reshape(r, -1, 3),
-                normals,
-                d,
-                g.feature[:n_ray].reshape(r, grad.shape[1], -1),
-                self.color_grid_levels(state.active_levels),
-            )
-        if self.cfg.render.density == "neus":
-            cos = (d * grad).sum(-1)
-            alphas = neus_alphas(sdf, cos, deltas, self.inv_s(), state.cos_anneal)
-        else:
-            alphas = volsdf_alphas(sdf, deltas, self.inv_s())
-        weights, trans_end = weights_from_alphas(alphas)
-        if rgb is None:
-            color = origins.new_zeros(r, 3)
-        else:
-            color = composite(weights, rgb, trans_end, self.background(dirs))
-        depth = (weights * mids).sum(-1)
-        edges = torch.cat([t, (t[:, -1:] + deltas[:, -1:])], dim=-1)
-        return RenderOut(
-            color, weights.sum(-1), depth, g.grad, g.laplacian, weights, mids, edges, rgb, levels
-        )
+        return sdf_grad_and_laplacian(fn, pts, gc.mode, gc.taps, eps, need_laplacian, create_graph)

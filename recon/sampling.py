@@ -21,7 +21,7 @@ from collections.abc import Callable
 
 import torch
 import torch.nn.functional as F
-from torch import Tensor
+from torch import Tensor, nn
 
 __all__ = [
     "ray_box",
@@ -68,14 +68,17 @@ def sample_pdf(
     weights: Tensor,  # [R, B] non-negative
     n: int,
     generator: torch.Generator | None = None,
+    floor: float = 1e-5,
 ) -> Tensor:
     """Inverse-CDF sampling of a piecewise-constant pdf (NeRF's sample_pdf). Returns [R, n].
 
     Deterministic (evenly spaced quantiles) when generator is None, stratified-random otherwise.
-    A ray whose weights are all zero gets uniform samples over its bins.
+    `floor` is added to every weight, so that a ray whose weights are all zero gets uniform
+    samples over its bins; with floor 0 every ray needs some positive weight, and bins of zero
+    weight get no samples.
     """
     r, b = weights.shape
-    w = weights + 1e-5  # a floor so that an empty ray still has a proper (uniform) pdf
+    w = weights + floor
     cdf = torch.cumsum(w / w.sum(dim=-1, keepdim=True), dim=-1)
     cdf = torch.cat([torch.zeros_like(cdf[:, :1]), cdf], dim=-1)  # [R, B + 1]
     if generator is None:
@@ -118,12 +121,17 @@ def upsample_weights(t: Tensor, sdf: Tensor, inv_s: float, inside: Tensor | None
     return alpha * trans
 
 
-class SDFGrid:
-    """A cached dense grid of SDF values over [-1, 1]^3, looked up by trilinear interpolation."""
+class SDFGrid(nn.Module):
+    """A cached dense grid of SDF values over [-1, 1]^3, looked up by trilinear interpolation.
+
+    The values are a buffer: they move with `.to()` and are saved in a model's state_dict."""
 
     def __init__(self, resolution: int, device: torch.device | str = "cpu") -> None:
+        super().__init__()
         self.resolution = resolution
-        self.values = torch.ones(resolution, resolution, resolution, device=device)  # [D, H, W]
+        self.register_buffer(
+            "values", torch.ones(resolution, resolution, resolution, device=device)
+        )
 
     def points(self) -> Tensor:
         """The grid vertices, z-major like `values` (values[k, j, i] is at (x_i, y_j, z_k))."""

@@ -77,7 +77,7 @@ def load_trained_sdf(run_dir: str | Path, bbox: np.ndarray) -> tuple[Callable, i
             raise FileNotFoundError(f"{run_dir / name}: not a recon-train output folder")
     cfg = from_dict(Config, yaml.safe_load((run_dir / "config.yaml").read_text()))
     ck = torch.load(run_dir / "checkpoint.pt", map_location="cpu", weights_only=False)
-    model = SurfaceModel(cfg)
+    model = SurfaceModel.from_config(cfg)
     model.load_state_dict(ck["model"])
     model.eval()
     step = int(ck["step"])

@@ -21,12 +21,14 @@ from typing import Any, Literal
 import numpy as np
 import torch
 import yaml
+from torch import nn
 from tqdm import tqdm
 
 from recon import evaluate
 from recon.checkpoint import load_checkpoint, save_checkpoint
 from recon.config import Config
 from recon.configtools import config_hash, to_dict
+from recon.curve import CurveTracker, curve_point, gt_subsample
 from recon.extract import extract_mesh
 from recon.fields import Frame
 from recon.losses import (
@@ -73,9 +75,15 @@ def resolve_device(name: str) -> torch.device:
     return torch.device(name)
 
 
+# the layout of checkpoint.pt; a checkpoint of another layout is not resumed from
+CHECKPOINT_FORMAT = 2
+
+
 def run_hash(cfg: Config, dataset: Dataset) -> str:
-    """The hash a checkpoint is tied to: the resolved config and the dataset's identity."""
-    return config_hash(cfg, dataset.name, list(dataset.hw), list(dataset.train_ids))
+    """The hash a checkpoint is tied to: the resolved config, the dataset's identity and the
+    checkpoint layout."""
+    ident = (dataset.name, list(dataset.hw), list(dataset.train_ids))
+    return config_hash(cfg, *ident, f"checkpoint-format-{CHECKPOINT_FORMAT}")
 
 
 def make_optimizer(model: SurfaceModel, cfg: Config) -> torch.optim.AdamW:
@@ -86,7 +94,7 @@ def make_optimizer(model: SurfaceModel, cfg: Config) -> torch.optim.AdamW:
     named = dict(model.named_parameters())
     table = [p for n, p in named.items() if n in tables]
     bg = list(model.background.parameters())
-    props = list(model.proposals.parameters())
+    props = list(getattr(model.sampler, "networks", nn.ModuleList()).parameters())
     own_group = {id(p) for p in bg + props} | {id(model.log_inv_s)}
     mlps = [p for n, p in named.items() if n not in tables and id(p) not in own_group]
     groups = [
@@ -109,12 +117,14 @@ class _Run:
     model: SurfaceModel
     opt: torch.optim.AdamW
     gen: torch.Generator
-    grid: SDFGrid | None
     bank: RayBank
     step: int = 0
     train_s: float = 0.0
     prior_eps: float = 0.0  # MegaSurf's epsilon buffer in the MLP frame
     prior_s: float | None = None  # seconds the MVS prior took to build (None: no prior)
+    hit_frac: float = 1.0  # running share of drawn rays that reach occupied space (occupancy)
+    curve: CurveTracker | None = None  # geometry against time (None: curve.enabled is false)
+    curve_gt: np.ndarray | None = None  # [M, 3] the fixed GT subset the curve is scored on
 
 
 def _losses(cfg: Config, run: _Run, batch: RayBatch, state: StepState) -> dict[str, torch.Tensor]:
@@ -135,19 +145,21 @@ def _losses(cfg: Config, run: _Run, batch: RayBatch, state: StepState) -> dict[s
         batch.near,
         batch.far,
         state,
-        run.grid,
         run.gen,
         extra_points=box,
         need_laplacian=need_lap,
         need_rgb=not prior_stage,
-        train_proposal=len(run.model.proposals) > 0 and not frozen,
+        train_proposal=cfg.sampling.mode == "proposal" and not frozen,
     )
+    if out.rays is not None:
+        run.hit_frac = 0.9 * run.hit_frac + 0.1 * len(out.rays) / max(len(batch), 1)
     curv = curvature_loss(out.laplacian) if need_lap else out.rgb.new_zeros(())
-    has = None
+    has, prior_t = None, None
     if pc.enabled and batch.prior_t is not None:
-        has = torch.isfinite(batch.prior_t)
+        prior_t = out.per_sample_rays(batch.prior_t)  # [K]: the rays that got samples
+        has = torch.isfinite(prior_t)
     if prior_stage:
-        return _prior_stage_losses(cfg, run, batch, state, out, curv, has)
+        return _prior_stage_losses(cfg, run, batch, state, out, curv, prior_t, has)
     terms = {
         "rgb": rgb_loss(out.rgb, batch.rgb, lc.rgb),
         "eikonal": eikonal_loss(out.grad),
@@ -161,7 +173,7 @@ def _losses(cfg: Config, run: _Run, batch: RayBatch, state: StepState) -> dict[s
         total = total + lc.mask_weight * terms["mask"]
         ray_err = ray_err + (out.opacity.detach() - batch.mask.float()).abs()
     if has is not None and pc.nocc_weight > 0:
-        t_p = batch.prior_t[has]
+        t_p = prior_t[has]
         terms["nocc"] = nocc_loss(
             out.mids[has], out.weights[has], out.sample_rgb[has], t_p, run.prior_eps
         )
@@ -178,13 +190,13 @@ def _losses(cfg: Config, run: _Run, batch: RayBatch, state: StepState) -> dict[s
     return terms
 
 
-def _prior_stage_losses(cfg, run, batch, state, out, curv, has) -> dict[str, torch.Tensor]:
+def _prior_stage_losses(cfg, run, batch, state, out, curv, prior_t, has) -> dict[str, torch.Tensor]:
     """MegaSurf Eq. 7: L_stage1 = L_curv + L_prop, L_prop summed over the proposal levels and the
     geometry network, on the rays with a confident prior."""
     zero = out.weights.new_zeros(())
     prop = zero
     if has is not None and bool(has.any()):
-        t_p = batch.prior_t[has]
+        t_p = prior_t[has]
         levels = [(lv.mids, lv.weights) for lv in out.proposal or []] + [(out.mids, out.weights)]
         prop = sum(prop_loss(m[has], w[has], t_p, run.prior_eps) for m, w in levels)
     total = cfg.prior.prop_weight * prop + state.curvature_weight * curv
@@ -198,14 +210,6 @@ def _prior_stage_losses(cfg, run, batch, state, out, curv, has) -> dict[str, tor
         "_ray_err": torch.zeros(len(batch), device=out.weights.device),
         "_psnr": torch.tensor(float("nan")),
     }
-
-
-def _refresh_grid(cfg: Config, run: _Run, state: StepState, step: int, force: bool) -> None:
-    if run.grid is None:
-        return
-    if force or step % cfg.sampling.grid_every == 0:
-        model = run.model
-        run.grid.refresh(lambda x: model.sdf(x, state.active_levels))
 
 
 def _check_surface(cfg: Config, run: _Run, state: StepState, step: int) -> None:
@@ -225,14 +229,24 @@ def _check_surface(cfg: Config, run: _Run, state: StepState, step: int) -> None:
         )
 
 
+def _rays_to_draw(cfg: Config, run: _Run) -> int:
+    """Rays per step: rays_per_batch, or with empty-space skipping as many as it takes for about
+    rays_per_batch of them to reach occupied space (at most 4x), so that the samples per step stay
+    near rays_per_batch x samples per ray while background rays ride along almost free."""
+    n = cfg.train.rays_per_batch
+    if not cfg.sampling.occupancy:
+        return n
+    return min(4 * n, int(math.ceil(n / max(run.hit_frac, 0.25))))
+
+
 def _step(cfg: Config, run: _Run, step: int) -> dict[str, float]:
     """One optimisation step at `step`; returns the loss terms as floats."""
     state = step_state(cfg, step)
     for g in run.opt.param_groups:
         g["lr"] = g["base_lr"] * state.lr_scale
-    _refresh_grid(cfg, run, state, step, force=False)
+    run.model.update_sampler(state, step)
     _check_surface(cfg, run, state, step)
-    batch = run.bank.sample(cfg.train.rays_per_batch, run.gen, cfg.train.error_sampling)
+    batch = run.bank.sample(_rays_to_draw(cfg, run), run.gen, cfg.train.error_sampling)
     terms = _losses(cfg, run, batch, state)
     run.bank.update_errors(batch.index, terms.pop("_ray_err"))
     total = terms["total"]
@@ -279,7 +293,7 @@ def _checkpoint(path: Path, run: _Run, h: str) -> None:
             "opt": run.opt.state_dict(),
             "gen": run.gen.get_state(),
             "torch_rng": torch.get_rng_state(),
-            "grid": None if run.grid is None else run.grid.values.cpu(),
+            "hit_frac": run.hit_frac,
             "ray_errors": run.bank.errors.cpu(),
         },
     )
@@ -290,8 +304,7 @@ def _restore(run: _Run, ck: dict[str, Any], log_path: Path) -> None:
     run.opt.load_state_dict(ck["opt"])
     run.gen.set_state(ck["gen"])
     torch.set_rng_state(ck["torch_rng"])
-    if run.grid is not None and ck["grid"] is not None:
-        run.grid.values = ck["grid"].to(run.grid.values.device)
+    run.hit_frac = float(ck["hit_frac"])
     run.bank.errors = ck["ray_errors"].to(run.bank.errors.device)
     run.step, run.train_s = int(ck["step"]), float(ck["train_s"])
     # drop log lines written after the checkpoint by the run that was killed
@@ -302,9 +315,37 @@ def _restore(run: _Run, ck: dict[str, Any], log_path: Path) -> None:
             if ln.strip() and json.loads(ln)["step"] < run.step
         ]
         log_path.write_text("".join(ln + "\n" for ln in keep))
+        if run.curve is not None:
+            points = [json.loads(ln)["curve"] for ln in keep if '"curve"' in ln]
+            run.curve = CurveTracker(run.curve.times, points, run.curve.steps)
+            run.curve.seconds = sum(p.get("eval_s", 0.0) for p in points)
 
 
-def _loop(cfg: Config, run: _Run, out: Path, h: str, progress: bool) -> str:
+def _curve_point(cfg: Config, run: _Run, frame: Frame, step: int, log: Any) -> None:
+    """Score a cheap mesh of the model as it is after `step` (outside train_s)."""
+    state = step_state(cfg, step)
+    model = run.model
+    was_training = model.training
+    model.eval()
+
+    def evaluate() -> dict[str, Any]:
+        return curve_point(
+            lambda x: model.sdf(x, state.active_levels),
+            frame,
+            run.curve_gt,
+            cfg.curve.resolution,
+            cfg.curve.points,
+            cfg.seed,
+            str(run.model.log_inv_s.device),
+        )
+
+    point = run.curve.take(step + 1, run.train_s, evaluate)
+    model.train(was_training)
+    log.write(json.dumps({"step": step, "curve": _finite_or_none(point)}) + "\n")
+    log.flush()
+
+
+def _loop(cfg: Config, run: _Run, frame: Frame, out: Path, h: str, progress: bool) -> str:
     """Train from run.step to cfg.train.steps; returns the reason it stopped ('' = all steps)."""
     tc = cfg.train
     log_path = out / "log.jsonl"
@@ -334,8 +375,15 @@ def _loop(cfg: Config, run: _Run, out: Path, h: str, progress: bool) -> str:
                 rec = _log_record(step, terms, step_state(cfg, step), run, rays_per_s)
                 log.write(json.dumps(rec) + "\n")
                 log.flush()
+            if run.curve is not None and (
+                run.curve.due(run.step, run.train_s)
+                or (run.step == tc.steps and not run.curve.at(run.step))
+            ):
+                _curve_point(cfg, run, frame, step, log)
             if run.step % tc.checkpoint_every == 0:
                 _checkpoint(out / "checkpoint.pt", run, h)
+        if run.curve is not None and run.step > 0 and not run.curve.at(run.step):
+            _curve_point(cfg, run, frame, run.step - 1, log)  # stopped early: the end point
     return reason
 
 
@@ -366,15 +414,15 @@ def _setup(
         bbox = np.asarray(dataset.bbox, dtype=np.float64)
         prior_eps = cfg.prior.epsilon * float((bbox[1] - bbox[0]).max()) / frame.scale
     bank = RayBank.from_dataset(dataset, list(dataset.train_ids), frame, device, prior_depth)
-    model = SurfaceModel(cfg).to(device)
+    model = SurfaceModel.from_config(cfg).to(device)
     gen = torch.Generator(device=device)
     gen.manual_seed(cfg.seed)
-    use_grid = cfg.sampling.mode == "grid" or (
-        cfg.sampling.mode == "proposal" and cfg.prior.grid_samples > 0
-    )
-    grid = SDFGrid(cfg.sampling.grid_resolution, device) if use_grid else None
-    run = _Run(model, make_optimizer(model, cfg), gen, grid, bank)
+    run = _Run(model, make_optimizer(model, cfg), gen, bank)
     run.prior_eps, run.prior_s = prior_eps, prior_s
+    if cfg.curve.enabled:
+        run.curve_gt = gt_subsample(dataset.gt_points, dataset.gt_mesh, cfg.curve.points, cfg.seed)
+        c = cfg.curve
+        run.curve = None if run.curve_gt is None else CurveTracker(c.times, steps=c.steps)
     return run, frame
 
 
@@ -407,10 +455,8 @@ def _finish(
     t0 = time.perf_counter()
     views = list(dataset.test_ids) if cfg.eval.render_test_views else []
     if views:
-        _refresh_grid(cfg, run, state, 0, force=True)
-        preds = evaluate.render_views(
-            model, dataset, views, frame, state, run.grid, cfg.eval.chunk_rays
-        )
+        model.update_sampler(state, 0, force=True)
+        preds = evaluate.render_views(model, dataset, views, frame, state, cfg.eval.chunk_rays)
         metrics.update(evaluate.image_figures(preds, dataset, views))
     metrics["_secs"] = {
         "extract_s": extract_s,
@@ -435,6 +481,7 @@ def _cost(cfg: Config, run: _Run, device: torch.device, secs: dict[str, float]) 
         "peak_mem_mb": _peak_mem_mb(device),
         "device": str(device),
         **({} if run.prior_s is None else {"prior_s": run.prior_s}),
+        **({} if run.curve is None else {"curve_s": run.curve.seconds}),
     }
 
 
@@ -475,7 +522,7 @@ def train(
     (out / "config.yaml").write_text(yaml.safe_dump(to_dict(cfg), sort_keys=False))
     status, reason = "ok", ""
     try:
-        reason = _loop(cfg, run, out, h, progress)
+        reason = _loop(cfg, run, frame, out, h, progress)
     except Diverged as e:
         status, reason = "diverged", str(e)
     metrics, mesh_path = evaluate.empty_metrics(), None
@@ -491,6 +538,8 @@ def train(
         except ValueError as e:  # no zero crossing / non-finite SDF at extraction
             status, reason = "diverged", f"mesh extraction failed: {e}"
     metrics.update(status=status, reason=reason, cost=_cost(cfg, run, device, secs))
+    if run.curve is not None:
+        metrics["curve"] = run.curve.points
     if tname is not None:
         metrics["prior_transform"] = tname
     metrics = _finite_or_none(metrics)

@@ -28,6 +28,7 @@ def test_smoke_matrix_end_to_end(tmp_path):
         folder = out / r.run_dir
         assert (folder / "mesh.ply").is_file() and (folder / "metrics.json").is_file()
         log = [json.loads(x) for x in (folder / "log.jsonl").read_text().splitlines()]
+        log = [r for r in log if "losses" in r]  # curve points are lines of their own
         assert log and all("active_levels" in rec for rec in log)
     md = (out / "tables" / "main.md").read_text()
     assert "| NG+P | " in md and "| ref | 0/1 |" in md

@@ -72,7 +72,7 @@ def test_color_network_and_background_ranges():
 def test_appearance_grid_levels_follow_the_sdf_levels_by_resolution():
     # 8 SDF levels 16 -> 256; an appearance grid of 4 levels 16 -> 256 has every other one
     cfg = make_config({"color.grid_levels": 4, "color.grid_progressive": True})
-    model = SurfaceModel(cfg)
+    model = SurfaceModel.from_config(cfg)
     sdf_res = model.sdf_net.encoding.resolutions
     col_res = model.color_net.grid.resolutions
     assert col_res[0] == sdf_res[0] and col_res[-1] == sdf_res[-1]
@@ -80,13 +80,13 @@ def test_appearance_grid_levels_follow_the_sdf_levels_by_resolution():
         expect = sum(r <= sdf_res[active - 1] + 1e-9 for r in col_res)
         assert model.color_grid_levels(active) == max(1, expect)
     assert model.color_grid_levels(8) == 4 and model.color_grid_levels(1) == 1
-    off = SurfaceModel(make_config({"color.grid_progressive": False}))
+    off = SurfaceModel.from_config(make_config({"color.grid_progressive": False}))
     assert off.color_grid_levels(2) is None  # all levels, whatever the SDF's
 
 
 def test_progressive_appearance_grid_ignores_its_inactive_levels():
     cfg = make_config({"color.grid_progressive": True})
-    model = SurfaceModel(cfg)
+    model = SurfaceModel.from_config(cfg)
     x, n, d, f = torch.rand(64, 3) * 2 - 1, torch.rand(64, 3), torch.rand(64, 3), torch.rand(64, 15)
     grid = model.color_net.grid
     active = model.color_grid_levels(4)
@@ -111,16 +111,13 @@ def test_model_render_shapes_and_opacity(mode, density, grad):
          "sdf.init_radius": 0.5, "render.init_inv_s": 200.0, "sampling.grid_resolution": 32,
          "sampling.coarse_samples": 16, "sampling.importance_samples": 16}
     )  # fmt: skip
-    model = SurfaceModel(cfg)
-    from recon.sampling import SDFGrid
-
-    grid = SDFGrid(32)
-    grid.refresh(lambda x: model.sdf(x))
+    model = SurfaceModel.from_config(cfg)
     state = step_state(cfg, 10_000)
+    model.update_sampler(state, 0, force=True)
     o = torch.tensor([[-2.0, 0.0, 0.0], [-2.0, 0.9, 0.9]])  # through the init sphere / past it
     d = torch.tensor([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
     near, far, _ = ray_box(o, d)
-    out = model.render(o, d, near, far, state, grid, None, torch.zeros(5, 3), need_laplacian=True)
+    out = model.render(o, d, near, far, state, None, torch.zeros(5, 3), need_laplacian=True)
     n = out.weights.shape[1]
     assert out.rgb.shape == (2, 3) and out.grad.shape == (2 * n + 5, 3)
     assert out.laplacian.shape == (2 * n + 5,)

@@ -79,8 +79,8 @@ def test_jet_agrees_with_central_differences_of_the_smooth_mlp():
 def test_model_renders_the_same_with_either_analytic_implementation():
     torch.manual_seed(0)
     base = {"grad.mode": "analytic", "sampling.mode": "neus", "encoding.log2_table_size": 10}
-    fwd = SurfaceModel(make_config({**base, "grad.analytic_impl": "forward"}))
-    ref = SurfaceModel(make_config({**base, "grad.analytic_impl": "autograd"}))
+    fwd = SurfaceModel.from_config(make_config({**base, "grad.analytic_impl": "forward"}))
+    ref = SurfaceModel.from_config(make_config({**base, "grad.analytic_impl": "autograd"}))
     ref.load_state_dict(fwd.state_dict())
     with torch.no_grad():
         fwd.sdf_net.encoding.table.uniform_(-0.05, 0.05)
@@ -88,11 +88,9 @@ def test_model_renders_the_same_with_either_analytic_implementation():
     o = torch.tensor([[0.0, 0.0, -3.0], [0.5, 0.1, -3.0]])
     d = torch.nn.functional.normalize(-o, dim=-1)
     near, far = torch.full((2,), 1.5), torch.full((2,), 4.5)
-    state = step_state(fwd.cfg, 400)
+    state = step_state(make_config({**base, "grad.analytic_impl": "forward"}), 400)
     outs = [
-        m.render(
-            o, d, near, far, state, None, torch.Generator().manual_seed(3), need_laplacian=True
-        )
+        m.render(o, d, near, far, state, torch.Generator().manual_seed(3), need_laplacian=True)
         for m in (fwd, ref)
     ]
     for a, b in zip(outs[0][:5], outs[1][:5]):

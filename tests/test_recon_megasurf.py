@@ -138,11 +138,11 @@ def test_ray_bank_carries_the_prior_in_the_mlp_frame(tiny_sphere):
 
 def test_optimizer_has_a_proposal_group():
     cfg = make_config({**TINY, **MS, "prior.lr_proposal": 3e-3})
-    model = SurfaceModel(cfg)
+    model = SurfaceModel.from_config(cfg)
     groups = rt.make_optimizer(model, cfg).param_groups
     ids = [id(p) for g in groups for p in g["params"]]
     assert sorted(ids) == sorted(id(p) for p in model.parameters())
-    props = {id(p) for p in model.proposals.parameters()}
+    props = {id(p) for p in model.sampler.networks.parameters()}
     (g,) = [g for g in groups if {id(p) for p in g["params"]} == props]
     assert g["lr"] == 3e-3 and g["weight_decay"] == 0.0
 
@@ -173,7 +173,9 @@ def test_training_with_an_exact_prior_uses_it(tiny_sphere, tmp_path, monkeypatch
         res = rt.train(make_config(over), tiny_sphere, tmp_path / name, progress=False)
         assert res.status == "ok", res.reason
         assert res.metrics["cost"]["prior_s"] == 1.5  # the build time the cache recorded
-        logs[name] = [json.loads(ln) for ln in res.log_path.read_text().splitlines()]
+        logs[name] = [
+            r for r in map(json.loads, res.log_path.read_text().splitlines()) if "losses" in r
+        ]
     # three levels (two proposals + the geometry), each with weight mostly outside the window
     assert 1.0 < logs["exact"][0]["losses"]["prop"] <= 3.0
     # no confident pixel: no ray carries a prior, L_prop and L_nocc are exactly 0
@@ -189,7 +191,7 @@ def test_megasurf_variants_train_through_both_stages(tiny_sphere, tmp_path, monk
     over.update({"prior.proposal_samples": [16, 8], "eval.render_test_views": False})
     res = rt.train(make_config(over), tiny_sphere, tmp_path / "run", progress=False)
     assert res.status == "ok", res.reason
-    log = [json.loads(ln) for ln in res.log_path.read_text().splitlines()]
+    log = [r for r in map(json.loads, res.log_path.read_text().splitlines()) if "losses" in r]
     assert [r["stage"] for r in log] == [1, 2, 2]  # steps 0, 2, 3 (log_every 2 and the last)
     assert set(log[0]["losses"]) == {"prop", "eikonal", "curvature", "total"}
     assert log[0]["psnr"] is None

@@ -83,7 +83,7 @@ def test_prior_transform_replaces_the_prior_and_marks_the_run(tiny_sphere, tmp_p
 
     res = rt.train(make_config(over), tiny_sphere, tmp_path / "run", False, prior_transform=exact)
     assert res.status == "ok", res.reason
-    log = [json.loads(ln) for ln in res.log_path.read_text().splitlines()]
+    log = [r for r in map(json.loads, res.log_path.read_text().splitlines()) if "losses" in r]
     assert log[0]["losses"]["prop"] > 0.0  # the empty prior alone would give exactly 0
     saved = json.loads((tmp_path / "run" / "metrics.json").read_text())
     assert saved["prior_transform"] == "exact" and saved["cost"]["prior_s"] == 2.0

@@ -35,7 +35,7 @@ def _untrained_run(tmp_path, bbox, radius):
     MLP frame (a recon-train folder at step 0)."""
     cfg = make_config({"sdf.init_radius": radius})
     torch.manual_seed(0)
-    model = SurfaceModel(cfg)
+    model = SurfaceModel.from_config(cfg)
     (tmp_path / "config.yaml").write_text(yaml.safe_dump(to_dict(cfg), sort_keys=False))
     torch.save({"model": model.state_dict(), "step": 0}, tmp_path / "checkpoint.pt")
     return Frame.from_bbox(bbox, cfg.sdf.bbox_padding)

@@ -60,7 +60,8 @@ TINY = {
 
 
 def _log(path):
-    return [json.loads(line) for line in path.read_text().splitlines()]
+    """The loss records of a log.jsonl (curve points are lines of their own)."""
+    return [r for r in map(json.loads, path.read_text().splitlines()) if "losses" in r]
 
 
 def test_plumbing_files_and_keys(tiny_sphere, tmp_path):
@@ -223,7 +224,7 @@ def test_optimizer_groups_cover_every_parameter_once():
     cfg = make_config(
         {**TINY, "optim.lr_background": 7e-3, "optim.lr_mlp": 3e-3, "optim.weight_decay": 0.05}
     )
-    model = SurfaceModel(cfg)
+    model = SurfaceModel.from_config(cfg)
     groups = rt.make_optimizer(model, cfg).param_groups
     ids = [id(p) for g in groups for p in g["params"]]
     assert sorted(ids) == sorted(id(p) for p in model.parameters())  # each one, once

@@ -60,6 +60,8 @@ def read_curve(path: Path) -> dict[str, list[float]]:
             continue
         if not isinstance(rec, dict) or not isinstance(rec.get("step"), (int, float)):
             continue
+        if "curve" in rec:  # a geometry-against-time point, not a loss record
+            continue
         loss = rec.get("loss")
         losses = rec.get("losses")
         if not isinstance(loss, (int, float)) and isinstance(losses, dict):
