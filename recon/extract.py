@@ -1,11 +1,12 @@
 """Mesh extraction: the SDF on a grid over the MLP box [-1, 1]^3, marching cubes, world units.
 
-The grid is evaluated sparsely by default: the SDF is first sampled at the corners of blocks of
-`block` cells, and only blocks whose corners come within one block diagonal of the surface (with a
-2x margin for an SDF whose gradient norm is not exactly 1) are evaluated at full resolution; the
-others are filled with their corners' mean, which has the sign of the whole block. Marching cubes
-(scikit-image, Lewiner) then runs on the full grid, so the mesh equals the dense one wherever the
-SDF is a distance to within the margin.
+The grid is evaluated sparsely by default, coarse to fine: the SDF is first sampled at the corners
+of blocks of `block` cells; blocks whose corners come within one block diagonal of the surface
+(with a 2x margin for an SDF whose gradient norm is not exactly 1) are sampled again at the
+corners of sub-blocks of `sub` cells, and only the near sub-blocks are evaluated at every vertex.
+Everything else is filled with the mean of its block's corners, which has the sign of the whole
+block. Marching cubes (scikit-image, Lewiner) then runs on the full grid, so the mesh equals the
+dense one wherever the SDF is a distance to within the margin.
 """
 
 from __future__ import annotations
@@ -44,46 +45,96 @@ def dense_sdf_grid(fn: SDFFn, res: int, chunk: int = 65536, device: str = "cpu")
     return vals.reshape(res, res, res).float().cpu().numpy()
 
 
-@torch.no_grad()
-def sparse_sdf_grid(
-    fn: SDFFn, res: int, block: int = 8, chunk: int = 65536, device: str = "cpu"
-) -> np.ndarray:
-    """The same grid as `dense_sdf_grid`, evaluated only in blocks near the zero level set."""
-    h = 2.0 / (res - 1)
-    nb = -(-(res - 1) // block)  # blocks per axis
-    corner_idx = np.minimum(np.arange(nb + 1) * block, res - 1)
-    lin = torch.linspace(-1.0, 1.0, res, device=device)
-    c = lin[torch.as_tensor(corner_idx, device=device)]
-    cpts = torch.stack(torch.meshgrid(c, c, c, indexing="ij"), dim=-1).reshape(-1, 3)
-    cv = _eval(fn, cpts, chunk).reshape(nb + 1, nb + 1, nb + 1).float().cpu().numpy()
-    # the 8 corner values of every block: [nb, nb, nb, 8]
-    corners = np.stack(
-        [cv[a : a + nb, b : b + nb, d : d + nb] for a in (0, 1) for b in (0, 1) for d in (0, 1)],
-        axis=-1,
-    )
-    near = (np.abs(corners).min(-1) < 2.0 * np.sqrt(3.0) * block * h) | (
+def _near(corners: np.ndarray, size: int, h: float) -> np.ndarray:
+    """Blocks of `size` cells whose corner values [..., 8] come within twice a block diagonal of
+    the surface (a margin for an SDF whose gradient norm is not exactly 1), or change sign."""
+    return (np.abs(corners).min(-1) < 2.0 * np.sqrt(3.0) * size * h) | (
         (corners.min(-1) < 0) & (corners.max(-1) > 0)
     )
+
+
+def _block_corners(values: np.ndarray) -> np.ndarray:
+    """[n+1, n+1, n+1] lattice values -> the 8 corner values of each of its n^3 blocks."""
+    n = values.shape[0] - 1
+    return np.stack(
+        [values[a : a + n, b : b + n, d : d + n] for a in (0, 1) for b in (0, 1) for d in (0, 1)],
+        axis=-1,
+    )
+
+
+@torch.no_grad()
+def sparse_sdf_grid(
+    fn: SDFFn, res: int, block: int = 8, chunk: int = 65536, device: str = "cpu", sub: int = 2
+) -> np.ndarray:
+    """The same grid as `dense_sdf_grid`, evaluated only in blocks near the zero level set.
+
+    Two levels: the corners of blocks of `block` cells decide which blocks are near the surface;
+    inside those, the corners of sub-blocks of `sub` cells decide again, and only near sub-blocks
+    are evaluated at every vertex. Every vertex that is not evaluated takes the mean of the corners
+    of the smallest block around it, which has that block's sign, so marching cubes finds the
+    same crossings as on the dense grid (checked against it in tests/test_recon_extract.py).
+    """
+    if sub < 1 or block % sub:
+        raise ValueError(f"sub ({sub}) must divide block ({block})")
+    h = 2.0 / (res - 1)
+    nb = -(-(res - 1) // block)  # blocks per axis
+    lin = torch.linspace(-1.0, 1.0, res, device=device)
+    idx = np.minimum(np.arange(nb + 1) * block, res - 1)
+    cv = _eval_at(fn, lin, np.stack(np.meshgrid(idx, idx, idx, indexing="ij"), -1), chunk)
+    corners = _block_corners(cv)  # [nb, nb, nb, 8]
     owner = np.minimum(np.arange(res) // block, nb - 1)  # the block a vertex is filled from
     vol = corners.mean(-1).astype(np.float32)[np.ix_(owner, owner, owner)]  # [res, res, res]
-    active = np.argwhere(near)
-    for part in np.array_split(active, max(1, len(active) * (block + 1) ** 3 // (8 * chunk))):
-        _fill_blocks(fn, vol, part, block, res, lin, chunk)
+    blocks = np.argwhere(_near(corners, block, h))  # [B, 3]
+    if len(blocks) == 0:
+        return vol
+    if sub == block:
+        _fill_exact(fn, vol, _vertices(blocks, block, block, res), lin, chunk)
+        return vol
+    k = block // sub
+    # the sub-lattice of every near block: [B, k+1, k+1, k+1] values
+    lattice = blocks[:, None, :] * block + _local(k, sub)[None]  # [B, (k+1)^3, 3]
+    vals = _eval_at(fn, lin, np.minimum(lattice, res - 1), chunk).reshape(
+        len(blocks), k + 1, k + 1, k + 1
+    )
+    sub_corners = np.stack([_block_corners(v) for v in vals])  # [B, k, k, k, 8]
+    # fill each near block's vertices from its sub-blocks' corner means, then the exact values
+    inner = _local(block, 1)  # [(block+1)^3, 3] vertex offsets inside a block
+    owner_sub = np.minimum(inner // sub, k - 1)
+    means = sub_corners.mean(-1).astype(np.float32)  # [B, k, k, k]
+    where = np.minimum(blocks[:, None, :] * block + inner[None], res - 1).reshape(-1, 3)
+    fill = means[:, owner_sub[:, 0], owner_sub[:, 1], owner_sub[:, 2]].reshape(-1)
+    vol[where[:, 0], where[:, 1], where[:, 2]] = fill
+    lat = np.minimum(lattice, res - 1).reshape(-1, 3)
+    vol[lat[:, 0], lat[:, 1], lat[:, 2]] = vals.reshape(-1)
+    near_sub = np.argwhere(_near(sub_corners, sub, h))  # [Q, 4]: block row, sub-block index
+    origins = blocks[near_sub[:, 0]] * block + near_sub[:, 1:] * sub
+    _fill_exact(fn, vol, _vertices(origins, 1, sub, res), lin, chunk)
     return vol
 
 
-def _fill_blocks(
-    fn: SDFFn, vol: np.ndarray, blocks: np.ndarray, block: int, res: int, lin: Tensor, chunk: int
-) -> None:
-    """Evaluate every vertex of the given blocks [B, 3] at full resolution into vol."""
-    if len(blocks) == 0:
-        return
-    local = np.stack(np.meshgrid(*(np.arange(block + 1),) * 3, indexing="ij"), -1).reshape(-1, 3)
-    # vertices past the last one (a partial last block) clamp to it: evaluated twice, harmless
-    where = np.minimum(blocks[:, None, :] * block + local[None], res - 1).reshape(-1, 3)
-    pts = lin[torch.as_tensor(where, device=lin.device)]  # [P, 3]
-    vals = _eval(fn, pts, chunk).float().cpu().numpy()
-    vol[where[:, 0], where[:, 1], where[:, 2]] = vals
+def _local(k: int, step: int) -> np.ndarray:
+    """Offsets [(k+1)^3, 3] of a (k+1)^3 lattice with spacing `step`, x-major."""
+    return np.stack(np.meshgrid(*(np.arange(k + 1) * step,) * 3, indexing="ij"), -1).reshape(-1, 3)
+
+
+def _vertices(origins: np.ndarray, scale: int, size: int, res: int) -> np.ndarray:
+    """The distinct grid vertices [P, 3] of blocks of `size` cells at origins * scale."""
+    where = np.minimum(origins[:, None, :] * scale + _local(size, 1)[None], res - 1).reshape(-1, 3)
+    flat = np.unique(np.ravel_multi_index(where.T, (res, res, res)))
+    return np.stack(np.unravel_index(flat, (res, res, res)), -1)
+
+
+def _eval_at(fn: SDFFn, lin: Tensor, where: np.ndarray, chunk: int) -> np.ndarray:
+    """fn at grid vertices given by index triples where [..., 3]; float32 values [...]."""
+    shape = where.shape[:-1]
+    pts = lin[torch.as_tensor(where.reshape(-1, 3), device=lin.device)]
+    return _eval(fn, pts, chunk).float().cpu().numpy().reshape(shape)
+
+
+def _fill_exact(fn: SDFFn, vol: np.ndarray, where: np.ndarray, lin: Tensor, chunk: int) -> None:
+    """Evaluate fn at the vertices where [P, 3] into vol."""
+    if len(where):
+        vol[where[:, 0], where[:, 1], where[:, 2]] = _eval_at(fn, lin, where, chunk)
 
 
 def largest_component(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
