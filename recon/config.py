@@ -188,8 +188,9 @@ class SamplingConfig(StrictModel):
     )
     occupancy: Annotated[bool, Neutral(False)] = Field(
         False,
-        description="grid mode: empty-space skipping; samples only in the cells of an occupancy "
-        "grid built from the cached SDF grid, and rays that cross none see only the background",
+        description="empty-space skipping: samples only in the cells of an occupancy grid built "
+        "from the cached SDF grid (grid mode: inside the occupied cells; proposal mode: over the "
+        "span from the first to the last one), and rays that cross none see only the background",
     )
     occupancy_start: Annotated[NonNegativeInt, Neutral(100)] = Field(
         100, description="grid mode: steps during which every cell counts as occupied"
@@ -204,10 +205,11 @@ class SamplingConfig(StrictModel):
     )
 
     @model_validator(mode="after")
-    def _occupancy_needs_the_grid(self) -> SamplingConfig:
-        if self.occupancy and self.mode != "grid":
+    def _occupancy_needs_a_grid(self) -> SamplingConfig:
+        if self.occupancy and self.mode == "neus":
             raise ValueError(
-                "sampling.occupancy needs sampling.mode=grid (it uses the cached SDF grid)"
+                "sampling.occupancy needs sampling.mode=grid or proposal (it is built from their "
+                "cached SDF grid)"
             )
         return self
 
@@ -337,6 +339,11 @@ class EvalConfig(StrictModel):
 
     render_test_views: bool = Field(True, description="render the held-out views for PSNR / SSIM")
     chunk_rays: Count = Field(4096, description="rays per chunk when rendering held-out views")
+    test_views: Annotated[Count | None, Neutral(None)] = Field(
+        None,
+        description="held-out views rendered for PSNR / SSIM: this many, evenly spread over the "
+        "dataset's test views (None = all of them)",
+    )
     geometry_points: Count | None = Field(
         None,
         description="points sampled per surface for the geometry metrics (None = the protocol's)",

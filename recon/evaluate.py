@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from recon.config import EvalConfig
 from recon.fields import Frame
 from recon.model import SurfaceModel
 from recon.rays import view_rays
@@ -17,6 +18,7 @@ __all__ = [
     "GEOMETRY_KEYS",
     "render_view",
     "render_views",
+    "held_out_views",
     "empty_metrics",
     "image_figures",
     "geometry_figures",
@@ -41,6 +43,16 @@ GEOMETRY_KEYS = (
     "overall95",
     "normal_consistency",
 )
+
+
+def held_out_views(dataset: Dataset, cfg: EvalConfig) -> list[int]:
+    """The test views to render: all of them, or `cfg.test_views` evenly spread over them (the
+    first and the last included)."""
+    ids = list(dataset.test_ids)
+    n = cfg.test_views
+    if n is None or n >= len(ids):
+        return ids
+    return [ids[round(i * (len(ids) - 1) / max(n - 1, 1))] for i in range(n)]
 
 
 def render_view(

@@ -16,6 +16,7 @@ from typing import NamedTuple
 
 import torch
 from torch import Tensor, nn
+from torch.profiler import record_function
 
 from recon.config import (
     BackgroundConfig,
@@ -133,7 +134,8 @@ class SurfaceModel(nn.Module):
         r = origins.shape[0]
         sdf_fn = partial(self.sdf, active_levels=state.active_levels)
         inv_s = float(self.inv_s().detach())
-        s = self.sampler(origins, dirs, near, far, sdf_fn, inv_s, generator, train_proposal)
+        with record_function("sampling"):
+            s = self.sampler(origins, dirs, near, far, sdf_fn, inv_s, generator, train_proposal)
         o, d_ray = (origins, dirs) if s.rays is None else (origins[s.rays], dirs[s.rays])
         k = o.shape[0]
         mids, deltas = s.mids, s.deltas
@@ -141,20 +143,22 @@ class SurfaceModel(nn.Module):
         n_ray = pts.shape[0]
         if extra_points is not None:
             pts = torch.cat([pts, extra_points])
-        g = self._sdf_and_derivatives(pts, state, need_laplacian, create_graph)
+        with record_function("sdf_and_derivatives"):
+            g = self._sdf_and_derivatives(pts, state, need_laplacian, create_graph)
         sdf = g.sdf[:n_ray].reshape(k, -1)
         grad = g.grad[:n_ray].reshape(k, -1, 3)
         d = d_ray[:, None].expand_as(grad)
         rgb = None
         if need_rgb:
-            normals = grad / grad.norm(dim=-1, keepdim=True).clamp_min(1e-6)
-            rgb = self.color_net(
-                pts[:n_ray].reshape(k, -1, 3),
-                normals,
-                d,
-                g.feature[:n_ray].reshape(k, grad.shape[1], -1),
-                self.color_grid_levels(state.active_levels),
-            )
+            with record_function("color"):
+                normals = grad / grad.norm(dim=-1, keepdim=True).clamp_min(1e-6)
+                rgb = self.color_net(
+                    pts[:n_ray].reshape(k, -1, 3),
+                    normals,
+                    d,
+                    g.feature[:n_ray].reshape(k, grad.shape[1], -1),
+                    self.color_grid_levels(state.active_levels),
+                )
         if self.density == "neus":
             cos = (d * grad).sum(-1)
             alphas = neus_alphas(sdf, cos, deltas, self.inv_s(), state.cos_anneal)

@@ -27,7 +27,7 @@ from torch import Tensor
 
 from recon.sampling import SDFGrid, sample_pdf, stratified, upsample_weights
 
-__all__ = ["occupancy_from_sdf_grid", "occupied_points", "occupied_sections"]
+__all__ = ["occupancy_from_sdf_grid", "occupied_points", "occupied_sections", "occupied_span"]
 
 
 def occupancy_from_sdf_grid(values: Tensor, width: float, dilation: int = 1) -> Tensor:
@@ -99,3 +99,26 @@ def occupied_sections(
     ends = torch.minimum(nxt, stretch_end.gather(1, b))
     ends = torch.maximum(ends, starts + 1e-6)
     return starts, ends, rays
+
+
+def occupied_span(
+    occupied: Tensor,  # [C, C, C] bool
+    origins: Tensor,  # [R, 3]
+    dirs: Tensor,  # [R, 3]
+    near: Tensor,  # [R]
+    far: Tensor,  # [R]
+    march_steps: int,
+) -> tuple[Tensor, Tensor, Tensor]:
+    """The rays [K] that cross an occupied cell, and the interval [near', far'] [K] from the first
+    to the last occupied march bin of each (for samplers that need one interval per ray)."""
+    t = stratified(near, far, march_steps)  # bin centres
+    half = 0.5 * (far - near) / march_steps
+    pts = origins[:, None] + dirs[:, None] * t[..., None]
+    occ = occupied_points(occupied, pts.reshape(-1, 3)).reshape(t.shape)
+    rays = torch.nonzero(occ.any(-1)).reshape(-1)
+    occ, t, half = occ[rays], t[rays], half[rays]
+    first = occ.float().argmax(-1)
+    last = march_steps - 1 - torch.flip(occ, [1]).float().argmax(-1)
+    lo = t.gather(1, first[:, None])[:, 0] - half
+    hi = t.gather(1, last[:, None])[:, 0] + half
+    return rays, torch.maximum(lo, near[rays]), torch.minimum(hi, far[rays])

@@ -24,7 +24,7 @@ import torch
 from torch import Tensor, nn
 
 from recon.config import PriorConfig, SamplingConfig
-from recon.occupancy import occupancy_from_sdf_grid, occupied_sections
+from recon.occupancy import occupancy_from_sdf_grid, occupied_sections, occupied_span
 from recon.proposal import ProposalLevel, ProposalNetwork, proposal_samples
 from recon.sampling import SDFGrid, grid_samples, neus_samples, sections, stratified
 from recon.schedule import StepState
@@ -147,7 +147,8 @@ class ProposalSampler(Sampler):
             )
             for _ in p.proposal_samples
         )
-        self.grid = GridSampler(cfg) if p.grid_samples > 0 else None
+        # the cached SDF grid: for grid samples, and for the occupancy grid it is built from
+        self.grid = GridSampler(cfg) if p.grid_samples > 0 or cfg.occupancy else None
 
     def update(self, sdf: SDFFn, state: StepState, step: int, inv_s: float, force: bool) -> None:
         if self.grid is not None:
@@ -155,10 +156,17 @@ class ProposalSampler(Sampler):
 
     def forward(self, origins, dirs, near, far, sdf, inv_s, generator, train) -> Samples:
         c = self.cfg
+        rays = None
+        if c.occupancy:  # the cascade runs on the rays that cross occupied space, over that span
+            with torch.no_grad():
+                rays, near, far = occupied_span(
+                    self.grid.occupied, origins, dirs, near, far, c.march_steps
+                )
+            origins, dirs = origins[rays], dirs[rays]
         args = (origins, dirs, near, far, self.counts, c.importance_samples, generator)
         levels = proposal_samples(self.networks, *args, grad=train)
         t = levels[-1].next_t
-        if self.grid is not None:
+        if self.grid_samples > 0:
             s = min(inv_s, c.grid_max_inv_s)
             with torch.no_grad():
                 n = (0, self.grid_samples, c.march_steps)
@@ -167,7 +175,7 @@ class ProposalSampler(Sampler):
         if c.uniform_samples > 0:
             t = torch.cat([t, stratified(near, far, c.uniform_samples, generator)], dim=-1)
         t = torch.sort(t, dim=-1).values
-        return _contiguous(t, far)._replace(proposal=levels)
+        return _contiguous(t, far, rays)._replace(proposal=levels)
 
 
 def make_sampler(cfg: SamplingConfig, prior: PriorConfig) -> Sampler:

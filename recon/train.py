@@ -22,6 +22,7 @@ import numpy as np
 import torch
 import yaml
 from torch import nn
+from torch.profiler import record_function
 from tqdm import tqdm
 
 from recon import evaluate
@@ -247,17 +248,20 @@ def _step(cfg: Config, run: _Run, step: int) -> dict[str, float]:
     run.model.update_sampler(state, step)
     _check_surface(cfg, run, state, step)
     batch = run.bank.sample(_rays_to_draw(cfg, run), run.gen, cfg.train.error_sampling)
-    terms = _losses(cfg, run, batch, state)
+    with record_function("forward"):
+        terms = _losses(cfg, run, batch, state)
     run.bank.update_errors(batch.index, terms.pop("_ray_err"))
     total = terms["total"]
     if not torch.isfinite(total):
         parts = ", ".join(f"{k}={float(v.detach()):.4g}" for k, v in terms.items() if k != "_psnr")
         raise Diverged(f"non-finite loss at step {step} ({parts})")
     run.opt.zero_grad(set_to_none=True)
-    total.backward()
-    if cfg.optim.grad_clip is not None:
-        torch.nn.utils.clip_grad_norm_(run.model.parameters(), cfg.optim.grad_clip)
-    run.opt.step()
+    with record_function("backward"):
+        total.backward()
+    with record_function("optimizer"):
+        if cfg.optim.grad_clip is not None:
+            torch.nn.utils.clip_grad_norm_(run.model.parameters(), cfg.optim.grad_clip)
+        run.opt.step()
     return {k: float(v.detach()) for k, v in terms.items()}
 
 
@@ -453,7 +457,7 @@ def _finish(
         metrics["parts"] = evaluate.part_figures(mesh, dataset, cfg.eval.parts_points)
     geometry_s = time.perf_counter() - t0
     t0 = time.perf_counter()
-    views = list(dataset.test_ids) if cfg.eval.render_test_views else []
+    views = evaluate.held_out_views(dataset, cfg.eval) if cfg.eval.render_test_views else []
     if views:
         model.update_sampler(state, 0, force=True)
         preds = evaluate.render_views(model, dataset, views, frame, state, cfg.eval.chunk_rays)

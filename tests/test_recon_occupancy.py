@@ -127,3 +127,41 @@ def test_rays_drawn_grow_with_the_empty_share():
     assert _rays_to_draw(on, R()) == 200
     R.hit_frac = 0.01
     assert _rays_to_draw(on, R()) == 400  # at most 4x
+
+
+def test_span_runs_from_the_first_to_the_last_occupied_bin():
+    from recon.occupancy import occupied_span
+
+    occ = torch.zeros(8, 8, 8, dtype=torch.bool)
+    occ[:, :, 1] = True  # x in [-0.75, -0.5]
+    occ[:, :, 6] = True  # x in [0.5, 0.75]
+    o = torch.tensor([[-2.0, 0.1, 0.1], [0.1, 0.1, -2.0]])
+    d = torch.tensor([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    near, far, _ = ray_box(o, d)  # the first ray: t in [1, 3], x = t - 2
+    rays, lo, hi = occupied_span(occ, o, d, near, far, 64)
+    assert rays.tolist() == [0]
+    # bins of 2/64: the span covers both slabs, to within one bin
+    assert abs((o[0, 0] + lo[0]).item() - (-0.75)) <= 2 / 64 + 1e-6
+    assert abs((o[0, 0] + hi[0]).item() - 0.75) <= 2 / 64 + 1e-6
+
+
+def test_proposal_sampling_with_occupancy_keeps_only_rays_through_occupied_space():
+    torch.manual_seed(0)
+    over = {"prior.enabled": True, "sampling.mode": "proposal", "sampling.occupancy": True,
+            "sampling.occupancy_start": 0, "sdf.init_radius": 0.3, "render.init_inv_s": 400.0,
+            "prior.proposal_samples": [8, 8], "encoding.log2_table_size": 10}  # fmt: skip
+    cfg = make_config(over)
+    model = SurfaceModel.from_config(cfg)
+    state = step_state(cfg, 0)
+    model.update_sampler(state, 0, force=True)
+    o = torch.tensor([[-2.0, 0.0, 0.0], [-2.0, 0.9, 0.9]])
+    d = torch.tensor([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    near, far, _ = ray_box(o, d)
+    out = model.render(
+        o, d, near, far, state, torch.Generator().manual_seed(1), train_proposal=True
+    )
+    assert out.rays.tolist() == [0] and len(out.proposal) == 2
+    assert out.proposal[0].t.shape[0] == 1 and out.weights.shape[0] == 1
+    # the cascade sampled only the occupied span around the sphere (radius 0.3), not [1, 3]
+    x = o[0, 0] + out.proposal[0].t
+    assert (x > -0.45).all() and (x < 0.45).all()
