@@ -322,6 +322,11 @@ class TrainConfig(StrictModel):
     surface_check_every: Count = Field(
         100, description="check every k steps that the SDF still has a surface"
     )
+    deterministic: Annotated[bool, Neutral(False)] = Field(
+        False,
+        description="CUDA: deterministic kernels (torch.use_deterministic_algorithms; the hash "
+        "grid's index_add_ backward is not otherwise); the CPU path is deterministic anyway",
+    )
 
 
 class ExtractConfig(StrictModel):

@@ -20,6 +20,7 @@ __all__ = [
     "nocc_loss",
     "interlevel_loss",
     "psnr",
+    "psnr_from_mse",
 ]
 
 
@@ -106,5 +107,9 @@ def interlevel_loss(t_fine: Tensor, w_fine: Tensor, t_coarse: Tensor, w_coarse: 
 
 def psnr(pred: Tensor, target: Tensor) -> float:
     """PSNR = -10 log10(mean (C - C_gt)^2) for images in [0, 1] (inf when equal)."""
-    mse = float((pred - target).square().mean())
+    return psnr_from_mse(float((pred - target).square().mean()))
+
+
+def psnr_from_mse(mse: float) -> float:
+    """-10 log10(mse) (inf for 0)."""
     return float("inf") if mse == 0 else -10.0 * torch.log10(torch.tensor(mse)).item()

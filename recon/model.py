@@ -49,6 +49,7 @@ class RenderOut(NamedTuple):
     sample_rgb: Tensor | None = None  # [K, S, 3] colours of the samples (None: not computed)
     proposal: list[ProposalLevel] | None = None  # the proposal cascade (sampling.mode=proposal)
     rays: Tensor | None = None  # [K] which of the R rays got samples (None: all, in order)
+    valid: Tensor | None = None  # [R] bool: rays through occupied space, where not compacted
 
     def per_sample_rays(self, x: Tensor) -> Tensor:
         """A per-ray tensor [R, ...] restricted to the K rays that got samples."""
@@ -111,7 +112,7 @@ class SurfaceModel(nn.Module):
     def update_sampler(self, state: StepState, step: int, force: bool = False) -> None:
         """The sampler's per-step upkeep (cached SDF grid, occupancy) at `step`."""
         sdf = partial(self.sdf, active_levels=state.active_levels)
-        self.sampler.update(sdf, state, step, float(self.inv_s().detach()), force)
+        self.sampler.update(sdf, state, step, self.inv_s().detach(), force)
 
     def render(
         self,
@@ -133,7 +134,7 @@ class SurfaceModel(nn.Module):
         is zeros); train_proposal keeps the proposal densities in the autograd graph."""
         r = origins.shape[0]
         sdf_fn = partial(self.sdf, active_levels=state.active_levels)
-        inv_s = float(self.inv_s().detach())
+        inv_s = self.inv_s().detach()  # a tensor: no host-device sync on CUDA
         with record_function("sampling"):
             s = self.sampler(origins, dirs, near, far, sdf_fn, inv_s, generator, train_proposal)
         o, d_ray = (origins, dirs) if s.rays is None else (origins[s.rays], dirs[s.rays])
@@ -164,6 +165,8 @@ class SurfaceModel(nn.Module):
             alphas = neus_alphas(sdf, cos, deltas, self.inv_s(), state.cos_anneal)
         else:
             alphas = volsdf_alphas(sdf, deltas, self.inv_s())
+        if s.valid is not None:  # uncompacted rays through empty space: no opacity at all
+            alphas = alphas * s.valid[:, None].to(alphas.dtype)
         weights, trans_end = weights_from_alphas(alphas)
         opacity, depth = weights.sum(-1), (weights * mids).sum(-1)
         if rgb is None:
@@ -178,7 +181,7 @@ class SurfaceModel(nn.Module):
             depth = origins.new_zeros(r).index_copy(0, s.rays, depth)
         return RenderOut(
             color, opacity, depth, g.grad, g.laplacian, weights, mids, s.edges, rgb, s.proposal,
-            s.rays,
+            s.rays, s.valid,
         )  # fmt: skip
 
     def _sdf_and_derivatives(

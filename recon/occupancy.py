@@ -30,7 +30,7 @@ from recon.sampling import SDFGrid, sample_pdf, stratified, upsample_weights
 __all__ = ["occupancy_from_sdf_grid", "occupied_points", "occupied_sections", "occupied_span"]
 
 
-def occupancy_from_sdf_grid(values: Tensor, width: float, dilation: int = 1) -> Tensor:
+def occupancy_from_sdf_grid(values: Tensor, width: Tensor | float, dilation: int = 1) -> Tensor:
     """Occupied cells [G-1, G-1, G-1] (bool, z-major like `values`) of SDF vertex values [G, G, G]
     over [-1, 1]^3: sign change among the 8 corners, or min |corner| < max(diagonal, width);
     then dilated by `dilation` cells."""
@@ -40,7 +40,8 @@ def occupancy_from_sdf_grid(values: Tensor, width: float, dilation: int = 1) -> 
     vmax = F.max_pool3d(v, 2, stride=1)
     vmin = -F.max_pool3d(-v, 2, stride=1)
     amin = -F.max_pool3d(-v.abs(), 2, stride=1)
-    occ = ((vmin < 0) & (vmax > 0)) | (amin < max(diag, width))
+    thr = torch.as_tensor(width, dtype=v.dtype, device=v.device).clamp_min(diag)
+    occ = ((vmin < 0) & (vmax > 0)) | (amin < thr)
     if dilation > 0:
         k = 2 * dilation + 1
         occ = F.max_pool3d(occ.float(), k, stride=1, padding=dilation) > 0
@@ -66,18 +67,27 @@ def occupied_sections(
     n_uniform: int,
     n_importance: int,
     march_steps: int,
-    inv_s: float,
+    inv_s: Tensor | float,
     generator: torch.Generator | None = None,
-) -> tuple[Tensor, Tensor, Tensor]:
-    """Sections [K, S] (starts, ends) on the K rays that cross an occupied cell, and those rays'
-    indices [K]. S = n_uniform + n_importance; a section ends at the next sample or at the end of
-    its occupied stretch, whichever comes first."""
+    compact: bool = True,
+) -> tuple[Tensor, Tensor, Tensor | None, Tensor | None]:
+    """Sections [K, S] (starts, ends) on the K rays that cross an occupied cell, those rays'
+    indices [K] and None. S = n_uniform + n_importance; a section ends at the next sample or at
+    the end of its occupied stretch, whichever comes first. With compact=False (no data-dependent
+    shapes, so no host-device sync) every ray keeps its place: K = R, the indices are None and
+    the last item is the [R] bool mask of the rays that cross an occupied cell (the others get
+    samples spread over their whole interval, which the renderer must treat as empty)."""
     t_march = stratified(near, far, march_steps)  # [R, M], bin edges of M - 1 bins
     pts = origins[:, None] + dirs[:, None] * t_march[..., None]
     occ_pt = occupied_points(occupied, pts.reshape(-1, 3)).reshape(t_march.shape)
     occ_bin = occ_pt[:, :-1] | occ_pt[:, 1:]  # [R, M - 1]
-    rays = torch.nonzero(occ_bin.any(-1)).reshape(-1)
-    t_march, occ_bin, pts = t_march[rays], occ_bin[rays], pts[rays]
+    hit = occ_bin.any(-1)
+    rays, valid = None, None
+    if compact:
+        rays = torch.nonzero(hit).reshape(-1)
+        t_march, occ_bin, pts, far = t_march[rays], occ_bin[rays], pts[rays], far[rays]
+    else:  # a ray through empty space gets uniform bins (no 0/0 in the pdf), marked not valid
+        occ_bin, valid = occ_bin | ~hit[:, None], hit
     o_bin = occ_bin.to(t_march.dtype)
     sdf = grid.query(pts.reshape(-1, 3)).reshape(t_march.shape)
     w = upsample_weights(t_march, sdf, inv_s) * o_bin
@@ -91,14 +101,14 @@ def occupied_sections(
     ar = torch.arange(m, device=t_march.device).expand_as(occ_bin)
     first_empty = torch.where(occ_bin, torch.full_like(ar, m + 1), ar)  # m + 1: far
     first_empty = torch.flip(torch.cummin(torch.flip(first_empty, [1]), dim=1).values, [1])
-    stretch_end = torch.cat([t_march, far[rays, None]], dim=1).gather(1, first_empty)  # [K, M-1]
+    stretch_end = torch.cat([t_march, far[:, None]], dim=1).gather(1, first_empty)  # [K, M-1]
     b = (torch.searchsorted(t_march.contiguous(), starts.contiguous(), right=True) - 1).clamp(
         0, m - 1
     )
-    nxt = torch.cat([starts[:, 1:], far[rays, None]], dim=1)
+    nxt = torch.cat([starts[:, 1:], far[:, None]], dim=1)
     ends = torch.minimum(nxt, stretch_end.gather(1, b))
     ends = torch.maximum(ends, starts + 1e-6)
-    return starts, ends, rays
+    return starts, ends, rays, valid
 
 
 def occupied_span(
@@ -108,17 +118,27 @@ def occupied_span(
     near: Tensor,  # [R]
     far: Tensor,  # [R]
     march_steps: int,
-) -> tuple[Tensor, Tensor, Tensor]:
-    """The rays [K] that cross an occupied cell, and the interval [near', far'] [K] from the first
-    to the last occupied march bin of each (for samplers that need one interval per ray)."""
+    compact: bool = True,
+) -> tuple[Tensor | None, Tensor, Tensor, Tensor | None]:
+    """The rays [K] that cross an occupied cell, the interval [near', far'] [K] from the first to
+    the last occupied march bin of each (for samplers that need one interval per ray), and None.
+    With compact=False: None, the intervals of all R rays (a ray through empty space keeps its
+    own) and the [R] bool mask of the rays that cross an occupied cell."""
     t = stratified(near, far, march_steps)  # bin centres
     half = 0.5 * (far - near) / march_steps
     pts = origins[:, None] + dirs[:, None] * t[..., None]
     occ = occupied_points(occupied, pts.reshape(-1, 3)).reshape(t.shape)
-    rays = torch.nonzero(occ.any(-1)).reshape(-1)
-    occ, t, half = occ[rays], t[rays], half[rays]
+    hit = occ.any(-1)
+    rays, valid = None, None
+    if compact:
+        rays = torch.nonzero(hit).reshape(-1)
+        occ, t, half, near, far = occ[rays], t[rays], half[rays], near[rays], far[rays]
+    else:
+        valid = hit
     first = occ.float().argmax(-1)
     last = march_steps - 1 - torch.flip(occ, [1]).float().argmax(-1)
     lo = t.gather(1, first[:, None])[:, 0] - half
     hi = t.gather(1, last[:, None])[:, 0] + half
-    return rays, torch.maximum(lo, near[rays]), torch.minimum(hi, far[rays])
+    if valid is not None:  # empty rays keep their interval
+        lo, hi = torch.where(valid, lo, near), torch.where(valid, hi, far)
+    return rays, torch.maximum(lo, near), torch.minimum(hi, far), valid

@@ -39,6 +39,9 @@ class Samples(NamedTuple):
     deltas: Tensor  # [K, S] section lengths (starts + deltas <= next start; a gap is empty)
     rays: Tensor | None  # [K] the input rays that got samples (None: every ray, in order)
     proposal: list[ProposalLevel] | None = None  # the proposal cascade (ProposalSampler)
+    # [K] bool: rays that cross occupied space, where rays are not compacted (CUDA: no sync);
+    # the others render as empty space (None: all rays are valid)
+    valid: Tensor | None = None
 
     @property
     def mids(self) -> Tensor:
@@ -60,7 +63,7 @@ def _contiguous(t: Tensor, far: Tensor, rays: Tensor | None = None) -> Samples:
 class Sampler(nn.Module):
     """The strategy contract; see the module docstring."""
 
-    def update(self, sdf: SDFFn, state: StepState, step: int, inv_s: float, force: bool) -> None:
+    def update(self, sdf: SDFFn, state: StepState, step: int, inv_s: Tensor, force: bool) -> None:
         """Per-step upkeep before sampling (default: none)."""
 
     def forward(  # noqa: D102 - documented in the subclasses
@@ -70,7 +73,7 @@ class Sampler(nn.Module):
         near: Tensor,  # [R]
         far: Tensor,  # [R]
         sdf: SDFFn,
-        inv_s: float,
+        inv_s: Tensor,  # [] the current sharpness (detached)
         generator: torch.Generator | None,
         train: bool,
     ) -> Samples:
@@ -91,30 +94,33 @@ class GridSampler(Sampler):
         # from the initial sphere to the visual hull in the first steps)
         self.register_buffer("occupied", torch.ones(g, g, g, dtype=torch.bool), persistent=True)
 
-    def update(self, sdf: SDFFn, state: StepState, step: int, inv_s: float, force: bool) -> None:
+    def update(self, sdf: SDFFn, state: StepState, step: int, inv_s: Tensor, force: bool) -> None:
         c = self.cfg
         if not (force or step % c.grid_every == 0):
             return
         self.grid.refresh(sdf)
         if c.occupancy and step >= c.occupancy_start:
             self.occupied = occupancy_from_sdf_grid(
-                self.grid.values, c.occupancy_sharpness / max(inv_s, 1e-6), c.occupancy_dilation
+                self.grid.values,
+                c.occupancy_sharpness / torch.as_tensor(inv_s).clamp_min(1e-6),
+                c.occupancy_dilation,
             )
 
     def forward(self, origins, dirs, near, far, sdf, inv_s, generator, train) -> Samples:
         c = self.cfg
         # the pdf is only as sharp as the network (inv_s) and the cached grid allow
-        s = min(inv_s, c.grid_max_inv_s)
+        s = torch.as_tensor(inv_s).clamp(max=c.grid_max_inv_s)
         n = (c.uniform_samples, c.importance_samples, c.march_steps)
         with torch.no_grad():
             if not c.occupancy:
                 return _contiguous(
                     grid_samples(self.grid, origins, dirs, near, far, *n, s, generator), far
                 )
-            starts, ends, rays = occupied_sections(
-                self.grid, self.occupied, origins, dirs, near, far, *n, s, generator
+            compact = origins.device.type == "cpu"  # on CUDA a compaction would sync
+            starts, ends, rays, valid = occupied_sections(
+                self.grid, self.occupied, origins, dirs, near, far, *n, s, generator, compact
             )
-        return Samples(starts, ends - starts, rays)
+        return Samples(starts, ends - starts, rays, valid=valid)
 
 
 class NeusSampler(Sampler):
@@ -150,24 +156,26 @@ class ProposalSampler(Sampler):
         # the cached SDF grid: for grid samples, and for the occupancy grid it is built from
         self.grid = GridSampler(cfg) if p.grid_samples > 0 or cfg.occupancy else None
 
-    def update(self, sdf: SDFFn, state: StepState, step: int, inv_s: float, force: bool) -> None:
+    def update(self, sdf: SDFFn, state: StepState, step: int, inv_s: Tensor, force: bool) -> None:
         if self.grid is not None:
             self.grid.update(sdf, state, step, inv_s, force)
 
     def forward(self, origins, dirs, near, far, sdf, inv_s, generator, train) -> Samples:
         c = self.cfg
-        rays = None
+        rays, valid = None, None
         if c.occupancy:  # the cascade runs on the rays that cross occupied space, over that span
+            compact = origins.device.type == "cpu"  # on CUDA a compaction would sync
             with torch.no_grad():
-                rays, near, far = occupied_span(
-                    self.grid.occupied, origins, dirs, near, far, c.march_steps
+                rays, near, far, valid = occupied_span(
+                    self.grid.occupied, origins, dirs, near, far, c.march_steps, compact
                 )
-            origins, dirs = origins[rays], dirs[rays]
+            if rays is not None:
+                origins, dirs = origins[rays], dirs[rays]
         args = (origins, dirs, near, far, self.counts, c.importance_samples, generator)
         levels = proposal_samples(self.networks, *args, grad=train)
         t = levels[-1].next_t
         if self.grid_samples > 0:
-            s = min(inv_s, c.grid_max_inv_s)
+            s = torch.as_tensor(inv_s).clamp(max=c.grid_max_inv_s)
             with torch.no_grad():
                 n = (0, self.grid_samples, c.march_steps)
                 t_g = grid_samples(self.grid.grid, origins, dirs, near, far, *n, s, generator)
@@ -175,7 +183,7 @@ class ProposalSampler(Sampler):
         if c.uniform_samples > 0:
             t = torch.cat([t, stratified(near, far, c.uniform_samples, generator)], dim=-1)
         t = torch.sort(t, dim=-1).values
-        return _contiguous(t, far, rays)._replace(proposal=levels)
+        return _contiguous(t, far, rays)._replace(proposal=levels, valid=valid)
 
 
 def make_sampler(cfg: SamplingConfig, prior: PriorConfig) -> Sampler:

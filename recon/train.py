@@ -31,17 +31,9 @@ from recon.config import Config
 from recon.curve import CurveTracker, curve_point, gt_subsample
 from recon.extract import extract_mesh
 from recon.fields import Frame
-from recon.losses import (
-    curvature_loss,
-    eikonal_loss,
-    interlevel_loss,
-    mask_loss,
-    nocc_loss,
-    prop_loss,
-    psnr,
-    rgb_loss,
-)
+from recon.losses import psnr_from_mse
 from recon.model import SurfaceModel, count_params
+from recon.objective import Objective, StepLoss
 from recon.prior import MVSPrior, load_or_build_prior, mvs_config
 from recon.rays import RayBank, RayBatch
 from recon.sampling import SDFGrid
@@ -124,22 +116,17 @@ class _Run:
     prior_eps: float = 0.0  # MegaSurf's epsilon buffer in the MLP frame
     prior_s: float | None = None  # seconds the MVS prior took to build (None: no prior)
     hit_frac: float = 1.0  # running share of drawn rays that reach occupied space (occupancy)
+    hit_ema: Any = 1.0  # the same on the device (a tensor where rays stay in place), read at syncs
+    objective: Objective | None = None
     curve: CurveTracker | None = None  # geometry against time (None: curve.enabled is false)
     curve_gt: np.ndarray | None = None  # [M, 3] the fixed GT subset the curve is scored on
 
 
-def _losses(cfg: Config, run: _Run, batch: RayBatch, state: StepState) -> dict[str, torch.Tensor]:
-    """Render the batch (plus uniform box points) and return every loss term and the total.
-
-    MegaSurf (prior.enabled): stage 1 is L_prop (every proposal level and the geometry's
-    weights) + curvature, without colour; stage 2 is the usual loss + L_nocc, and the proposal
-    networks follow the geometry by the interlevel loss unless frozen."""
-    lc, pc = cfg.loss, cfg.prior
+def _render_and_loss(cfg: Config, run: _Run, batch: RayBatch, state: StepState) -> StepLoss:
+    """Render the batch (plus uniform box points for the eikonal loss) and score it."""
     dev = batch.origins.device
-    box = torch.rand(lc.box_points, 3, generator=run.gen, device=dev) * 2.0 - 1.0
-    need_lap = cfg.grad.mode == "numerical" or state.curvature_weight > 0
-    prior_stage = pc.enabled and state.stage == 1
-    frozen = pc.enabled and pc.freeze_proposal and state.stage == 2
+    box = torch.rand(cfg.loss.box_points, 3, generator=run.gen, device=dev) * 2.0 - 1.0
+    needs = run.objective.needs(state)
     out = run.model.render(
         batch.origins,
         batch.dirs,
@@ -148,69 +135,11 @@ def _losses(cfg: Config, run: _Run, batch: RayBatch, state: StepState) -> dict[s
         state,
         run.gen,
         extra_points=box,
-        need_laplacian=need_lap,
-        need_rgb=not prior_stage,
-        train_proposal=cfg.sampling.mode == "proposal" and not frozen,
+        need_laplacian=run.objective.need_laplacian(state),
+        need_rgb=needs.rgb,
+        train_proposal=needs.train_proposal,
     )
-    if out.rays is not None:
-        run.hit_frac = 0.9 * run.hit_frac + 0.1 * len(out.rays) / max(len(batch), 1)
-    curv = curvature_loss(out.laplacian) if need_lap else out.rgb.new_zeros(())
-    has, prior_t = None, None
-    if pc.enabled and batch.prior_t is not None:
-        prior_t = out.per_sample_rays(batch.prior_t)  # [K]: the rays that got samples
-        has = torch.isfinite(prior_t)
-    if prior_stage:
-        return _prior_stage_losses(cfg, run, batch, state, out, curv, prior_t, has)
-    terms = {
-        "rgb": rgb_loss(out.rgb, batch.rgb, lc.rgb),
-        "eikonal": eikonal_loss(out.grad),
-        "curvature": curv,
-    }
-    total = terms["rgb"] + lc.eikonal_weight * terms["eikonal"]
-    total = total + state.curvature_weight * terms["curvature"]
-    ray_err = (out.rgb - batch.rgb).abs().mean(-1).detach()  # [R], for error-guided sampling
-    if lc.mask_weight > 0 and batch.mask is not None:
-        terms["mask"] = mask_loss(out.opacity, batch.mask)
-        total = total + lc.mask_weight * terms["mask"]
-        ray_err = ray_err + (out.opacity.detach() - batch.mask.float()).abs()
-    if has is not None and pc.nocc_weight > 0:
-        t_p = prior_t[has]
-        terms["nocc"] = nocc_loss(
-            out.mids[has], out.weights[has], out.sample_rgb[has], t_p, run.prior_eps
-        )
-        total = total + pc.nocc_weight * terms["nocc"]
-    if out.proposal and not frozen and (not pc.enabled or pc.interlevel_weight > 0):
-        w = pc.interlevel_weight if pc.enabled else 1.0
-        terms["interlevel"] = sum(
-            interlevel_loss(out.edges, out.weights, lv.edges, lv.weights) for lv in out.proposal
-        )
-        total = total + w * terms["interlevel"]
-    terms["_ray_err"] = ray_err
-    terms["total"] = total
-    terms["_psnr"] = torch.tensor(psnr(out.rgb.detach(), batch.rgb))
-    return terms
-
-
-def _prior_stage_losses(cfg, run, batch, state, out, curv, prior_t, has) -> dict[str, torch.Tensor]:
-    """MegaSurf Eq. 7: L_stage1 = L_curv + L_prop, L_prop summed over the proposal levels and the
-    geometry network, on the rays with a confident prior."""
-    zero = out.weights.new_zeros(())
-    prop = zero
-    if has is not None and bool(has.any()):
-        t_p = prior_t[has]
-        levels = [(lv.mids, lv.weights) for lv in out.proposal or []] + [(out.mids, out.weights)]
-        prop = sum(prop_loss(m[has], w[has], t_p, run.prior_eps) for m, w in levels)
-    total = cfg.prior.prop_weight * prop + state.curvature_weight * curv
-    eik = eikonal_loss(out.grad) if cfg.prior.stage1_eikonal else zero
-    total = total + cfg.loss.eikonal_weight * eik
-    return {
-        "prop": prop,
-        "eikonal": eik,
-        "curvature": curv,
-        "total": total,
-        "_ray_err": torch.zeros(len(batch), device=out.weights.device),
-        "_psnr": torch.tensor(float("nan")),
-    }
+    return run.objective(out, batch, state)
 
 
 def _check_surface(cfg: Config, run: _Run, state: StepState, step: int) -> None:
@@ -230,6 +159,21 @@ def _check_surface(cfg: Config, run: _Run, state: StepState, step: int) -> None:
         )
 
 
+def _syncs(cfg: Config, run: _Run, step: int) -> bool:
+    """Whether the step at `step` reads values back from the device: always on the CPU (it costs
+    nothing there), else at log, checkpoint and surface-check steps and at the last step."""
+    if run.model.log_inv_s.device.type == "cpu":
+        return True
+    tc = cfg.train
+    done = step + 1
+    return (
+        step % tc.log_every == 0
+        or done % tc.checkpoint_every == 0
+        or step % tc.surface_check_every == 0
+        or done == tc.steps
+    )
+
+
 def _rays_to_draw(cfg: Config, run: _Run) -> int:
     """Rays per step: rays_per_batch, or with empty-space skipping as many as it takes for about
     rays_per_batch of them to reach occupied space (at most 4x), so that the samples per step stay
@@ -240,8 +184,10 @@ def _rays_to_draw(cfg: Config, run: _Run) -> int:
     return min(4 * n, int(math.ceil(n / max(run.hit_frac, 0.25))))
 
 
-def _step(cfg: Config, run: _Run, step: int) -> dict[str, float]:
-    """One optimisation step at `step`; returns the loss terms as floats."""
+def _step(cfg: Config, run: _Run, step: int, sync: bool = True) -> StepLoss:
+    """One optimisation step at `step`. With `sync` (always on the CPU; on CUDA at log steps
+    only, so that the step queues on the device without waiting) the loss is checked for being
+    finite and the share of rays through occupied space is read back for the next batch size."""
     state = step_state(cfg, step)
     for g in run.opt.param_groups:
         g["lr"] = g["base_lr"] * state.lr_scale
@@ -249,28 +195,38 @@ def _step(cfg: Config, run: _Run, step: int) -> dict[str, float]:
     _check_surface(cfg, run, state, step)
     batch = run.bank.sample(_rays_to_draw(cfg, run), run.gen, cfg.train.error_sampling)
     with record_function("forward"):
-        terms = _losses(cfg, run, batch, state)
-    run.bank.update_errors(batch.index, terms.pop("_ray_err"))
-    total = terms["total"]
-    if not torch.isfinite(total):
-        parts = ", ".join(f"{k}={float(v.detach()):.4g}" for k, v in terms.items() if k != "_psnr")
-        raise Diverged(f"non-finite loss at step {step} ({parts})")
+        loss = _render_and_loss(cfg, run, batch, state)
+    run.bank.update_errors(batch.index, loss.ray_err)
+    if loss.hit is not None:
+        run.hit_ema = 0.9 * run.hit_ema + 0.1 * loss.hit
+    if sync:
+        if not torch.isfinite(loss.total):
+            parts = ", ".join(f"{k}={float(v.detach()):.4g}" for k, v in loss.terms.items())
+            raise Diverged(f"non-finite loss at step {step} ({parts}, total={float(loss.total)})")
+        run.hit_frac = float(run.hit_ema)
     run.opt.zero_grad(set_to_none=True)
     with record_function("backward"):
-        total.backward()
+        loss.total.backward()
     with record_function("optimizer"):
         if cfg.optim.grad_clip is not None:
             torch.nn.utils.clip_grad_norm_(run.model.parameters(), cfg.optim.grad_clip)
         run.opt.step()
-    return {k: float(v.detach()) for k, v in terms.items()}
+    return loss
+
+
+def _floats(loss: StepLoss) -> tuple[dict[str, float], float | None]:
+    """The logged loss terms (and the total) and the training PSNR (None: no colour)."""
+    terms = {k: float(v.detach()) for k, v in loss.terms.items()}
+    terms["total"] = float(loss.total.detach())
+    return terms, None if loss.mse is None else psnr_from_mse(float(loss.mse))
 
 
 def _log_record(
-    step: int, terms: dict[str, float], state: StepState, run: _Run, rays_per_s: float
+    step: int, loss: StepLoss, state: StepState, run: _Run, rays_per_s: float
 ) -> dict[str, Any]:
     rec: dict[str, Any] = {"step": step}
-    rec["losses"] = {k: v for k, v in terms.items() if not k.startswith("_")}
-    rec["psnr"] = terms["_psnr"] if math.isfinite(terms["_psnr"]) else None  # None: stage 1
+    rec["losses"], psnr = _floats(loss)
+    rec["psnr"] = psnr if psnr is not None and math.isfinite(psnr) else None  # None: stage 1
     rec.update(
         active_levels=state.active_levels,
         eps=state.eps,
@@ -298,6 +254,7 @@ def _checkpoint(path: Path, run: _Run, h: str) -> None:
             "gen": run.gen.get_state(),
             "torch_rng": torch.get_rng_state(),
             "hit_frac": run.hit_frac,
+            "hit_ema": float(run.hit_ema),
             "ray_errors": run.bank.errors.cpu(),
         },
     )
@@ -308,7 +265,7 @@ def _restore(run: _Run, ck: dict[str, Any], log_path: Path) -> None:
     run.opt.load_state_dict(ck["opt"])
     run.gen.set_state(ck["gen"])
     torch.set_rng_state(ck["torch_rng"])
-    run.hit_frac = float(ck["hit_frac"])
+    run.hit_frac, run.hit_ema = float(ck["hit_frac"]), float(ck["hit_ema"])
     run.bank.errors = ck["ray_errors"].to(run.bank.errors.device)
     run.step, run.train_s = int(ck["step"]), float(ck["train_s"])
     # drop log lines written after the checkpoint by the run that was killed
@@ -363,20 +320,23 @@ def _loop(cfg: Config, run: _Run, frame: Frame, out: Path, h: str, progress: boo
                 reason = f"time limit {tc.time_limit_s:g} s reached at step {run.step}"
                 break
             t0 = time.perf_counter()
-            terms = _step(cfg, run, run.step)
+            sync = _syncs(cfg, run, run.step)
+            loss = _step(cfg, run, run.step, sync)
             dt = time.perf_counter() - t0
             run.train_s += dt
             step, run.step = run.step, run.step + 1
             rays_per_s = tc.rays_per_batch / max(dt, 1e-9)
             bar.update(1)
-            bar.set_postfix(
-                loss=f"{terms['total']:.4f}",
-                psnr=f"{terms['_psnr']:.2f}",
-                rays_s=f"{rays_per_s:.0f}",
-                refresh=False,
-            )
+            if sync:
+                total, psnr = float(loss.total.detach()), _floats(loss)[1]
+                bar.set_postfix(
+                    loss=f"{total:.4f}",
+                    psnr=f"{psnr if psnr is not None else float('nan'):.2f}",
+                    rays_s=f"{rays_per_s:.0f}",
+                    refresh=False,
+                )
             if step % tc.log_every == 0 or run.step == tc.steps:
-                rec = _log_record(step, terms, step_state(cfg, step), run, rays_per_s)
+                rec = _log_record(step, loss, step_state(cfg, step), run, rays_per_s)
                 log.write(json.dumps(rec) + "\n")
                 log.flush()
             if run.curve is not None and (
@@ -423,6 +383,7 @@ def _setup(
     gen.manual_seed(cfg.seed)
     run = _Run(model, make_optimizer(model, cfg), gen, bank)
     run.prior_eps, run.prior_s = prior_eps, prior_s
+    run.objective = Objective(cfg, prior_eps)
     if cfg.curve.enabled:
         run.curve_gt = gt_subsample(dataset.gt_points, dataset.gt_mesh, cfg.curve.points, cfg.seed)
         c = cfg.curve
@@ -509,6 +470,8 @@ def train(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     device = resolve_device(cfg.device)
+    if cfg.train.deterministic and device.type == "cuda":
+        _deterministic_cuda()
     h = run_hash(cfg, dataset)
     tname = None
     if prior_transform is not None:
@@ -549,6 +512,15 @@ def train(
     metrics = _finite_or_none(metrics)
     (out / "metrics.json").write_text(json.dumps(metrics, indent=1, sort_keys=True))
     return TrainResult(status, reason, metrics, mesh_path, log_path)
+
+
+def _deterministic_cuda() -> None:
+    """Bit-reproducible CUDA training (docs/recon.md, "CUDA"): deterministic kernels, and cuBLAS
+    with a fixed workspace (it must be set before cuBLAS starts, so early in the process)."""
+    import os
+
+    os.environ.setdefault("CUBLAS_WORKSPACE_CONFIG", ":4096:8")
+    torch.use_deterministic_algorithms(True)
 
 
 def _finite_or_none(d: Any) -> Any:

@@ -104,10 +104,10 @@ def test_a_resumed_run_keeps_its_curve(tiny_sphere, tmp_path, tiny_cfg, monkeypa
     full = train(cfg, tiny_sphere, tmp_path / "full", progress=False)
     real_step = rt._step
 
-    def killed_at_9(cfg_, run, step):
+    def killed_at_9(cfg_, run, step, *rest):
         if step == 9:
             raise KeyboardInterrupt
-        return real_step(cfg_, run, step)
+        return real_step(cfg_, run, step, *rest)
 
     monkeypatch.setattr(rt, "_step", killed_at_9)
     with pytest.raises(KeyboardInterrupt):

@@ -82,7 +82,8 @@ def test_sections_stay_inside_occupied_stretches():
     d = torch.tensor([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
     near, far, _ = ray_box(o, d)
     gen = torch.Generator().manual_seed(0)
-    starts, ends, rays = occupied_sections(grid, occ, o, d, near, far, 4, 12, 64, 64.0, gen)
+    starts, ends, rays, valid = occupied_sections(grid, occ, o, d, near, far, 4, 12, 64, 64.0, gen)
+    assert valid is None
     assert rays.tolist() == [0, 1]  # the third ray (x = 0.1) crosses no occupied cell
     assert starts.shape == ends.shape == (2, 16)
     x_s, x_e = o[rays, 0, None] + starts, o[rays, 0, None] + ends  # positions along x
@@ -138,7 +139,7 @@ def test_span_runs_from_the_first_to_the_last_occupied_bin():
     o = torch.tensor([[-2.0, 0.1, 0.1], [0.1, 0.1, -2.0]])
     d = torch.tensor([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
     near, far, _ = ray_box(o, d)  # the first ray: t in [1, 3], x = t - 2
-    rays, lo, hi = occupied_span(occ, o, d, near, far, 64)
+    rays, lo, hi, _ = occupied_span(occ, o, d, near, far, 64)
     assert rays.tolist() == [0]
     # bins of 2/64: the span covers both slabs, to within one bin
     assert abs((o[0, 0] + lo[0]).item() - (-0.75)) <= 2 / 64 + 1e-6
@@ -165,3 +166,49 @@ def test_proposal_sampling_with_occupancy_keeps_only_rays_through_occupied_space
     # the cascade sampled only the occupied span around the sphere (radius 0.3), not [1, 3]
     x = o[0, 0] + out.proposal[0].t
     assert (x > -0.45).all() and (x < 0.45).all()
+
+
+def test_uncompacted_sections_match_the_compacted_ones():
+    # on CUDA rays are not compacted (no host-device sync): same sections for the hit rays
+    occ = torch.zeros(8, 8, 8, dtype=torch.bool)
+    occ[:, :, 1] = True
+    occ[:, :, 6] = True
+    grid = _grid_of(lambda x: (x[:, 0].abs() - 0.6).abs(), 17)
+    o = torch.tensor([[-2.0, 0.1, 0.1], [0.1, 0.1, -2.0], [-2.0, 0.3, -0.2]])
+    d = torch.tensor([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
+    near, far, _ = ray_box(o, d)
+    a = occupied_sections(grid, occ, o, d, near, far, 4, 12, 64, 64.0, None, compact=True)
+    b = occupied_sections(grid, occ, o, d, near, far, 4, 12, 64, 64.0, None, compact=False)
+    assert a[2].tolist() == [0, 2] and b[2] is None and b[3].tolist() == [True, False, True]
+    torch.testing.assert_close(b[0][[0, 2]], a[0])
+    torch.testing.assert_close(b[1][[0, 2]], a[1])
+    from recon.occupancy import occupied_span
+
+    sa = occupied_span(occ, o, d, near, far, 64, compact=True)
+    sb = occupied_span(occ, o, d, near, far, 64, compact=False)
+    torch.testing.assert_close(sb[1][[0, 2]], sa[1])
+    torch.testing.assert_close(sb[2][[0, 2]], sa[2])
+    assert sb[1][1] == near[1] and sb[2][1] == far[1]  # an empty ray keeps its interval
+
+
+def test_an_invalid_ray_renders_as_empty_space(monkeypatch):
+    # the model's handling of uncompacted samples: alphas of invalid rays are zeroed
+    import recon.samplers as rs
+
+    torch.manual_seed(0)
+    over = {"sampling.occupancy": True, "sampling.occupancy_start": 0, "sdf.init_radius": 0.3,
+            "render.init_inv_s": 400.0, "encoding.log2_table_size": 10}  # fmt: skip
+    cfg = make_config(over)
+    model = SurfaceModel.from_config(cfg)
+    state = step_state(cfg, 0)
+    model.update_sampler(state, 0, force=True)
+    o = torch.tensor([[-2.0, 0.0, 0.0], [-2.0, 0.9, 0.9]])
+    d = torch.tensor([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    near, far, _ = ray_box(o, d)
+    compacted = model.render(o, d, near, far, state, None)
+    real = rs.occupied_sections
+    monkeypatch.setattr(rs, "occupied_sections", lambda *a: real(*a[:-1], False))
+    kept = model.render(o, d, near, far, state, None)
+    assert kept.rays is None and kept.valid.tolist() == [True, False]
+    torch.testing.assert_close(kept.rgb, compacted.rgb)
+    torch.testing.assert_close(kept.opacity, compacted.opacity)

@@ -96,15 +96,17 @@ def test_plumbing_files_and_keys(tiny_sphere, tmp_path):
 
 
 def test_nan_loss_ends_the_run_as_diverged(tiny_sphere, tmp_path, monkeypatch):
+    import recon.objective as ro
+
     calls = {"n": 0}
-    real = rt.rgb_loss
+    real = ro.rgb_loss
 
     def flaky(pred, target, kind="l1"):
         calls["n"] += 1
         out = real(pred, target, kind)
         return out * float("nan") if calls["n"] == 3 else out
 
-    monkeypatch.setattr(rt, "rgb_loss", flaky)
+    monkeypatch.setattr(ro, "rgb_loss", flaky)
     res = train(make_config(TINY), tiny_sphere, tmp_path, progress=False)
     assert res.status == "diverged" and "non-finite loss at step 2" in res.reason
     assert res.mesh_path is None
@@ -123,10 +125,10 @@ def test_resume_continues_at_the_saved_step(tiny_sphere, tmp_path, monkeypatch):
     full = train(cfg, tiny_sphere, tmp_path / "full", progress=False)
     real_step = rt._step
 
-    def killed_at_4(cfg_, run, step):
+    def killed_at_4(cfg_, run, step, *rest):
         if step == 4:
             raise KeyboardInterrupt
-        return real_step(cfg_, run, step)
+        return real_step(cfg_, run, step, *rest)
 
     monkeypatch.setattr(rt, "_step", killed_at_4)
     with pytest.raises(KeyboardInterrupt):
@@ -134,7 +136,9 @@ def test_resume_continues_at_the_saved_step(tiny_sphere, tmp_path, monkeypatch):
     assert torch.load(tmp_path / "cut" / "checkpoint.pt", weights_only=False)["step"] == 3
     monkeypatch.setattr(rt, "_step", real_step)
     resumed = []
-    monkeypatch.setattr(rt, "_step", lambda c, r, s: resumed.append(s) or real_step(c, r, s))
+    monkeypatch.setattr(
+        rt, "_step", lambda c, r, s, *k: resumed.append(s) or real_step(c, r, s, *k)
+    )
     again = train(cfg, tiny_sphere, tmp_path / "cut", progress=False)
     assert resumed == [3, 4, 5] and again.status == "ok"
     log_full, log_cut = _log(full.log_path), _log(again.log_path)
