@@ -120,7 +120,13 @@ def main(argv: list[str] | None = None) -> int:
         result = train(cfg, dataset, args.out, progress=not args.quiet)
     except CheckpointMismatch as e:  # --out holds another config's run
         return user_error(PROG, e)
-    if not write_stdout(_summary(result)):
+    from recon.curve import format_curve
+
+    curve = format_curve(result.metrics.get("curve") or [])
+    text = ("geometry against training time (curve):\n" + curve + "\n" if curve else "") + _summary(
+        result
+    )
+    if not write_stdout(text):
         return user_error(PROG, "stdout was closed before the summary was written")
     return 0 if result.status == "ok" else 1
 

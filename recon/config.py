@@ -43,10 +43,13 @@ __all__ = [
     "TrainConfig",
     "ExtractConfig",
     "EvalConfig",
+    "CurveConfig",
     "PriorConfig",
     "VARIANTS",
     "make_config",
 ]
+
+CURVE_TIMES = (10.0, 20.0, 40.0, 80.0, 160.0, 320.0, 640.0, 1280.0, 2560.0)
 
 # a learning rate: 0 freezes, NaN or a negative rate would "train" into a stored result
 LearningRate = NonNegative
@@ -183,6 +186,32 @@ class SamplingConfig(StrictModel):
     upsample_rounds: NonNegativeInt = Field(
         2, description="neus mode: up-sampling rounds (inv_s = 64 * 2^i)"
     )
+    occupancy: Annotated[bool, Neutral(False)] = Field(
+        False,
+        description="empty-space skipping: samples only in the cells of an occupancy grid built "
+        "from the cached SDF grid (grid mode: inside the occupied cells; proposal mode: over the "
+        "span from the first to the last one), and rays that cross none see only the background",
+    )
+    occupancy_start: Annotated[NonNegativeInt, Neutral(100)] = Field(
+        100, description="grid mode: steps during which every cell counts as occupied"
+    )
+    occupancy_sharpness: Annotated[Positive, Neutral(8.0)] = Field(
+        8.0,
+        description="grid mode: a cell is occupied where |f| < max(cell diagonal, this / inv_s) "
+        "at one of its corners",
+    )
+    occupancy_dilation: Annotated[NonNegativeInt, Neutral(1)] = Field(
+        1, description="grid mode: cells by which the occupancy grid is dilated (thin parts)"
+    )
+
+    @model_validator(mode="after")
+    def _occupancy_needs_a_grid(self) -> SamplingConfig:
+        if self.occupancy and self.mode == "neus":
+            raise ValueError(
+                "sampling.occupancy needs sampling.mode=grid or proposal (it is built from their "
+                "cached SDF grid)"
+            )
+        return self
 
     @model_validator(mode="after")
     def _enough_samples(self) -> SamplingConfig:
@@ -293,6 +322,11 @@ class TrainConfig(StrictModel):
     surface_check_every: Count = Field(
         100, description="check every k steps that the SDF still has a surface"
     )
+    deterministic: Annotated[bool, Neutral(False)] = Field(
+        False,
+        description="CUDA: deterministic kernels (torch.use_deterministic_algorithms; the hash "
+        "grid's index_add_ backward is not otherwise); the CPU path is deterministic anyway",
+    )
 
 
 class ExtractConfig(StrictModel):
@@ -310,6 +344,11 @@ class EvalConfig(StrictModel):
 
     render_test_views: bool = Field(True, description="render the held-out views for PSNR / SSIM")
     chunk_rays: Count = Field(4096, description="rays per chunk when rendering held-out views")
+    test_views: Annotated[Count | None, Neutral(None)] = Field(
+        None,
+        description="held-out views rendered for PSNR / SSIM: this many, evenly spread over the "
+        "dataset's test views (None = all of them)",
+    )
     geometry_points: Count | None = Field(
         None,
         description="points sampled per surface for the geometry metrics (None = the protocol's)",
@@ -319,6 +358,28 @@ class EvalConfig(StrictModel):
     )
     parts_points: Count = Field(
         200_000, description="points sampled per surface for the per-part metrics"
+    )
+
+
+class CurveConfig(StrictModel):
+    """Geometry against training time (recon/curve.py): an output, not a change of the method."""
+
+    enabled: Annotated[bool, Neutral(True)] = Field(
+        True, description="score cheap meshes at log-spaced training times (metrics.json 'curve')"
+    )
+    times: Annotated[tuple[Positive, ...], AS_TUPLE, Neutral(CURVE_TIMES)] = Field(
+        CURVE_TIMES, description="training seconds at which a curve point is taken (and at the end)"
+    )
+    steps: Annotated[tuple[Count, ...], AS_TUPLE, Neutral(())] = Field(
+        (),
+        description="steps after which a curve point is taken, instead of `times` (reproducible "
+        "on any machine; empty = use `times`)",
+    )
+    resolution: Annotated[int, Field(ge=8), Neutral(128)] = Field(
+        128, description="marching-cubes resolution of a curve point's mesh"
+    )
+    points: Annotated[Count, Neutral(100_000)] = Field(
+        100_000, description="points per surface of a curve point (a fixed, seeded GT subset)"
     )
 
 
@@ -430,6 +491,10 @@ class Config(StrictModel):
     train: TrainConfig = Field(TrainConfig(), description="training loop")
     extract: ExtractConfig = Field(ExtractConfig(), description="mesh extraction")
     eval: EvalConfig = Field(EvalConfig(), description="held-out evaluation")
+    # an output, not a change of the method: neutral at its defaults
+    curve: Annotated[CurveConfig, Neutral(CurveConfig())] = Field(
+        CurveConfig(), description="geometry against training time"
+    )
     # the whole section is neutral at its defaults: runs made before MegaSurf keep their ids
     prior: Annotated[PriorConfig, Neutral(PriorConfig())] = Field(
         PriorConfig(), description="MegaSurf's MVS prior"

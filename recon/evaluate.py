@@ -8,10 +8,10 @@ import numpy as np
 import torch
 
 from eval import metadata
+from recon.config import EvalConfig
 from recon.fields import Frame
 from recon.model import SurfaceModel
 from recon.rays import view_rays
-from recon.sampling import SDFGrid
 from recon.schedule import StepState
 from synthetic.dataset import Dataset
 
@@ -19,6 +19,7 @@ __all__ = [
     "GEOMETRY_KEYS",
     "render_view",
     "render_views",
+    "held_out_views",
     "empty_metrics",
     "image_figures",
     "geometry_figures",
@@ -29,20 +30,29 @@ __all__ = [
 GEOMETRY_KEYS = metadata.GEOMETRY_KEYS
 
 
+def held_out_views(dataset: Dataset, cfg: EvalConfig) -> list[int]:
+    """The test views to render: all of them, or `cfg.test_views` evenly spread over them (the
+    first and the last included)."""
+    ids = list(dataset.test_ids)
+    n = cfg.test_views
+    if n is None or n >= len(ids):
+        return ids
+    return [ids[round(i * (len(ids) - 1) / max(n - 1, 1))] for i in range(n)]
+
+
 def render_view(
     model: SurfaceModel,
     dataset: Dataset,
     view: int,
     frame: Frame,
     state: StepState,
-    grid: SDFGrid | None,
     chunk: int = 4096,
 ) -> np.ndarray:
     """One full-resolution image [H, W, 3] rendered in chunks of rays (deterministic samples)."""
     device = model.log_inv_s.device
     rays = view_rays(dataset, view, frame, device)
     out = torch.empty(len(rays), 3, device=device)
-    gc = model.cfg.grad
+    gc = model.grad_cfg
     analytic = gc.mode == "analytic" and gc.analytic_impl == "autograd"
     for s in range(0, len(rays), chunk):
         sl = slice(s, s + chunk)
@@ -54,7 +64,6 @@ def render_view(
                 rays.near[sl],
                 rays.far[sl],
                 state,
-                grid,
                 None,
                 None,
                 False,
@@ -71,14 +80,13 @@ def render_views(
     views: list[int],
     frame: Frame,
     state: StepState,
-    grid: SDFGrid | None,
     chunk: int = 4096,
 ) -> np.ndarray:
     """Renders of several views [V, H, W, 3]."""
     h, w = dataset.hw
     if not views:
         return np.zeros((0, h, w, 3), np.float32)
-    return np.stack([render_view(model, dataset, v, frame, state, grid, chunk) for v in views])
+    return np.stack([render_view(model, dataset, v, frame, state, chunk) for v in views])
 
 
 def empty_metrics() -> dict[str, Any]:

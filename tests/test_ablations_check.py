@@ -31,16 +31,16 @@ class NegatedEikonalTrainer(ReconTrainer):
 
     def run(self, spec, out_dir):
         import recon.losses
-        import recon.train
+        import recon.objective
 
         real = recon.losses.eikonal_loss
 
         def negated(grad):
             return -real(grad)
 
-        # recon.train imported the function by name: patch the name the loop calls too
+        # recon.objective imported the function by name: patch the name the loss calls too
         with mock.patch.object(recon.losses, "eikonal_loss", negated):
-            with mock.patch.object(recon.train, "eikonal_loss", negated):
+            with mock.patch.object(recon.objective, "eikonal_loss", negated):
                 return super().run(spec, out_dir)
 
 

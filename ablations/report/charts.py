@@ -75,7 +75,12 @@ def _log_lines(path: Path) -> list[dict]:
             rec = json.loads(line)
         except json.JSONDecodeError:
             continue
-        if isinstance(rec, dict) and isinstance(rec.get("step"), (int, float)):
+        # a geometry-against-time point ("curve") is a line of its own, not a loss record
+        if (
+            isinstance(rec, dict)
+            and isinstance(rec.get("step"), (int, float))
+            and "curve" not in rec
+        ):
             out.append(rec)
     return out
 
