@@ -34,6 +34,7 @@ __all__ = [
     "failed_record",
     "evaluate_points",
     "evaluate_mesh",
+    "evaluate_mesh_and_visible",
     "record_to_json",
 ]
 
@@ -221,9 +222,15 @@ def _f1_at(res: protocols.Resolved, d_acc, d_comp, pred: PointSet, gt: PointSet)
 
 
 def _metrics(
-    sets: protocols.Prepared, res: protocols.Resolved, percentiles: bool, inputs: tuple
+    sets: protocols.Prepared,
+    res: protocols.Resolved,
+    percentiles: bool,
+    inputs: tuple,
+    distances: list | None = None,
 ) -> dict:
-    (d_acc, idx_acc), (d_comp, idx_comp) = _distances(sets)
+    """The record of prepared point sets; `distances` ((d_acc, idx_acc), (d_comp, idx_comp)) when
+    they are known already (a subset of another evaluation's, see evaluate_mesh_and_visible)."""
+    (d_acc, idx_acc), (d_comp, idx_comp) = distances or _distances(sets)
     acc, comp = _cut_mean(d_acc, sets.max_dist), _cut_mean(d_comp, sets.max_dist)
     if math.isinf(acc) or math.isinf(comp):
         side = "prediction" if math.isinf(acc) else "ground-truth"
@@ -262,7 +269,12 @@ def _guard_finite(rec: dict) -> dict:
 
 
 def _evaluate_sets(
-    pred: PointSet, gt: PointSet, res: protocols.Resolved, gt_sampled: bool, percentiles: bool
+    pred: PointSet,
+    gt: PointSet,
+    res: protocols.Resolved,
+    gt_sampled: bool,
+    percentiles: bool,
+    distances: list | None = None,
 ) -> dict:
     pred = protocols.register(pred, gt, res)  # tnt refine=icp; the identity elsewhere
     sets = protocols.prepare(pred, gt, res, gt_sampled)
@@ -273,7 +285,43 @@ def _evaluate_sets(
         if len(ps.points) == 0:
             reason = f"no {what} points left after the {res.spec.name} protocol's filters"
             return failed_record(reason, res.spec.name, res.params, res.taus)
-    return _metrics(sets, res, percentiles, (pred, gt))
+    return _metrics(sets, res, percentiles, (pred, gt), distances)
+
+
+def evaluate_mesh_and_visible(
+    mesh: MeshLike, gt: PointSet, obs: Any, n_points: int | None = None, seed: int = 0
+) -> tuple[dict, dict]:
+    """The `synthetic` record and the `synthetic-obs` one (obs: an eval.filters.SceneObs for
+    these GT points) of one mesh, from one set of nearest-neighbour queries.
+
+    The masked protocol's accuracy runs over the predicted points in the observed volume against
+    all GT points, and its completeness over the seen GT points against all predicted points (the
+    box prefilter keeps every point of a synthetic scene), so its distances are subsets of the
+    unmasked ones. Where the box drops points the masked record is evaluated on its own. Both
+    records equal two separate `evaluate_mesh` calls exactly (tests/test_eval_visible_record.py).
+    """
+    res = protocols.resolve("synthetic", None, n_points, seed)
+    res_v = protocols.resolve("synthetic-obs", None, n_points, seed, obs=obs)
+    pred_mesh = load_mesh(mesh)
+    problem = mesh_problem(pred_mesh)
+    if problem:
+        return (
+            failed_record(problem, "synthetic", res.params, res.taus),
+            failed_record(problem, "synthetic-obs", res_v.params, res_v.taus),
+        )
+    pred = protocols.sample(pred_mesh, res, "pred")
+    sets = protocols.prepare(pred, gt, res, gt_sampled=False)
+    res.params["points"] = {"pred": len(pred.points), "gt": len(gt.points)}
+    if len(pred.points) == 0 or len(gt.points) == 0:
+        rec = _evaluate_sets(pred, gt, res, gt_sampled=False, percentiles=False)
+        return rec, _evaluate_sets(pred, gt, res_v, gt_sampled=False, percentiles=False)
+    (d_acc, i_acc), (d_comp, i_comp) = dists = _distances(sets)
+    rec = _metrics(sets, res, False, (pred, gt), dists)
+    in_box, in_obs, seen = protocols.obs_masks(pred, gt, res_v)
+    if not in_box.all():
+        return rec, _evaluate_sets(pred, gt, res_v, gt_sampled=False, percentiles=False)
+    sub = [(d_acc[in_obs], i_acc[in_obs]), (d_comp[seen], i_comp[seen])]
+    return rec, _evaluate_sets(pred, gt, res_v, False, False, distances=sub)
 
 
 def evaluate_points(

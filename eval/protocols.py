@@ -336,15 +336,20 @@ def _prepare_tnt(pred: PointSet, gt: PointSet, res: Resolved, voxel: float) -> P
     return Prepared(pred, gt, gt, pred, None)
 
 
+def obs_masks(pred: PointSet, gt: PointSet, res: Resolved) -> tuple[np.ndarray, ...]:
+    """synthetic-obs's culling as masks: in_box [N] and in_obs [N] of the prediction (DTU's
+    obs_mask_filter), seen [M] of the GT (counted by ≥ k cameras)."""
+    k, obs = res.knobs["k"], res.knobs["obs"]
+    in_box, in_obs = filters.obs_mask_filter(pred.points, obs.obs_mask(k), res.knobs["margin"])
+    return in_box, in_obs, _gt_seen(gt, res)
+
+
 def _prepare_obs(pred: PointSet, gt: PointSet, res: Resolved) -> Prepared:
     """DTU's culling with the scene's observation data: accuracy over the predicted points in
     the observed volume (against all GT points), completeness over the GT points seen by ≥ k
     cameras (against the box-filtered prediction, as DTU's `data_in`)."""
-    k, obs = res.knobs["k"], res.knobs["obs"]
-    in_box, in_obs = filters.obs_mask_filter(pred.points, obs.obs_mask(k), res.knobs["margin"])
-    return Prepared(
-        _take(pred, in_obs), gt, _take(gt, _gt_seen(gt, res)), _take(pred, in_box), None
-    )
+    in_box, in_obs, seen = obs_masks(pred, gt, res)
+    return Prepared(_take(pred, in_obs), gt, _take(gt, seen), _take(pred, in_box), None)
 
 
 def _gt_seen(gt: PointSet, res: Resolved) -> np.ndarray:

@@ -115,26 +115,27 @@ def geometry_figures(mesh: Any, dataset: Dataset, n_points: int | None = None) -
         return {**evaluate_mesh(mesh, gt, protocol="synthetic", n_points=n_points), "visible": None}
     # sample the GT once, as the protocol would, so both records and the camera counts share it
     gt_set = sample(as_gt(dataset.gt_mesh), resolve("synthetic", n_points=n_points), "gt")
-    out = dict(evaluate_mesh(mesh, gt_set, protocol="synthetic", n_points=n_points))
-    out["visible"] = _visible_record(mesh, dataset, gt_set, n_points)
+    out, visible = _with_visible(mesh, dataset, gt_set, n_points)
+    out["visible"] = visible
     return out
 
 
-def _visible_record(mesh: Any, dataset: Dataset, gt_set: Any, n_points: int | None) -> dict:
+def _with_visible(mesh: Any, dataset: Dataset, gt_set: Any, n_points: int | None) -> tuple:
+    """The unmasked record and the masked one (synthetic-obs) from one set of distances."""
     from eval.filters import SceneObs
-    from eval.geometry import evaluate_mesh
+    from eval.geometry import evaluate_mesh_and_visible
     from eval.protocols import PROTOCOLS
     from synthetic.visibility import scene_obs
 
     knobs = PROTOCOLS["synthetic-obs"].knobs
     obs = SceneObs(*scene_obs(dataset.scene, gt_set.points, knobs["voxel"], knobs["margin"]))
-    rec = evaluate_mesh(mesh, gt_set, protocol="synthetic-obs", n_points=n_points, obs=obs)
-    visible = {k: rec[k] for k in GEOMETRY_KEYS}
+    rec, masked = evaluate_mesh_and_visible(mesh, gt_set, obs, n_points)
+    visible = {k: masked[k] for k in GEOMETRY_KEYS}
     visible.update(
-        gt_fraction=rec["protocol_params"]["points"].get("gt_fraction"),
-        protocol=rec["protocol"], status=rec["status"], reason=rec["reason"],
+        gt_fraction=masked["protocol_params"]["points"].get("gt_fraction"),
+        protocol=masked["protocol"], status=masked["status"], reason=masked["reason"],
     )  # fmt: skip
-    return visible
+    return dict(rec), visible
 
 
 def part_figures(mesh: Any, dataset: Dataset, n_points: int) -> dict[str, Any] | None:

@@ -177,7 +177,8 @@ ratios:
     err = capsys.readouterr().err.splitlines()
     f = f"ablate: error: {store / 'bad.yaml'}"
     assert err == [
-        f"{f}: bars[0].chmafer: unknown key 'chmafer'. Did you mean 'chamfer'?",
+        f"{f}: bars[0].chmafer: unknown key 'chmafer'. "
+        "Did you mean 'chamfer', 'visible.chamfer', 'chamfer_clamped'?",
         f"{f}: bars[1].chamfer.maxx: unknown key 'maxx'. Did you mean 'max'?",
         f"{f}: bars[2].f1: give max, min or both",
         f"{f}: bars[3].f1: min 0.9 is above max 0.5",

@@ -53,3 +53,23 @@ def test_part_figures_carry_the_visible_fraction(tiny_sphere):
     parts = part_figures(tiny_sphere.gt_mesh, tiny_sphere, 5000)
     assert parts["objects[0]:sphere"]["visible_fraction"] == 1.0
     assert np.isfinite(parts["objects[0]:sphere"]["comp"])
+
+
+def test_one_set_of_distances_gives_both_records_exactly(tiny_sphere):
+    # evaluate_mesh_and_visible shares the unmasked queries with the masked record: both must
+    # equal two separate evaluations, a floater inside the sphere making the masks matter
+    from eval.filters import SceneObs
+    from eval.geometry import evaluate_mesh, evaluate_mesh_and_visible
+    from eval.meshio import as_gt
+    from eval.protocols import PROTOCOLS, resolve, sample
+    from synthetic.visibility import scene_obs
+
+    inner = trimesh.creation.icosphere(subdivisions=2, radius=0.1)
+    mesh = trimesh.util.concatenate([tiny_sphere.gt_mesh, inner])
+    gt_set = sample(as_gt(tiny_sphere.gt_mesh), resolve("synthetic", n_points=5000), "gt")
+    knobs = PROTOCOLS["synthetic-obs"].knobs
+    obs = SceneObs(*scene_obs(tiny_sphere.scene, gt_set.points, knobs["voxel"], knobs["margin"]))
+    rec, masked = evaluate_mesh_and_visible(mesh, gt_set, obs, n_points=5000)
+    assert rec == evaluate_mesh(mesh, gt_set, n_points=5000)
+    assert masked == evaluate_mesh(mesh, gt_set, "synthetic-obs", n_points=5000, obs=obs)
+    assert masked["acc"] < rec["acc"]
