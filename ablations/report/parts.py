@@ -73,8 +73,8 @@ def parts_csv(blocks: Sequence[Block]) -> str:
         return next(k for k, _, what in PART_FIGURES if b.title.endswith(what))
 
     rows = [
-        {"scope": b.scope, "figure": figure(b), "part": info.name, "mean": st.mean, "std": st.std,
-         "n": st.n, "runs": row.runs, "fails": row.fails}
+        {"scope": b.scope, "figure": figure(b), "variant": row.variant, "part": info.name,
+         "mean": st.mean, "std": st.std, "n": st.n, "runs": row.runs, "fails": row.fails}
         for b in blocks
         for row in b.rows
         for info, st in zip(b.metrics, row.stats)
