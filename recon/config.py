@@ -161,11 +161,15 @@ class SamplingConfig(StrictModel):
         description="sampler: SDF-grid importance sampling, NeuS hierarchical up-sampling, or a "
         "cascade of proposal density networks (MegaSurf; see `prior`)",
     )
+    # 4 + 12 with empty-space skipping: today's quality at a third of the step time, measured
+    # against 8 + 24 without it (docs/recon.md, "Sampling")
     uniform_samples: NonNegativeInt = Field(
-        8, description="stratified samples per ray over the whole box interval"
+        4,
+        description="stratified samples per ray, over its occupied stretches (occupancy) or the "
+        "whole box interval",
     )
     importance_samples: NonNegativeInt = Field(
-        24, description="importance samples per ray near the surface"
+        12, description="importance samples per ray near the surface"
     )
     march_steps: Count = Field(
         128, description="grid mode: SDF-grid lookups per ray to build the sample pdf"
@@ -187,10 +191,11 @@ class SamplingConfig(StrictModel):
         2, description="neus mode: up-sampling rounds (inv_s = 64 * 2^i)"
     )
     occupancy: Annotated[bool, Neutral(False)] = Field(
-        False,
+        True,
         description="empty-space skipping: samples only in the cells of an occupancy grid built "
-        "from the cached SDF grid (grid mode: inside the occupied cells; proposal mode: over the "
-        "span from the first to the last one), and rays that cross none see only the background",
+        "from a cached SDF grid (grid mode: inside the occupied cells; neus and proposal modes: "
+        "over the span from the first to the last one), and rays that cross none see only the "
+        "background",
     )
     occupancy_start: Annotated[NonNegativeInt, Neutral(100)] = Field(
         100, description="grid mode: steps during which every cell counts as occupied"
@@ -203,15 +208,6 @@ class SamplingConfig(StrictModel):
     occupancy_dilation: Annotated[NonNegativeInt, Neutral(1)] = Field(
         1, description="grid mode: cells by which the occupancy grid is dilated (thin parts)"
     )
-
-    @model_validator(mode="after")
-    def _occupancy_needs_a_grid(self) -> SamplingConfig:
-        if self.occupancy and self.mode == "neus":
-            raise ValueError(
-                "sampling.occupancy needs sampling.mode=grid or proposal (it is built from their "
-                "cached SDF grid)"
-            )
-        return self
 
     @model_validator(mode="after")
     def _enough_samples(self) -> SamplingConfig:

@@ -12,6 +12,9 @@ the model's `state_dict` and of every checkpoint.
 - `NeusSampler` ("neus"): NeuS's hierarchical up-sampling with network evaluations.
 - `ProposalSampler` ("proposal"): MegaSurf's cascade of proposal density networks.
 
+The last two take one interval per ray: with `sampling.occupancy` it is the span of the ray's
+occupied cells, and rays that cross none get no samples.
+
 The pure functions they use are in recon/sampling.py and recon/occupancy.py.
 """
 
@@ -130,12 +133,34 @@ class NeusSampler(Sampler):
     def __init__(self, cfg: SamplingConfig) -> None:
         super().__init__()
         self.cfg = cfg
+        # the cached SDF grid the occupancy grid is built from
+        self.grid = GridSampler(cfg) if cfg.occupancy else None
+
+    def update(self, sdf: SDFFn, state: StepState, step: int, inv_s: Tensor, force: bool) -> None:
+        if self.grid is not None:
+            self.grid.update(sdf, state, step, inv_s, force)
 
     def forward(self, origins, dirs, near, far, sdf, inv_s, generator, train) -> Samples:
         c = self.cfg
+        rays, valid, origins, dirs, near, far = _occupied_span(self.grid, origins, dirs, near, far)
         n = (c.coarse_samples, c.importance_samples, c.upsample_rounds)
         t = neus_samples(sdf, origins, dirs, near, far, *n, generator)
-        return _contiguous(t, far)
+        return _contiguous(t, far, rays)._replace(valid=valid)
+
+
+def _occupied_span(grid: GridSampler | None, origins, dirs, near, far) -> tuple:
+    """Samplers with one interval per ray: the rays that cross occupied space, over the span of
+    their occupied cells (all rays, as they are, without an occupancy grid)."""
+    if grid is None:
+        return None, None, origins, dirs, near, far
+    compact = origins.device.type == "cpu"  # on CUDA a compaction would sync
+    with torch.no_grad():
+        rays, near, far, valid = occupied_span(
+            grid.occupied, origins, dirs, near, far, grid.cfg.march_steps, compact
+        )
+    if rays is not None:
+        origins, dirs = origins[rays], dirs[rays]
+    return rays, valid, origins, dirs, near, far
 
 
 class ProposalSampler(Sampler):
@@ -162,15 +187,9 @@ class ProposalSampler(Sampler):
 
     def forward(self, origins, dirs, near, far, sdf, inv_s, generator, train) -> Samples:
         c = self.cfg
-        rays, valid = None, None
-        if c.occupancy:  # the cascade runs on the rays that cross occupied space, over that span
-            compact = origins.device.type == "cpu"  # on CUDA a compaction would sync
-            with torch.no_grad():
-                rays, near, far, valid = occupied_span(
-                    self.grid.occupied, origins, dirs, near, far, c.march_steps, compact
-                )
-            if rays is not None:
-                origins, dirs = origins[rays], dirs[rays]
+        # the cascade runs on the rays that cross occupied space, over that span
+        grid = self.grid if c.occupancy else None
+        rays, valid, origins, dirs, near, far = _occupied_span(grid, origins, dirs, near, far)
         args = (origins, dirs, near, far, self.counts, c.importance_samples, generator)
         levels = proposal_samples(self.networks, *args, grad=train)
         t = levels[-1].next_t

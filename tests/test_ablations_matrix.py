@@ -289,10 +289,13 @@ PINNED_RUN_IDS = {
 def test_recon_run_ids_are_the_ones_stores_hold():
     from ablations.recon_trainer import ReconTrainer
 
-    plan = build_plan("paper", ReconTrainer(), seeds=[0])
+    # the runs were made with the sampling defaults of before empty-space skipping
+    old = {"sampling.occupancy": False, "sampling.uniform_samples": 8,
+           "sampling.importance_samples": 24}  # fmt: skip
+    plan = build_plan("paper", ReconTrainer(), seeds=[0], sets=old)
     got = {r.variant: r.run_id for r in plan.runs if r.scene_key == "csg-object" and r.seed == 0}
     assert got == PINNED_RUN_IDS
-    quick = build_plan("quick", ReconTrainer())  # a scene with overrides in the id
+    quick = build_plan("quick", ReconTrainer(), sets=old)  # a scene with overrides in the id
     assert [r.run_id for r in quick.runs[:2]] == ["0c43f0c09cc42c07", "09e0efddb55a7867"]
 
 

@@ -74,8 +74,14 @@ def test_variants_build():
     assert make_config(VARIANTS["MS-nocc"]).prior.nocc_weight == 0.0
 
 
-# config_hash of these configs as the dataclass config computed them before the config moved to
-# pydantic: the run ids and checkpoints of existing stores depend on them, so they must not move
+# The sampling defaults before empty-space skipping became the default: the runs of the stores
+# pinned below were made with them.
+OLD_SAMPLING = {"sampling.occupancy": False, "sampling.uniform_samples": 8,
+                "sampling.importance_samples": 24}  # fmt: skip
+
+# config_hash of these configs (with OLD_SAMPLING) as the dataclass config computed them before
+# the config moved to pydantic: the run ids and checkpoints of existing stores depend on them, so
+# they must not move
 PINNED_HASHES = [
     ({}, (), "2cf93506f3e2645a"),
     ({"color.grid_progressive": False}, (), "2cf93506f3e2645a"),  # a knob at its neutral value
@@ -98,7 +104,13 @@ PINNED_HASHES = [
 def test_config_hash_is_the_one_runs_were_stored_under(overrides, extra, expected):
     from schema import config_hash
 
-    assert config_hash(make_config(overrides), *extra) == expected
+    assert config_hash(make_config({**OLD_SAMPLING, **overrides}), *extra) == expected
+
+
+def test_the_default_sampling_is_a_new_config():
+    from schema import config_hash
+
+    assert config_hash(make_config()) != config_hash(make_config(OLD_SAMPLING))
 
 
 @pytest.mark.parametrize(

@@ -123,7 +123,7 @@ def test_rays_drawn_grow_with_the_empty_share():
         hit_frac = 0.5
 
     on = make_config({"sampling.occupancy": True, "train.rays_per_batch": 100})
-    off = make_config({"train.rays_per_batch": 100})
+    off = make_config({"sampling.occupancy": False, "train.rays_per_batch": 100})
     assert _rays_to_draw(off, R()) == 100
     assert _rays_to_draw(on, R()) == 200
     R.hit_frac = 0.01
