@@ -180,6 +180,11 @@ def test_the_report_writes_claims_md_when_the_matrix_has_a_claim(tmp_path):
     md = (tmp_path / "out" / "claims.md").read_text()
     # the stub: AG+P's chamfer is 1.5 × NG+P's on every seed -> +50 % [50, 50]
     assert "| **numerical-gradients** |" in md and "+50.0 % [+50.0, +50.0] (2)" in md
+    # the same rows are a section of index.html (with its anchor in the contents) and index.md
+    page = (tmp_path / "out" / "index.html").read_text()
+    assert '<section id="claims">' in page and 'href="#claims"' in page
+    assert "<td>numerical-gradients</td>" in page and "+50.0 % [+50.0, +50.0] (2)" in page
+    assert "+50.0 % [+50.0, +50.0] (2)" in (tmp_path / "out" / "index.md").read_text()
     # a matrix without a claim's pair of variants (smoke: NG+P and AG) gets no claims.md
     (tmp_path / "s.yaml").write_text(
         "name: s\nvariants:\n  - {id: NG+P, overrides: {}}\n"
@@ -188,3 +193,4 @@ def test_the_report_writes_claims_md_when_the_matrix_has_a_claim(tmp_path):
     )
     run_matrix(tmp_path / "s.yaml", tmp_path / "o2", trainer=StubTrainer(), progress=False)
     assert (tmp_path / "o2" / "index.md").is_file() and not (tmp_path / "o2" / "claims.md").exists()
+    assert '<section id="claims">' not in (tmp_path / "o2" / "index.html").read_text()

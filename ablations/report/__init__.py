@@ -13,7 +13,7 @@ from ablations.bars import saturation_warnings
 from ablations.matrix import SceneEntry, TableSpec
 from ablations.plan import Plan
 from ablations.report.charts import Chart
-from ablations.report.claims import claims_page
+from ablations.report.claims import claims_html, claims_markdown, store_claim_rows
 from ablations.report.curves import DEFAULT_QUANTILES, time_to_blocks, time_to_csv
 from ablations.report.html import (
     Image,
@@ -308,6 +308,11 @@ def build_report(plan: Plan, store: Store, out_dir: Path, say: Say | None = None
                 time_blocks.get(s.key), pixels[s.key],
             )
         )  # fmt: skip
+    say("claims of the papers")
+    claim_rows = store_claim_rows(plan, store, out_dir)
+    claims_md = (
+        "" if claim_rows is None else claims_markdown(claim_rows, f"Claims of the papers: {m.name}")
+    )
     say("3-D viewer: three.js and the run list")
     view = viewer(plan, records, out_dir)
     page = Page(
@@ -315,6 +320,7 @@ def build_report(plan: Plan, store: Store, out_dir: Path, say: Say | None = None
         first_screen=_first_screen(plan, records), provenance=_provenance(plan, records, store),
         verdict_rule=VERDICT_RULE, scenes=tuple(sections), tables=tuple(tables), viewer=view,
         runs=_run_rows(plan, records), time_to_note=TIME_TO_NOTE,
+        claims_html=tuple(claims_html(claim_rows)) if claim_rows else (), claims_md=claims_md,
     )  # fmt: skip
     written = [f"{c.stem}.{ext}" for c in charts for ext in ("png", "svg")]
     written += [c.image.path for sec in sections for c in sec.cards]
@@ -323,9 +329,8 @@ def build_report(plan: Plan, store: Store, out_dir: Path, say: Say | None = None
     say("index.md, index.html")
     write_atomic(out_dir / INDEX_MD, to_index_markdown(page))
     write_atomic(out_dir / INDEX_HTML, to_index_html(page))
-    claims = claims_page(plan, store, out_dir)
-    if claims is not None:
-        write_atomic(out_dir / CLAIMS_MD, claims)
+    if claims_md:
+        write_atomic(out_dir / CLAIMS_MD, claims_md)
     return out_dir / INDEX_HTML
 
 

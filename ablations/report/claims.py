@@ -34,6 +34,8 @@ from ablations.store import RunRecord, Store
 from eval.metadata import metric_info
 
 __all__ = [
+    "store_claim_rows",
+    "claims_html",
     "Claim",
     "BenchClaim",
     "ClaimRow",
@@ -373,15 +375,47 @@ def claims_markdown(rows: Sequence[ClaimRow], title: str = "Claims of the papers
     return "\n".join(lines) + "\n"
 
 
-def claims_page(plan: Plan, store: Store, out_dir: str | Path) -> str | None:
-    """claims.md for this output folder (the store's runs and OUT/bench's figures), or None
+def store_claim_rows(plan: Plan, store: Store, out_dir: str | Path) -> list[ClaimRow] | None:
+    """The claim rows of this output folder (the store's runs and OUT/bench's figures), or None
     when the matrix has no claim's pair of variants."""
-    every = store.runs()
-    ids = {s.run_id for s in plan.runs}
-    records = {k: r for k, r in every.items() if k in ids}
-    elsewhere = Counter(r.variant for k, r in every.items() if k not in ids)
-    rows = claim_rows(plan, records, load_bench(out_dir), elsewhere)
     ids = {v.id for v in plan.matrix.variants}
     if not any(c.variant in ids and c.reference in ids for c in CLAIMS):
         return None
-    return claims_markdown(rows, f"Claims of the papers: {plan.matrix.name}")
+    every = store.runs()
+    run_ids = {s.run_id for s in plan.runs}
+    records = {k: r for k, r in every.items() if k in run_ids}
+    elsewhere = Counter(r.variant for k, r in every.items() if k not in run_ids)
+    return claim_rows(plan, records, load_bench(out_dir), elsewhere)
+
+
+def claims_page(plan: Plan, store: Store, out_dir: str | Path) -> str | None:
+    """claims.md for this output folder, or None when the matrix has no claim's pair."""
+    rows = store_claim_rows(plan, store, out_dir)
+    return (
+        None if rows is None else claims_markdown(rows, f"Claims of the papers: {plan.matrix.name}")
+    )
+
+
+def claims_html(rows: Sequence[ClaimRow]) -> list[str]:
+    """The claims as an HTML section of index.html (the same rows as claims.md)."""
+    import html
+
+    e = html.escape
+    out = ['<section id="claims"><h2>Claims of the papers</h2>', f"<p>{e(RULE)}</p>"]
+    out += ['<div class="scroll"><table><thead><tr>']
+    head = ("claim", "paper, where", "tested as", "Δ [95 % CI] (pairs)", "verdict", "per scene")
+    out += [f"<th>{h}</th>" for h in head] + ["</tr></thead><tbody>"]
+    for r in rows:
+        per = "; ".join(f"{k}: {_iv_text(iv)} {v.split()[0]}" for k, iv, v in r.per_scene)
+        cells = (r.key, f"{r.paper}, {r.where}", r.claimed, _iv_text(r.interval), r.verdict,
+                 per or "—")  # fmt: skip
+        out.append("<tr>" + "".join(f"<td>{e(c)}</td>" for c in cells) + "</tr>")
+    out += ["</tbody></table></div>", "<ul>"]
+    for r in rows:
+        facts = [("ours", r.ours), ("the paper's figure", r.paper_figure), ("budget", r.budget),
+                 ("note", r.note)]  # fmt: skip
+        extra = "".join(f" {k.capitalize()}: {e(v)}." for k, v in facts if v)
+        out.append(
+            f"<li><b>{e(r.key)}</b> ({e(r.paper)}, {e(r.where)}): {e(r.statement)}.{extra}</li>"
+        )
+    return out + ["</ul></section>"]

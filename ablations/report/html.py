@@ -79,6 +79,8 @@ class Page:
     runs: tuple[dict[str, str], ...]  # variant, scene, seed, status, reason, wall, link
     time_to_note: str = ""
     notes: tuple[str, ...] = field(default_factory=tuple)  # what the build could not do
+    claims_html: tuple[str, ...] = ()  # the claims section (ablations/report/claims.py)
+    claims_md: str = ""
 
 
 _RUN_COLS = ("variant", "scene", "seed", "status", "wall", "reason")
@@ -116,6 +118,8 @@ def _contents(page: Page) -> list[tuple[str, str, list[tuple[str, str]]]]:
     charts = [(anchor("charts", s.key), s.label) for s in page.scenes if s.charts]
     tables = [(anchor("table", t.name), t.name) for t in page.tables]
     out = [("summary", "Summary per scene", scenes)]
+    if page.claims_html:
+        out.append(("claims", "Claims of the papers", []))
     if pics:
         out.append(("pictures", "Error pictures of every variant", pics))
     out.append(("viewer", "3-D viewer", []))
@@ -147,6 +151,8 @@ def to_index_markdown(page: Page) -> str:
             out += to_markdown([s.time_to], "", "").split("\n")[4:]
         for card in _summary_cards(s):
             out += [f"![{card.caption}]({card.image.path})", "", card.caption, ""]
+    if page.claims_md:
+        out += [page.claims_md, ""]
     out += ["## Contents", ""]
     for a, title, subs in _contents(page):
         out.append(f"- [{title}](#{a})")
@@ -366,6 +372,7 @@ def to_index_html(page: Page) -> str:
     for s in page.scenes:
         out += _scene_summary(s)
     out.append("</section>")
+    out += list(page.claims_html)
     out += _contents_html(page)
     out += _details(page)
     out += ['<section id="provenance"><h2>Provenance</h2><dl>']
