@@ -180,7 +180,7 @@ class ColorNetwork(nn.Module):
         if self.grid is not None:
             shape = x.shape[:-1]
             enc = self.grid((x.reshape(-1, 3) + 1.0) * 0.5, grid_levels)
-            parts.append(enc.reshape(*shape, -1))
+            parts.append(enc.reshape(*shape, enc.shape[-1]))  # explicit: shape may hold a 0
         return torch.sigmoid(self.mlp(torch.cat(parts, dim=-1)))
 
 

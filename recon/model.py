@@ -138,26 +138,26 @@ class SurfaceModel(nn.Module):
         with record_function("sampling"):
             s = self.sampler(origins, dirs, near, far, sdf_fn, inv_s, generator, train_proposal)
         o, d_ray = (origins, dirs) if s.rays is None else (origins[s.rays], dirs[s.rays])
-        k = o.shape[0]
         mids, deltas = s.mids, s.deltas
+        k, n_s = mids.shape  # explicit sizes: a chunk may have no ray through occupied space
         pts = (o[:, None] + d_ray[:, None] * mids[..., None]).reshape(-1, 3)  # [K*S, 3]
         n_ray = pts.shape[0]
         if extra_points is not None:
             pts = torch.cat([pts, extra_points])
         with record_function("sdf_and_derivatives"):
             g = self._sdf_and_derivatives(pts, state, need_laplacian, create_graph)
-        sdf = g.sdf[:n_ray].reshape(k, -1)
-        grad = g.grad[:n_ray].reshape(k, -1, 3)
+        sdf = g.sdf[:n_ray].reshape(k, n_s)
+        grad = g.grad[:n_ray].reshape(k, n_s, 3)
         d = d_ray[:, None].expand_as(grad)
         rgb = None
         if need_rgb:
             with record_function("color"):
                 normals = grad / grad.norm(dim=-1, keepdim=True).clamp_min(1e-6)
                 rgb = self.color_net(
-                    pts[:n_ray].reshape(k, -1, 3),
+                    pts[:n_ray].reshape(k, n_s, 3),
                     normals,
                     d,
-                    g.feature[:n_ray].reshape(k, grad.shape[1], -1),
+                    g.feature[:n_ray].reshape(k, n_s, g.feature.shape[-1]),
                     self.color_grid_levels(state.active_levels),
                 )
         if self.density == "neus":

@@ -3,4 +3,5 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
-exec .venv/bin/ablate --matrix quick.yaml "$@"
+# two workers of one torch thread each: the two cores, without threads waiting on each other
+exec .venv/bin/ablate --matrix quick.yaml --workers 2 "$@"

@@ -212,3 +212,23 @@ def test_an_invalid_ray_renders_as_empty_space(monkeypatch):
     assert kept.rays is None and kept.valid.tolist() == [True, False]
     torch.testing.assert_close(kept.rgb, compacted.rgb)
     torch.testing.assert_close(kept.opacity, compacted.opacity)
+
+
+def test_a_chunk_without_a_ray_through_occupied_space_renders_the_background():
+    # held-out rendering goes in chunks: a chunk of image corners may have no occupied ray at all
+    torch.manual_seed(0)
+    over = {"sampling.occupancy": True, "sampling.occupancy_start": 0, "sdf.init_radius": 0.3,
+            "render.init_inv_s": 400.0, "encoding.log2_table_size": 10}  # fmt: skip
+    for extra in ({}, {"grad.mode": "analytic"}):
+        cfg = make_config({**over, **extra})
+        model = SurfaceModel.from_config(cfg)
+        state = step_state(cfg, 0)
+        model.update_sampler(state, 0, force=True)
+        o = torch.tensor([[-2.0, 0.9, 0.9], [-2.0, -0.9, 0.9]])
+        d = torch.tensor([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+        near, far, _ = ray_box(o, d)
+        with torch.no_grad():
+            out = model.render(o, d, near, far, state, None, create_graph=False)
+        assert out.rays.numel() == 0 and out.weights.shape[0] == 0
+        torch.testing.assert_close(out.rgb, model.background(d))
+        assert (out.opacity == 0).all()

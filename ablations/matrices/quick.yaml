@@ -1,6 +1,6 @@
-# The README's main job on a fresh machine: a few variants on one small scene, minutes on a CPU.
-# Budgets are deliberately tiny (to be tuned with recon); they show the harness end to end,
-# not the papers' numbers.
+# The README's main job on a fresh machine: four variants on one small scene, about two minutes
+# on two cores (scripts/run.sh runs two workers). The budget is tiny: the figures move between
+# variants (no metric sits at a bound) and show the harness end to end, not the papers' numbers.
 name: quick
 description: >-
   NG+P against NG, AG+P and NG+P without curvature on one small scene, tiny budget (a first
@@ -9,6 +9,13 @@ base:
   train.steps: 200
   train.rays_per_batch: 256
   extract.resolution: 64
+  # evaluation sized to the scene: 200k points per surface (the protocol's 10^6 took longer than
+  # training), 2 held-out views, cheap curve points
+  eval.geometry_points: 200000
+  eval.parts_points: 50000
+  eval.test_views: 2
+  curve.points: 50000
+  curve.resolution: 64
 variants:
   - {id: NG+P, label: NG+P (Neuralangelo), overrides: {}}
   - {id: NG, label: NG (no coarse-to-fine), overrides: {schedule.progressive: false}}
