@@ -2,8 +2,9 @@
 
 The whole matrix is validated before anything runs (config keys through `trainer.validate_config`,
 scene names and scene overrides through `trainer.known_scenes` / `validate_scene`). A run id is
-the hash of the resolved config + scene + scene overrides + seed (DESIGN.md, "Results"), so the
-same configuration on the same scene is one run whatever the variant is called.
+the hash of the resolved config + scene + scene overrides + seed (docs/ablations.md, "Runs and
+their ids"), so the same configuration on the same scene is one run whatever the variant is
+called.
 """
 
 from __future__ import annotations
@@ -35,8 +36,8 @@ class Plan:
     selected: tuple[RunSpec, ...]  # after --only / --scenes / --seeds: what may run
 
 
-# A run at this many torch threads per worker keeps the id it had before the thread count
-# joined the id: every committed store was made at one thread per worker.
+# The thread count at which it is left out of the run id: every committed store was made at
+# one thread per worker, so those runs keep the ids they were stored under.
 NEUTRAL_THREADS = 1
 
 
@@ -61,7 +62,8 @@ def run_id(
     """16 hex digits: config_hash(resolved config, {scene, scene_overrides, seed[, context]}).
 
     `context` (run_context) joins the hash without its neutral entries (threads at
-    NEUTRAL_THREADS), so a run at one thread and without trainer context keeps its old id."""
+    NEUTRAL_THREADS), so a run at one thread and without trainer context has the id of a run
+    stored before the context joined the hash."""
     extra: dict[str, Any] = {"scene": scene, "scene_overrides": dict(scene_overrides), "seed": seed}
     ctx = {k: v for k, v in (context or {}).items() if (k, v) != ("threads", NEUTRAL_THREADS)}
     if ctx:

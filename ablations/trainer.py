@@ -1,8 +1,9 @@
 """The trainer contract: the harness drives any method through this small Protocol.
 
-The harness never imports a method directly; it talks to a `Trainer` (nerfbaselines' design, see
-STYLE.md): the real adapter is `ablations.recon_trainer.ReconTrainer`, tests pass a stub. A
-trainer must be picklable (it travels to spawned worker processes and Ray workers).
+The harness never imports a method directly; it talks to a `Trainer` (nerfbaselines' design;
+docs/ablations.md, "The trainer contract"): the real adapter is
+`ablations.recon_trainer.ReconTrainer`, tests pass a stub. A trainer must be picklable (it
+travels to spawned worker processes and Ray workers).
 """
 
 from __future__ import annotations

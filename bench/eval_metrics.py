@@ -20,8 +20,9 @@ nearest-neighbour distance of N uniform points on the surface. `--mesh PATH` add
 --what real --mesh M.ply --gt G.ply|scene:NAME: a real reconstruction against its GT (a mesh
 file, or `scene:NAME` for a synthetic scene's GT mesh from the GT cache), N points per side
 sampled as the synthetic protocol does, both directions, side by side in one process:
-- old_clamped: the former synthetic path, a bounded query (distance_upper_bound = 0.1) on
-  scipy's default (compacted) tree in Morton order, distances beyond the bound set to it;
+- old_clamped: the clamped definition's query (chamfer_clamped; the synthetic protocol's
+  headline figures before the unclamped metrics), bounded (distance_upper_bound = 0.1) on scipy's
+  default (compacted) tree in Morton order, distances beyond the bound set to it;
 - exact_plain: `eval.nn.nn_query_plain`, scipy's cKDTree with its defaults (the reference);
 - exact_fast: `eval.nn.nn_query`, what eval uses (Morton order, uncompacted tree);
 - sklearn_dtu: DTUeval-python's call, sklearn NearestNeighbors(n_neighbors=1,
@@ -31,7 +32,7 @@ sampled as the synthetic protocol does, both directions, side by side in one pro
   evaluate_mesh: `evaluate_mesh` on the two meshes (sampling included).
 `*_over_exact_fast` are wall-time ratios (> 1: slower than eval's path); exact_fast_equal says
 whether its distances and indices equal the reference's exactly, old_clamped_equal whether
-the old path equals min(exact, 0.1); far_gt / far_pred count the points beyond 0.1; loadavg
+the bounded query equals min(exact, 0.1); far_gt / far_pred count the points beyond 0.1; loadavg
 is os.getloadavg() before and after (the machine is shared).
 
 --what obs --scene NAME [--mesh M.ply]: what the first build of the synthetic-obs observation
@@ -221,7 +222,7 @@ def _ssim(args: argparse.Namespace) -> dict:
 
 
 def _old_clamped(a: np.ndarray, b: np.ndarray, clamp: float = 0.1):
-    """The synthetic protocol's former query: bounded, on scipy's default (compacted) tree."""
+    """The clamped definition's query: bounded at `clamp`, on scipy's default (compacted) tree."""
 
     def side(x, y):
         ox, oy = morton_order(x), morton_order(y)

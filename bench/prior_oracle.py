@@ -1,5 +1,6 @@
 """`python -m bench prior_oracle`: MegaSurf (MS) trained on doctored priors, to separate what the
-prior's coverage and its accuracy are worth (docs/recon.md, "Session 7").
+prior's coverage and its accuracy are worth (docs/findings.md, "The ceiling of MS: an exact
+prior").
 
 Rows, all on one rendering of the scene, same config apart from the prior:
     none          NG+P: no prior at all

@@ -1,10 +1,11 @@
 """`python -m bench recon_quality`: NG+P, NG, AG+P and AG side by side on one scene, same budget.
 
 Renders the scene once (default: the bundled csg-object, 128x128, 48 training views), trains each
-variant with the default config plus its DESIGN.md overrides, and reports per variant the geometry
-and image figures and the cost (train_s, extract_s, steps/s, params), plus ratios against NG+P
-measured in this process. Budget: by default every variant gets the training time NG+P took (its
-first in the list) as train.time_limit_s, on top of the same step schedule, so a slower variant
+variant with the default config plus its overrides in recon.config.VARIANTS (docs/design.md,
+"Variants"), and reports per variant the geometry and image figures and the cost (train_s,
+extract_s, steps/s, params), plus ratios against NG+P measured in this process. Budget: by
+default every variant gets the training time NG+P took (its first in the list) as
+train.time_limit_s, on top of the same step schedule, so a slower variant
 (AG: double backward) stops early; --same-steps runs every schedule to the end instead, and
 --time-limit S gives every variant S seconds. The 1-minute load average before and after each run
 is recorded: the CPU may be shared with other work.

@@ -1,5 +1,5 @@
 """Geometry metrics: accuracy, completeness, Chamfer, precision/recall/F-score, p % Averages and
-normal consistency between a reconstruction and the ground truth (DESIGN.md, Metrics).
+normal consistency between a reconstruction and the ground truth (docs/metrics.md, "The record").
 
 Vocabulary: `d_pred` / `d_acc` are prediction → GT nearest-neighbour distances, `d_gt` / `d_comp`
 are GT → prediction. `evaluate_mesh` and `evaluate_points` return one flat record with the keys of
@@ -140,7 +140,7 @@ def _normal_consistency(sets: protocols.Prepared, idx_acc, idx_comp) -> float | 
     """NC = ½ (mean_i |n_i · n_nn(i)| over pred → GT + the same over GT → pred); None without
     normals on both sides. Distances are exact, so every point has a nearest neighbour and every
     point scores |n · n_nn|, however far that neighbour is (the definition of Occupancy
-    Networks' normal consistency; a clamp no longer zeroes far points)."""
+    Networks' normal consistency; no clamp zeroes far points)."""
     parts = (sets.acc_src, sets.acc_tgt, sets.comp_src, sets.comp_tgt)
     if any(ps.normals is None for ps in parts):
         return None
@@ -192,9 +192,10 @@ def _combine(res: protocols.Resolved, acc: float, comp: float) -> float:
 
 
 def _clamped(res: protocols.Resolved, d_acc: np.ndarray, d_comp: np.ndarray) -> dict:
-    """The clamped figures: means of min(d, clamp_dist), None without a clamp. Bit for bit the
-    figures the bounded query used to give as acc / comp / chamfer (it returned exact distances
-    below the bound and the bound beyond)."""
+    """The clamped figures: means of min(d, clamp_dist), None without a clamp. Bit for bit what a
+    query bounded at clamp_dist gives (exact distances below the bound, the bound beyond), the
+    definition that results stored before the unclamped metrics report as acc / comp / chamfer
+    (docs/metrics.md, "synthetic")."""
     clamp = res.knobs.get("clamp_dist")
     if clamp is None:
         return {}

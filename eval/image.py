@@ -1,4 +1,4 @@
-"""Image metrics on held-out views: PSNR and SSIM on [0, 1] images (DESIGN.md, Metrics).
+"""Image metrics on held-out views: PSNR and SSIM on [0, 1] images (docs/metrics.md, "Images").
 
 SSIM convention (pinned; implementations differ by several points on the same images):
 scikit-image's `structural_similarity` with a Gaussian window (gaussian_weights=True, sigma=1.5,

@@ -1,7 +1,8 @@
 """Evaluation protocols: how point sets are drawn and filtered before the distances are taken.
 
 Every result records the protocol by name (`protocol`) and its resolved parameters
-(`protocol_params`), because evaluation details alone reorder rankings (STYLE.md, nerfbaselines).
+(`protocol_params`), because evaluation details alone reorder rankings (nerfbaselines showed it;
+docs/design.md, "Metrics").
 
 - synthetic: this project's default, scene units; uniform sampling, no filter, no clamp (a
   clamped figure under its own keys).
@@ -53,7 +54,7 @@ class ProtocolSpec:
 PROTOCOLS: dict[str, ProtocolSpec] = {
     "synthetic": ProtocolSpec(
         "synthetic",
-        "surfbench DESIGN.md",
+        "surfbench docs/metrics.md",
         SYNTHETIC_TAUS,
         "uniform",
         "mean",

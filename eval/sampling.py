@@ -1,6 +1,6 @@
 """Turning meshes into point sets: uniform-by-area sampling and DTU's triangle subdivision.
 
-Surfaces are compared as point sets (DESIGN.md, Metrics). Two samplers:
+Surfaces are compared as point sets (docs/metrics.md, "Sampling"). Two samplers:
 
 - `sample_uniform`: n points uniformly distributed over the surface area, seeded, with the normal
   of the face each point was drawn from.

@@ -1,10 +1,10 @@
 """Multi-resolution hash encoding (Instant-NGP, as used by Neuralangelo), in plain PyTorch.
 
 γ(x) = [γ_0(x), …, γ_{L-1}(x)] with γ_l(x) the trilinear interpolation of the F-dimensional
-features stored at the 8 corners of the level-l cell that contains x_l = x · res_l (DESIGN.md,
-"Hash encoding"). A level whose (res_l + 1)^3 vertices fit the table of T = 2^log2_table_size
-entries is indexed densely (i = ix + iy·(res+1) + iz·(res+1)^2, and only (res+1)^3 entries are
-allocated); a finer level hashes its corners with Instant-NGP's XOR-of-primes,
+features stored at the 8 corners of the level-l cell that contains x_l = x · res_l
+(docs/design.md, "Formulas"; docs/encoding.md). A level whose (res_l + 1)^3 vertices fit the table
+of T = 2^log2_table_size entries is indexed densely (i = ix + iy·(res+1) + iz·(res+1)^2, and only
+(res+1)^3 entries are allocated); a finer level hashes its corners with Instant-NGP's XOR-of-primes,
 h = (ix·1 ⊕ iy·2654435761 ⊕ iz·805459861) mod T, in int64 arithmetic.
 
 All levels live in one flat parameter `table` [F, R], R = Σ_l size_l, stored feature-major

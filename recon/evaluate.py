@@ -1,4 +1,5 @@
-"""After training: render held-out views, and collect the metrics of DESIGN.md for metrics.json."""
+"""After training: render held-out views, and collect the metrics of docs/metrics.md for
+metrics.json."""
 
 from __future__ import annotations
 

@@ -4,7 +4,7 @@ One function, one return type: `sdf_grad_and_laplacian(fn, x, mode, taps, eps, n
 -> GradOut(sdf [N], grad [N, 3], laplacian [N] | None, feature [N, F]). `fn` maps points [N, 3] to
 [N] (an SDF) or [N, 1 + F] (SDF first, then a feature vector, evaluated at x only).
 
-Numerical formulas (DESIGN.md "Formulas"):
+Numerical formulas (docs/design.md, "Formulas"):
 - 6 taps: df/dx_a = (f(x + eps e_a) - f(x - eps e_a)) / 2 eps;
   Lap f = sum_a (f(x + eps e_a) + f(x - eps e_a) - 2 f(x)) / eps^2.
 - 4 taps (tetrahedron): offsets eps' k, eps' = eps / sqrt(3), k in {(1,-1,-1), (-1,-1,1),

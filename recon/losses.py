@@ -1,4 +1,5 @@
-"""Losses (DESIGN.md "Formulas"): L = L_rgb + w_eik L_eik + w_curv L_curv (+ an optional mask term).
+"""Losses (docs/design.md, "Formulas"): L = L_rgb + w_eik L_eik + w_curv L_curv (+ an optional
+mask term).
 
 Each takes plain tensors and returns a scalar; empty inputs give 0 (not NaN), so a batch without
 extra points still trains.

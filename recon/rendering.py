@@ -1,9 +1,10 @@
 """SDF volume rendering: NeuS and VolSDF opacities, transmittance, compositing.
 
-Pure functions over tensors with one vocabulary (STYLE.md, nerfacc): `sdf`, `cos`, `deltas`,
-`inv_s`, `alphas`, `weights`, `trans`. The renderer never sees a model. Shapes: R rays, S samples.
+Pure functions over tensors with one vocabulary, as nerfacc's (docs/design.md, "Conventions"):
+`sdf`, `cos`, `deltas`, `inv_s`, `alphas`, `weights`, `trans`. The renderer never sees a model.
+Shapes: R rays, S samples.
 
-DESIGN.md "Formulas": C(r) = sum_i T_i alpha_i c_i + T_end * background,
+docs/design.md, "Formulas": C(r) = sum_i T_i alpha_i c_i + T_end * background,
 T_i = prod_{j<i} (1 - alpha_j), w_i = T_i alpha_i.
 """
 

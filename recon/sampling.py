@@ -1,17 +1,19 @@
-"""Where to put the samples along a ray: ray-box interval, stratified and importance sampling.
+"""Pure functions for placing samples along rays, and the cached SDF grid they read.
 
 Uniform samples cannot carry a sharp surface (with inv_s large the opacity changes within a
-fraction of the sample spacing), so the training samples concentrate near the current zero level
-set in one of two ways (config `sampling.mode`):
+fraction of the sample spacing), so the sampling strategies of recon/samplers.py concentrate
+samples near the current zero level set with these pieces:
 
-- "grid": a cached grid of SDF values (refreshed every k steps, `SDFGrid`) is looked up along the
-  ray, NeuS's up-sampling weights are computed from those lookups, and samples are drawn from them
-  by inverse-CDF (no network evaluation at all for the placement).
-- "neus": NeuS's hierarchical up-sampling with network evaluations: a no-grad coarse pass of
-  uniform samples, then rounds with a fixed sharpness 64 * 2^i (NeuS, Sec. 3.4). See
-  `neus_upsample`.
+- `ray_box`: the ray's interval inside the box; `stratified`: one jittered sample per equal bin;
+  `sample_pdf`: inverse-CDF sampling of a piecewise-constant pdf (NeRF's sample_pdf).
+- `upsample_weights`: NeuS's up-sampling weights of the sections between sorted samples.
+- `SDFGrid`: a dense grid of SDF values, refreshed every few steps and looked up trilinearly;
+  `grid_samples` draws importance samples from the up-sampling weights of its lookups along the
+  ray (no network evaluation for the placement; `GridSampler`).
+- `neus_samples`: NeuS's hierarchical up-sampling with network evaluations, a no-grad coarse
+  pass, then rounds at a fixed sharpness 64 * 2^i (NeuS, Sec. 3.4; `NeusSampler`).
+- `sections`: the sections [t_i, t_{i+1}) of sorted samples, their midpoints and lengths.
 
-Both add a few stratified samples over the whole interval so that stray geometry is still seen.
 All t values are distances along unit rays in the normalised MLP frame (box [-1, 1]^3).
 """
 

@@ -1,11 +1,13 @@
 """Every scheduled quantity of a run, from one pure function `step_state(cfg, step)`.
 
-DESIGN.md "Formulas": `start_levels` hash levels are active at step 0 and one more every
-`level_every` steps; eps = eps_cells x the cell size of the finest active level; the curvature
+docs/design.md, "Formulas": `start_levels` hash levels are active at step 0 and one more every
+`level_every` steps; eps = eps_cells x the cell size of the finest active level (the resolutions
+are recon.encoding.grid_resolutions, so eps always matches HashGrid.cell_size); the curvature
 weight warms up linearly, w_curv(step) = w_curv * min(1, step / warmup). Each variant flag changes
 exactly one input: `schedule.progressive` only the level count (hence eps), `curvature_warmup` only
-the curvature weight, so a leave-one-out ablation changes one thing (STYLE.md, the Neuralangelo
-trap). The optional eps decay of the curvature weight (Neuralangelo's code) couples the two on
+the curvature weight, so a leave-one-out ablation changes one thing (docs/design.md,
+"Configuration": turning off coarse-to-fine in Neuralangelo's code also changes its curvature
+schedule). The optional eps decay of the curvature weight (Neuralangelo's code) couples the two on
 purpose and is off by default.
 """
 
@@ -17,7 +19,7 @@ from dataclasses import dataclass
 from recon.config import Config
 from recon.encoding import grid_resolutions
 
-__all__ = ["StepState", "step_state", "level_resolutions", "lr_scale", "cos_anneal"]
+__all__ = ["StepState", "step_state", "lr_scale", "cos_anneal"]
 
 
 @dataclass(frozen=True)
@@ -31,15 +33,6 @@ class StepState:
     lr_scale: float  # multiplier of every base learning rate
     stage: int  # training stage: 1, or 2 after prior.stage1_steps when prior.enabled (MegaSurf)
     cos_anneal: float  # NeuS cos-annealing ratio in [0, 1]
-
-
-def level_resolutions(levels: int, base: int, finest: int) -> list[int]:
-    """res_l = floor(base * b^l), b = exp((ln finest - ln base) / (levels - 1)) (Instant-NGP).
-
-    Taken from recon.encoding.grid_resolutions, the one place that floors them exactly, so that
-    eps always matches HashGrid.cell_size. Example: level_resolutions(3, 16, 64) == [16, 32, 64].
-    """
-    return grid_resolutions(levels, base, finest)
 
 
 def active_levels(cfg: Config, step: int) -> int:
@@ -96,7 +89,7 @@ def stage(cfg: Config, step: int) -> int:
 def step_state(cfg: Config, step: int) -> StepState:
     """All scheduled values at `step` (pure: depends on cfg and step only)."""
     enc = cfg.encoding
-    res = level_resolutions(enc.levels, enc.base_resolution, enc.finest_resolution)
+    res = grid_resolutions(enc.levels, enc.base_resolution, enc.finest_resolution)
     n_active = active_levels(cfg, step)
     eps = cfg.grad.eps_cells / res[n_active - 1]
     eps0 = cfg.grad.eps_cells / res[active_levels(cfg, 0) - 1]

@@ -37,7 +37,8 @@ REPO_ROOT = Path(__file__).resolve().parents[1]
 
 
 def data_roots() -> list[Path]:
-    """Where relative data paths are looked up, in order (see DESIGN.md / CI layout)."""
+    """Where relative data paths are looked up, in order: $SURFBENCH_DATA, then a `shared/data`
+    beside the checkout, then one inside it (docs/scenes.md, "Mesh-backed scenes")."""
     roots = []
     if os.environ.get("SURFBENCH_DATA"):
         roots.append(Path(os.environ["SURFBENCH_DATA"]))

@@ -209,7 +209,7 @@ def test_paper_matrix_has_the_pinned_variants():
         },
         "MS-nocc": {"prior.enabled": True, "sampling.mode": "proposal", "prior.nocc_weight": 0},
     }  # fmt: skip
-    # the file's overrides are recon's VARIANTS (DESIGN.md's pinned meanings)
+    # the file's overrides are recon's VARIANTS (the pinned meanings of docs/design.md, "Variants")
     for v in m.variants:
         assert make_config(v.overrides) == make_config(VARIANTS[v.id]), v.id
     assert [s.name for s in m.scenes] == ["csg-object", "thin-rods", "bowl", "textureless-planes"]

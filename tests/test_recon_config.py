@@ -62,7 +62,7 @@ def test_variants_build():
     assert not make_config(VARIANTS["AG"]).schedule.progressive
     assert make_config(VARIANTS["NG+P-curv"]).loss.curvature_weight == 0.0
     assert make_config(VARIANTS["NG+P-warmup"]).schedule.curvature_warmup == 0
-    # the MegaSurf variants differ from MS in exactly one field (DESIGN.md)
+    # the MegaSurf variants differ from MS in exactly one field (docs/design.md, "Variants")
     ms = make_config(VARIANTS["MS"])
     assert ms.prior.enabled and ms.sampling.mode == "proposal"
     assert make_config(VARIANTS["MS-frozen"]) == ms.__class__(

@@ -4,7 +4,7 @@ import pytest
 
 from recon.config import VARIANTS, make_config
 from recon.encoding import HashGrid
-from recon.schedule import StepState, level_resolutions, step_state
+from recon.schedule import StepState, step_state
 from schema import flatten, to_dict
 
 BASE = {
@@ -25,9 +25,21 @@ BASE = {
 @pytest.mark.parametrize(
     "levels, base, finest", [(6, 16, 512), (8, 16, 256), (12, 16, 2048), (16, 16, 2048), (1, 8, 8)]
 )
-def test_resolutions_match_the_hash_grid(levels, base, finest):
+def test_eps_is_a_cell_of_the_hash_grids_finest_active_level(levels, base, finest):
     grid = HashGrid(levels, 1, 10, base, finest, impl="reference")
-    assert level_resolutions(levels, base, finest) == grid.resolutions
+    cfg = make_config(
+        {
+            **BASE,
+            "encoding.levels": levels,
+            "encoding.base_resolution": base,
+            "encoding.finest_resolution": finest,
+            "schedule.start_levels": 1,
+            "grad.eps_cells": 0.5,
+        }
+    )
+    for step in (0, 100, 250, 10_000):
+        s = step_state(cfg, step)
+        assert s.eps == 0.5 * grid.cell_size(s.active_levels - 1)
 
 
 def test_step_state_by_hand():

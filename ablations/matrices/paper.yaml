@@ -1,4 +1,5 @@
-# The variants of DESIGN.md: Neuralangelo's ablations and MegaSurf's, on the scenes built for them.
+# The variants of docs/design.md ("Variants"): Neuralangelo's ablations and MegaSurf's, on the
+# scenes built for them.
 # The MegaSurf runs build each scene's MVS prior once ($SURFBENCH_CACHE/prior) and report its cost
 # as cost.prior_s.
 name: paper

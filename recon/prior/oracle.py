@@ -8,7 +8,8 @@ exact z-depth of the scene, so that coverage and accuracy can be separated:
     mvs_within    the MVS depth, only on the confident pixels within `tol` of the truth (the
                   MVS's accurate part, nothing else)
 
-`python -m bench prior_oracle` trains MS with each of them (docs/recon.md, "Session 7").
+`python -m bench prior_oracle` trains MS with each of them (docs/findings.md, "The ceiling of MS:
+an exact prior").
 """
 
 from __future__ import annotations

@@ -80,8 +80,9 @@ class MVSConfig:
     min_texture: float = 2e-3  # patch variance (grey in [0, 1]) below this: NCC undefined
     # bilateral NCC (COLMAP's patch_match_stereo): sample q of a patch centred on c weighs
     # exp(-(I_q - I_c)^2 / 2 sigma_color^2 - |q - c|^2 / 2 sigma_spatial^2), I the reference
-    # grey, sigma_spatial the patch radius in px; so a sky pixel beside a rod no longer borrows
-    # the rod's texture (the fattening of docs/recon.md, "MegaSurf"). 0 = plain NCC
+    # grey, sigma_spatial the patch radius in px; so a sky pixel beside a rod does not borrow
+    # the rod's texture (the fattening of docs/findings.md, "Where the MVS prior errs"). 0 =
+    # plain NCC
     sigma_color: Annotated[float, Neutral(0.0)] = 0.0
     # with bilateral weights, min_texture applies to the plain patch variance (is there texture
     # here at all?) and the weighted variance must exceed this floor (is it on this pixel's side
@@ -91,7 +92,7 @@ class MVSConfig:
     # plane moved by +-distinct_range x accuracy along its ray costs at least distinct_margin
     # more. A straight edge (a shadow on a constant-albedo floor) matches at any shift along
     # itself: where that is near the epipolar line the cost is flat in depth, and the plane
-    # that wins is arbitrary (docs/recon.md, "Session 7")
+    # that wins is arbitrary (docs/findings.md, "textureless-planes breaks MegaSurf's premise")
     distinct_range: Annotated[float, Neutral(0.0)] = 0.0
     distinct_margin: Annotated[float, Neutral(0.05)] = 0.05
     refine_sweeps: int = 2  # after growing: sweeps over the active pixels (neighbours' planes,
