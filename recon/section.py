@@ -5,7 +5,8 @@
 Each RUN_DIR is a `recon-train` output folder (config.yaml + checkpoint.pt). The figure draws, on
 one axis-aligned plane in world units, the scene's exact zero level set (black) and each run's
 (red), one panel per run. The metrics say how much completeness a part lacks; a section says
-why: a lid over a concavity, a filled tunnel, a thin part that never formed (docs/recon.md).
+why: a lid over a concavity, a filled tunnel, a thin part that never formed (docs/findings.md
+has examples).
 """
 
 from __future__ import annotations
