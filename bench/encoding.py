@@ -10,7 +10,8 @@ Variants, mode "table" (x without grad, loss backward to the table — numerical
   fast           recon._encoding_fast as shipped (int32 index arithmetic where safe)
   fast_int64     fast with int64 index arithmetic forced
   fast_autograd  fast's batched ops recorded by autograd instead of the fused Function
-  point_major    batched, fused, but laid out [N, L, 8, F] with an [R, F] table (first version)
+  point_major    batched, fused, but laid out [N, L, 8, F] with an [R, F] table (points not
+                 innermost)
 Mode "analytic" (x requires grad: γ, ∂/∂x with create_graph, loss on both, backward to the table
 and x — analytic gradients): reference against fast.
 """
