@@ -193,9 +193,9 @@ def _combine(res: protocols.Resolved, acc: float, comp: float) -> float:
 
 def _clamped(res: protocols.Resolved, d_acc: np.ndarray, d_comp: np.ndarray) -> dict:
     """The clamped figures: means of min(d, clamp_dist), None without a clamp. Bit for bit what a
-    query bounded at clamp_dist gives (exact distances below the bound, the bound beyond), the
-    definition that results stored before the unclamped metrics report as acc / comp / chamfer
-    (docs/metrics.md, "synthetic")."""
+    query bounded at clamp_dist gives (exact distances below the bound, the bound beyond): what
+    results stored before 2026-12-17 report as acc / comp / chamfer (docs/metrics.md,
+    "synthetic")."""
     clamp = res.knobs.get("clamp_dist")
     if clamp is None:
         return {}
