@@ -5,7 +5,7 @@ fraction of the sample spacing), so the sampling strategies of recon/samplers.py
 samples near the current zero level set with these pieces:
 
 - `ray_box`: the ray's interval inside the box; `stratified`: one sample per equal bin (jittered,
-  or at its centre); `sample_pdf`: inverse-CDF sampling of a piecewise-constant pdf (NeRF's sample_pdf).
+  or at its centre); `sample_pdf`: inverse-CDF sampling of a piecewise-constant pdf (NeRF's).
 - `upsample_weights`: NeuS's up-sampling weights of the sections between sorted samples.
 - `SDFGrid`: a dense grid of SDF values, refreshed every few steps and looked up trilinearly;
   `grid_samples` draws importance samples from the up-sampling weights of its lookups along the
