@@ -1,10 +1,10 @@
 """`train(cfg, dataset, out_dir)`: the one training loop, then extraction and evaluation.
 
 Writes into out_dir: checkpoint.pt (every k steps and at the end; a killed run resumes from it when
-train() is called again with the same config), log.jsonl (one object per log step), config.yaml,
-mesh.ply (world units) and metrics.json (DESIGN.md keys). A non-finite loss or an SDF without a
-zero crossing in the box ends the run with status "diverged": train() returns, it never raises
-for that.
+train() is called again with the same config), log.jsonl (one object per log step, and one per
+curve point), config.yaml, mesh.ply (world units) and metrics.json (docs/design.md, "Files other
+tools rely on"). A non-finite loss or an SDF without a zero crossing in the box ends the run with
+status "diverged": train() returns, it never raises for that.
 """
 
 from __future__ import annotations
@@ -433,7 +433,7 @@ def _finish(
 
 
 def _cost(cfg: Config, run: _Run, device: torch.device, secs: dict[str, float]) -> dict[str, Any]:
-    """metrics.json `cost`: DESIGN.md's keys, plus geometry_s (the mesh's geometry and per-part
+    """metrics.json `cost`: docs/design.md's keys, plus geometry_s (the mesh's geometry and per-part
     evaluation), eval_s (held-out rendering) and, with a prior, prior_s (its build)."""
     return {
         "train_s": run.train_s,
