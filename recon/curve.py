@@ -19,7 +19,7 @@ import numpy as np
 import torch
 import trimesh
 
-from recon.extract import extract_mesh
+from recon.extract import NoSurface, extract_mesh
 from recon.fields import Frame
 
 __all__ = ["CURVE_KEYS", "CurveTracker", "curve_point", "format_curve", "gt_subsample"]
@@ -64,7 +64,7 @@ def curve_point(
 
     try:
         mesh = extract_mesh(sdf_fn, frame, resolution, keep_largest=False, device=device)
-    except ValueError as e:  # no zero crossing, or a non-finite SDF
+    except NoSurface as e:  # no zero crossing yet, or a non-finite SDF
         return {"status": "failed", "reason": str(e)}
     if len(mesh.faces) == 0 or mesh.area <= 0:
         return {"status": "failed", "reason": "the mesh has no area"}

@@ -21,9 +21,21 @@ from torch import Tensor
 
 from recon.fields import Frame
 
-__all__ = ["grid_points", "dense_sdf_grid", "sparse_sdf_grid", "extract_mesh", "largest_component"]
+__all__ = [
+    "NoSurface",
+    "grid_points",
+    "dense_sdf_grid",
+    "sparse_sdf_grid",
+    "extract_mesh",
+    "largest_component",
+]
 
 SDFFn = Callable[[Tensor], Tensor]
+
+
+class NoSurface(ValueError):
+    """The SDF has no zero crossing in the box, or is not finite: nothing to extract (a run that
+    ends so has diverged)."""
 
 
 def grid_points(res: int, device: torch.device | str = "cpu") -> Tensor:
@@ -156,14 +168,15 @@ def extract_mesh(
 ) -> trimesh.Trimesh:
     """Marching cubes of the zero level set of fn over the MLP box, vertices in world units.
 
-    Raises ValueError when the SDF has no zero crossing in the box (no surface to extract).
+    Raises NoSurface (a ValueError) when the SDF has no zero crossing in the box or is not
+    finite (no surface to extract).
     """
     grid_fn = sparse_sdf_grid if sparse else dense_sdf_grid
     vol = grid_fn(fn, resolution, chunk=chunk, device=device)
     if not np.all(np.isfinite(vol)):
-        raise ValueError("the SDF grid contains NaN or inf: the model has diverged")
+        raise NoSurface("the SDF grid contains NaN or inf: the model has diverged")
     if not (vol.min() < 0 < vol.max()):
-        raise ValueError(
+        raise NoSurface(
             f"the SDF has no zero crossing in the box (range {vol.min():.3g}..{vol.max():.3g})"
         )
     h = 2.0 / (resolution - 1)

@@ -29,7 +29,7 @@ from recon import evaluate
 from recon.checkpoint import load_checkpoint, save_checkpoint
 from recon.config import Config
 from recon.curve import CurveTracker, curve_point, gt_subsample
-from recon.extract import extract_mesh
+from recon.extract import NoSurface, extract_mesh
 from recon.fields import Frame
 from recon.losses import psnr_from_mse
 from recon.model import SurfaceModel, count_params
@@ -391,10 +391,22 @@ def _setup(
     return run, frame
 
 
+@dataclass
+class _Evaluation:
+    """What happens after training: the mesh, its figures and what each part of it took."""
+
+    metrics: dict[str, Any]
+    mesh_path: Path
+    geometry_status: str  # "ok", or "failed" (the protocol could not score the mesh)
+    geometry_reason: str
+    seconds: dict[str, float]  # extract_s, geometry_s, eval_s
+
+
 def _finish(
     cfg: Config, dataset: Dataset, run: _Run, frame: Frame, out: Path, device: torch.device
-) -> tuple[dict[str, Any], Path]:
-    """Extract the mesh, evaluate geometry and held-out images; returns metrics and mesh path."""
+) -> _Evaluation:
+    """Extract the mesh, evaluate geometry and held-out images. Raises NoSurface when the SDF
+    has no surface to extract."""
     state = step_state(cfg, max(run.step - 1, 0))
     model = run.model
     model.eval()
@@ -423,13 +435,8 @@ def _finish(
         model.update_sampler(state, 0, force=True)
         preds = evaluate.render_views(model, dataset, views, frame, state, cfg.eval.chunk_rays)
         metrics.update(evaluate.image_figures(preds, dataset, views))
-    metrics["_secs"] = {
-        "extract_s": extract_s,
-        "geometry_s": geometry_s,
-        "eval_s": time.perf_counter() - t0,
-    }
-    metrics["_geo"] = (geo_status, geo_reason)
-    return metrics, mesh_path
+    secs = {"extract_s": extract_s, "geometry_s": geometry_s, "eval_s": time.perf_counter() - t0}
+    return _Evaluation(metrics, mesh_path, geo_status, geo_reason, secs)
 
 
 def _cost(cfg: Config, run: _Run, device: torch.device, secs: dict[str, float]) -> dict[str, Any]:
@@ -496,14 +503,16 @@ def train(
     secs: dict[str, float] = {}
     if status == "ok":
         _checkpoint(out / "checkpoint.pt", run, h)
+        # only "no surface to extract" ends a run as diverged; an error inside the evaluation
+        # is a bug and propagates (the runner records the run as failed, with its traceback)
         try:
-            metrics, mesh_path = _finish(cfg, dataset, run, frame, out, device)
-            secs = metrics.pop("_secs")
-            geo_status, geo_reason = metrics.pop("_geo")
-            if geo_status != "ok":
-                status, reason = "failed", f"geometry evaluation: {geo_reason}"
-        except ValueError as e:  # no zero crossing / non-finite SDF at extraction
+            done = _finish(cfg, dataset, run, frame, out, device)
+        except NoSurface as e:
             status, reason = "diverged", f"mesh extraction failed: {e}"
+        else:
+            metrics, mesh_path, secs = done.metrics, done.mesh_path, done.seconds
+            if done.geometry_status != "ok":
+                status, reason = "failed", f"geometry evaluation: {done.geometry_reason}"
     metrics.update(status=status, reason=reason, cost=_cost(cfg, run, device, secs))
     if run.curve is not None:
         metrics["curve"] = run.curve.points

@@ -238,3 +238,28 @@ def test_optimizer_groups_cover_every_parameter_once():
     assert g_bg["lr"] == g_bg["base_lr"] == 7e-3 and g_bg["weight_decay"] == 0.0
     (g_mlp,) = [g for g in groups if g["lr"] == 3e-3]
     assert g_mlp["weight_decay"] == 0.05 and not bg & {id(p) for p in g_mlp["params"]}
+
+
+def test_a_bug_in_the_evaluation_propagates_and_no_surface_is_diverged(
+    tiny_sphere, tmp_path, monkeypatch
+):
+    # only "no surface to extract" is a diverged run; any other error after training is a bug
+    # that must show (the runner records it as failed, with its traceback)
+    import recon.evaluate as ev
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("a bug in the evaluation")
+
+    cfg = make_config({**TINY, "train.steps": 2, "eval.render_test_views": False})
+    monkeypatch.setattr(ev, "geometry_figures", broken)
+    with pytest.raises(RuntimeError, match="a bug in the evaluation"):
+        train(cfg, tiny_sphere, tmp_path / "bug", progress=False)
+    monkeypatch.undo()
+    from recon.extract import NoSurface
+
+    def no_surface(*args, **kwargs):
+        raise NoSurface("the SDF has no zero crossing in the box (range 0.1..0.9)")
+
+    monkeypatch.setattr(rt, "extract_mesh", no_surface)
+    res = train(cfg, tiny_sphere, tmp_path / "flat", progress=False)
+    assert res.status == "diverged" and res.reason.startswith("mesh extraction failed: the SDF")
