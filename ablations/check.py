@@ -101,28 +101,25 @@ def _some_metric(bar: Any) -> Any:
     return bar
 
 
-class Bar(BaseModel):
+class _Bars(BaseModel):
+    """What every bar has: the scene, the seed aggregate, a note and its limits per metric."""
+
     model_config = _STRICT
+    scene: str = "*"
+    aggregate: Aggregate | None = None
+    note: str | None = None
+    limits: dict[str, Limit]
+
+    _inline = model_validator(mode="before")(_inline_limits)
+    _nonempty = model_validator(mode="after")(_some_metric)
+
+
+class Bar(_Bars):
     variant: str = "*"
-    scene: str = "*"
-    aggregate: Aggregate | None = None
-    note: str | None = None
-    limits: dict[str, Limit]
-
-    _inline = model_validator(mode="before")(_inline_limits)
-    _nonempty = model_validator(mode="after")(_some_metric)
 
 
-class RatioBar(BaseModel):
-    model_config = _STRICT
+class RatioBar(_Bars):
     ratio: str  # "A / B": variant A's figure over variant B's
-    scene: str = "*"
-    aggregate: Aggregate | None = None
-    note: str | None = None
-    limits: dict[str, Limit]
-
-    _inline = model_validator(mode="before")(_inline_limits)
-    _nonempty = model_validator(mode="after")(_some_metric)
 
     @property
     def variants(self) -> tuple[str, str]:

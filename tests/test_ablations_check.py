@@ -289,8 +289,11 @@ def test_the_committed_paper_store_holds_its_bars(tmp_path):
     """`ablate --matrix paper --report-only --check tests/thresholds/paper.yaml` on a copy of the
     committed store, without rebuilding the report (report=False): seconds, not minutes."""
     shutil.copy(PAPER_STORE, tmp_path / "results.sqlite")
+    # the store's runs were made with the sampling of before empty-space skipping
+    old = {"sampling.occupancy": False, "sampling.uniform_samples": 8,
+           "sampling.importance_samples": 24}  # fmt: skip
     s = run_matrix("paper", tmp_path, report_only=True, report=False, progress=False,
-                   check=THRESHOLDS / "paper.yaml")  # fmt: skip
+                   check=THRESHOLDS / "paper.yaml", sets=old)  # fmt: skip
     assert s.bars and s.failed_bars == 0 and s.exit_code == 0, [
         (b.subject, b.scene_key, b.metric, b.reason) for b in s.bars if b.verdict == "fail"
     ]

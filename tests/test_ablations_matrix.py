@@ -219,7 +219,9 @@ def test_paper_matrix_has_the_pinned_variants():
 
 @pytest.mark.parametrize(("name", "runs"), [("quick", 8), ("smoke", 2)])
 def test_small_bundled_matrices(name, runs):
-    plan = build_plan(name, StubTrainer())
+    from ablations.recon_trainer import ReconTrainer
+
+    plan = build_plan(name, ReconTrainer())  # the bundled matrices are recon's
     assert len(plan.runs) == runs
     assert plan.runs[0].overrides["train.steps"] <= 300
 
@@ -296,7 +298,7 @@ def test_recon_run_ids_are_the_ones_stores_hold():
     got = {r.variant: r.run_id for r in plan.runs if r.scene_key == "csg-object" and r.seed == 0}
     assert got == PINNED_RUN_IDS
     quick = build_plan("quick", ReconTrainer(), sets=old)  # a scene with overrides in the id
-    assert [r.run_id for r in quick.runs[:2]] == ["0c43f0c09cc42c07", "09e0efddb55a7867"]
+    assert [r.run_id for r in quick.runs[:2]] == ["2fb4ca9c7bfabda2", "5936e21eb157722f"]
 
 
 @pytest.mark.parametrize(
