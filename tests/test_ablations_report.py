@@ -417,6 +417,12 @@ def test_preview_round_trip_and_decimation(tmp_path):
     stamp = prev.stat().st_mtime_ns
     full.unlink()  # a fresh checkout: only the preview is there
     assert preview_mesh(full, max_faces=2000) == prev and prev.stat().st_mtime_ns == stamp
+    # a mesh over 8 x the budget is clustered first (a GT mesh of a million triangles)
+    big = tmp_path / "big.ply"
+    trimesh.creation.icosphere(subdivisions=6, radius=0.5).export(big)  # 81920 faces
+    q = read_preview(preview_mesh(big, max_faces=1000))
+    assert 500 < len(q.faces) <= 1000
+    assert np.abs(np.linalg.norm(q.vertices, axis=1) - 0.5).max() < 0.02
     # quantisation: uint16 over the bounding box, so at most half a step off
     box = trimesh.creation.box()
     (tmp_path / "box.preview.js").write_text(encode_preview(box.vertices, box.faces))

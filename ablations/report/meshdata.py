@@ -219,6 +219,12 @@ def _decimate(v: np.ndarray, f: np.ndarray, max_faces: int) -> tuple[np.ndarray,
     m = o3d.geometry.TriangleMesh(
         o3d.utility.Vector3dVector(v), o3d.utility.Vector3iVector(f.astype(np.int32))
     )
+    if len(f) > 8 * max_faces:
+        # quadric decimation of a 1.3M-triangle GT mesh takes 31 s, vertex clustering to about
+        # 4 x the target first 0.7 s and the two together 4 s (2026-12-17); the clustering's
+        # error (under one voxel) is invisible at a preview's size. Triangles ~ 2 area / voxel^2.
+        voxel = float(np.sqrt(2.0 * m.get_surface_area() / (4 * max_faces)))
+        m = m.simplify_vertex_clustering(voxel_size=voxel)
     m = m.simplify_quadric_decimation(target_number_of_triangles=max_faces)
     return np.asarray(m.vertices), np.asarray(m.triangles).astype(np.int64)
 
