@@ -184,6 +184,7 @@ def execute_run(trainer: Trainer, spec: RunSpec, run_root: Path, env: dict[str, 
     tmp = partial_dir(run_root, spec.run_id)
     tmp.mkdir(parents=True, exist_ok=True)
     started = time.time()
+    load_start = os.getloadavg()  # timings drift with the machine's load: record it beside them
     memory = PeakMemory().start()
     try:
         outcome = trainer.run(spec, tmp)
@@ -200,7 +201,11 @@ def execute_run(trainer: Trainer, spec: RunSpec, run_root: Path, env: dict[str, 
         outcome,
         mesh=_relative(outcome.mesh, tmp),
         log=_relative(outcome.log, tmp),
-        env={**environment(device), **env, **spec.context},
+        env={
+            **environment(device), **env, **spec.context,
+            "loadavg_start": [round(x, 2) for x in load_start],
+            "loadavg_end": [round(x, 2) for x in os.getloadavg()],
+        },
         started=started,
         finished=finished,
         wall_s=finished - started,

@@ -70,6 +70,7 @@ def test_failures_and_divergence_are_recorded_and_the_rest_finishes(tmp_path, ca
     assert ok.metrics["chamfer"] == pytest.approx(0.01 * (1 + 0.05 * ok.seed))
     assert ok.cost["train_s"] == 1.0 and "cost" not in ok.metrics
     assert ok.env["git_rev"] and ok.env["python"] and ok.env["device"] == "cpu"
+    assert len(ok.env["loadavg_start"]) == len(ok.env["loadavg_end"]) == 3  # 1, 5, 15 min
     assert ok.mesh == "mesh.ply" and ok.log == "log.jsonl" and ok.wall_s > 0
     folder = tmp_path / "out" / ok.run_dir
     assert json.loads((folder / "run.json").read_text())["outcome"]["status"] == "ok"
