@@ -19,7 +19,7 @@ from typing import Any
 import torch
 
 import synthetic
-from synthetic.dataset import pixel_rays
+from data.dataset import pixel_rays
 from synthetic.render import camera_rig
 from synthetic.trace import intra_op_threads, ray_box, sphere_trace, sphere_trace_plain
 

@@ -70,12 +70,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _dataset(args: argparse.Namespace) -> Any:
+    import data
     import synthetic
 
     if args.data is not None:
         if args.scene_set:
             raise _UserError("--scene-set applies to --scene / --scene-file, not to --data")
-        return synthetic.load_dataset(args.data)
+        return data.load_dataset(args.data)
     scene_overrides = parse_override_args(args.scene_set, synthetic.SceneError, "image.width=64")
     scene = synthetic.load_scene(args.scene or args.scene_file, scene_overrides or None)
     return synthetic.render(scene)
@@ -93,8 +94,8 @@ def _summary(result: Any) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from data.formats import FormatError
     from synthetic import SceneError
-    from synthetic.formats import FormatError
 
     try:
         args = build_parser().parse_args(argv)

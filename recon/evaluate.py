@@ -8,13 +8,13 @@ from typing import Any
 import numpy as np
 import torch
 
+from data.dataset import Dataset
 from eval import metadata
 from recon.config import EvalConfig
 from recon.fields import Frame
 from recon.model import SurfaceModel
 from recon.rays import view_rays
 from recon.schedule import StepState
-from synthetic.dataset import Dataset
 
 __all__ = [
     "GEOMETRY_KEYS",

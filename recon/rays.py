@@ -8,9 +8,9 @@ import numpy as np
 import torch
 from torch import Tensor
 
+from data.dataset import Dataset, pixel_rays
 from recon.fields import Frame
 from recon.sampling import ray_box
-from synthetic.dataset import Dataset, pixel_rays
 
 __all__ = ["RayBatch", "RayBank", "view_rays"]
 

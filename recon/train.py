@@ -25,6 +25,7 @@ from torch import nn
 from torch.profiler import record_function
 from tqdm import tqdm
 
+from data.dataset import Dataset
 from recon import evaluate
 from recon.checkpoint import load_checkpoint, save_checkpoint
 from recon.config import Config
@@ -39,7 +40,6 @@ from recon.rays import RayBank, RayBatch
 from recon.sampling import SDFGrid
 from recon.schedule import StepState, step_state
 from schema import config_hash, to_dict
-from synthetic.dataset import Dataset
 
 __all__ = ["PriorTransform", "TrainResult", "train", "resolve_device", "make_optimizer", "run_hash"]
 

@@ -66,7 +66,7 @@ def _device(name: str | None) -> str | None:
 
 def _render(args: argparse.Namespace) -> int:
     import synthetic
-    from synthetic.formats import FormatError
+    from data.formats import FormatError
     from synthetic.library import load_scene
 
     t0 = time.perf_counter()

@@ -1,6 +1,6 @@
 """Render a Scene into a Dataset: RGB, masks, z-depth, ray depth and normals, with exact GT.
 
-Per pixel: a ray through the pixel centre (synthetic/dataset.py `pixel_rays`), clipped to the
+Per pixel: a ray through the pixel centre (data/dataset.py `pixel_rays`), clipped to the
 scene bbox (rays that miss it are never traced), sphere-traced to |f| < ε (ε = render.hit_eps ×
 half the bbox diagonal), refined by Newton steps along the ray, shaded Lambertian with a hard
 shadow ray towards the sun (synthetic/materials.py), or given the background on a miss. Scenes
@@ -14,8 +14,8 @@ from typing import Any
 import numpy as np
 import torch
 
+from data.dataset import Dataset, pixel_rays
 from synthetic.cameras import intrinsics
-from synthetic.dataset import Dataset, pixel_rays
 from synthetic.materials import view_lighting
 from synthetic.meshsdf import MeshShape, mesh_ray_caster
 from synthetic.scene import Scene
@@ -163,7 +163,7 @@ def render(
 ) -> Dataset:
     """Render every training and held-out view of `scene`, with exact ground truth.
 
-    Returns a Dataset (synthetic/dataset.py) whose views are the training views then the test
+    Returns a Dataset (data/dataset.py) whose views are the training views then the test
     views; gt_mesh / gt_points come from synthetic.groundtruth (cached on disk), gt_sdf is the
     scene's analytic SDF. `ground_truth=False` skips the GT mesh and points (gt_sdf is kept).
     `threads`: torch intra-op threads while rendering (synthetic.trace.intra_op_threads).

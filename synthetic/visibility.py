@@ -34,7 +34,7 @@ from typing import Any, NamedTuple
 import numpy as np
 import torch
 
-from synthetic.dataset import pixel_rays
+from data.dataset import pixel_rays
 from synthetic.groundtruth import cache_dir, gt_key, save_atomic
 from synthetic.render import _intersect, camera_rig
 from synthetic.scene import Scene

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 import torch
 
+from data.dataset import Dataset, pixel_rays
 from recon.prior import MVSConfig, mvs_prior, prior_stats, triangulate
 from recon.prior.mvs import MVSPrior, consistency_filter
 from recon.prior.patchmatch import (
@@ -26,7 +27,6 @@ from recon.prior.patchmatch import (
     select_sources,
 )
 from synthetic.cameras import intrinsics, look_at
-from synthetic.dataset import Dataset, pixel_rays
 
 SIZE = 64
 

@@ -7,6 +7,7 @@ import math
 import pytest
 import torch
 
+from data.dataset import pixel_rays
 from synthetic.cameras import (
     AirborneRig,
     HemisphereRig,
@@ -17,7 +18,6 @@ from synthetic.cameras import (
     intrinsics,
     look_at,
 )
-from synthetic.dataset import pixel_rays
 
 
 def test_look_at_gives_a_right_handed_opencv_frame():

@@ -9,7 +9,7 @@ import pytest
 import torch
 
 import synthetic
-from synthetic.dataset import pixel_rays
+from data.dataset import pixel_rays
 from synthetic.trace import intra_op_threads, ray_box, sphere_trace, sphere_trace_plain
 
 TINY = {"image.width": 16, "image.height": 16, "cameras.views": 2, "cameras.test_views": 1}

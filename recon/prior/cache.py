@@ -17,11 +17,11 @@ from typing import Any
 
 import numpy as np
 
+from data.dataset import Dataset
 from recon.prior.mvs import MVSPrior, consistency_filter, mvs_prior
 from recon.prior.patchmatch import MVSConfig
 from recon.prior.sfm import triangulate
 from schema import identity_dict
-from synthetic.dataset import Dataset
 
 __all__ = ["PRIOR_VERSION", "prior_cache_dir", "prior_key", "load_or_build_prior", "mvs_config"]
 

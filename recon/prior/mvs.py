@@ -14,9 +14,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
+from data.dataset import Dataset
 from recon.prior.fullpm import full_patchmatch_view
 from recon.prior.patchmatch import MVSConfig, ViewDepth, make_views, propagate_view, select_sources
-from synthetic.dataset import Dataset
 
 __all__ = ["MVSPrior", "consistency_filter", "mvs_prior", "prior_points", "prior_stats"]
 

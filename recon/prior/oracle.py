@@ -16,8 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from data.dataset import Dataset
 from recon.prior.mvs import MVSPrior
-from synthetic.dataset import Dataset
 
 ORACLES = ("exact", "exact_on_mvs", "mvs_within")
 

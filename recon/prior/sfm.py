@@ -20,8 +20,8 @@ import pycolmap
 import torch
 import torch.nn.functional as F
 
-from synthetic.dataset import Dataset
-from synthetic.formats.common import write_rgb
+from data.dataset import Dataset
+from data.formats.common import write_rgb
 
 __all__ = ["SparsePoints", "triangulate"]
 

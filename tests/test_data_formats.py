@@ -1,4 +1,4 @@
-"""Dataset export/import (synthetic.formats): round trips, foreign datasets, malformed input."""
+"""Dataset export/import (data.formats): round trips, foreign datasets, malformed input."""
 
 from __future__ import annotations
 
@@ -13,8 +13,8 @@ import pytest
 import trimesh
 from PIL import Image
 
-from synthetic.dataset import Dataset
-from synthetic.formats import (
+from data.dataset import Dataset
+from data.formats import (
     FormatError,
     detect_format,
     load_dataset,
@@ -22,9 +22,9 @@ from synthetic.formats import (
     read_points3D,
     save_dataset,
 )
-from synthetic.formats.colmap import write_colmap
-from synthetic.formats.common import bbox_from_cameras, bbox_from_points, every_nth_split
-from synthetic.formats.idr import projection_matrix, scale_mat_for_bbox
+from data.formats.colmap import write_colmap
+from data.formats.common import bbox_from_cameras, bbox_from_points, every_nth_split
+from data.formats.idr import projection_matrix, scale_mat_for_bbox
 
 FORMATS = ["idr", "nerf", "colmap"]
 H, W, N = 10, 12, 5
@@ -406,3 +406,32 @@ def test_bbox_helpers_by_hand():
     assert np.array_equal(box, [[-1.0, -1.0, -1.0], [11.0, 11.0, 11.0]])
     with pytest.raises(FormatError, match="non-empty"):
         bbox_from_points(np.zeros((0, 3)))
+
+
+def test_the_data_layer_imports_no_other_package_of_the_project():
+    """data/ sits under synthetic, recon, eval and ablations: it may import none of them."""
+    import ast
+
+    root = Path(__file__).resolve().parents[1] / "data"
+    banned = {"synthetic", "recon", "eval", "ablations"}
+    found = []
+    for path in sorted(root.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = []
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                names = [node.module]
+            found += [f"{path.name}: {n}" for n in names if n.split(".")[0] in banned]
+    assert len(list(root.rglob("*.py"))) >= 7
+    assert found == []
+
+
+def test_synthetic_keeps_the_data_layer_functions():
+    import data
+    import synthetic
+
+    assert synthetic.Dataset is data.Dataset
+    ds = make_dataset()
+    assert synthetic.load_dataset is not None and callable(synthetic.save_dataset)
+    assert data.Dataset is Dataset and ds.num_views == N

@@ -31,7 +31,7 @@ __all__ = [
     "image_files",
 ]
 
-SIDECAR = "surfbench.json"  # written beside every export (synthetic/formats/sidecar.py)
+SIDECAR = "surfbench.json"  # written beside every export (data/formats/sidecar.py)
 TEST_EVERY = 8  # foreign datasets: every 8th view is held out (the LLFF / mip-NeRF 360 convention)
 IMAGE_EXTS = (".png", ".jpg", ".jpeg", ".PNG", ".JPG", ".JPEG")
 

@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 import pycolmap
 
-from synthetic.dataset import Dataset
-from synthetic.formats.common import (
+from data.dataset import Dataset
+from data.formats.common import (
     FormatError,
     bbox_from_cameras,
     bbox_from_points,

@@ -11,12 +11,12 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Literal
 
-from synthetic.dataset import Dataset
-from synthetic.formats.colmap import find_model, read_colmap, read_points3D, write_colmap
-from synthetic.formats.common import FormatError, staging_dir
-from synthetic.formats.idr import CAMERA_FILES, load_K_Rt_from_P, read_idr, write_idr
-from synthetic.formats.nerf import BLENDER_SPLITS, TRANSFORMS, read_nerf, write_nerf
-from synthetic.formats.sidecar import apply_sidecar, read_gt, read_sidecar, write_gt, write_sidecar
+from data.dataset import Dataset
+from data.formats.colmap import find_model, read_colmap, read_points3D, write_colmap
+from data.formats.common import FormatError, staging_dir
+from data.formats.idr import CAMERA_FILES, load_K_Rt_from_P, read_idr, write_idr
+from data.formats.nerf import BLENDER_SPLITS, TRANSFORMS, read_nerf, write_nerf
+from data.formats.sidecar import apply_sidecar, read_gt, read_sidecar, write_gt, write_sidecar
 
 __all__ = [
     "FORMATS",

@@ -16,8 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from synthetic.dataset import Dataset
-from synthetic.formats.common import (
+from data.dataset import Dataset
+from data.formats.common import (
     FormatError,
     bbox_from_cameras,
     every_nth_split,

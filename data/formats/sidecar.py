@@ -15,8 +15,8 @@ from typing import Any
 import numpy as np
 import trimesh
 
-from synthetic.dataset import Dataset
-from synthetic.formats.common import SIDECAR, FormatError
+from data.dataset import Dataset
+from data.formats.common import SIDECAR, FormatError
 
 __all__ = ["GT_DIR", "write_sidecar", "read_sidecar", "apply_sidecar", "write_gt", "read_gt"]
 
