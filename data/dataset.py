@@ -4,9 +4,13 @@ Conventions (fixed for the whole project):
 - Cameras are pinhole, OpenCV axes: x right, y down, z forward (the camera looks along +z).
 - `c2w` maps camera to world coordinates; `K` is the 3×3 intrinsic matrix in pixels; a pixel
   (u, v) has its centre at (u + 0.5, v + 0.5).
-- Images are float32 RGB in [0, 1]; depth is the z-depth in world units (inf on background);
-  `ray_depth` is the distance along the unit ray.
-- `bbox` is the world-space box that holds the surface to reconstruct (recon normalises it).
+- Images are RGB: float32 in [0, 1] when rendered in memory, uint8 (value / 255) when read from
+  disk, which keeps a real capture small (49 views of 1600 x 1200 are 282 MB as uint8, four
+  times that as float32); `image(i)` / `float_images()` give float32 in [0, 1] for either.
+  Depth is the z-depth in world units (inf on background); `ray_depth` is the distance along
+  the unit ray.
+- `bbox` is the world-space box that holds the surface to reconstruct (recon normalises it);
+  `sphere`, when set, is the region of interest inside it (IDR/NeuS's unit sphere).
 """
 
 from __future__ import annotations
@@ -18,7 +22,15 @@ from typing import Any
 import numpy as np
 import torch
 
-__all__ = ["Dataset", "pixel_rays"]
+__all__ = ["Dataset", "pixel_rays", "to_float"]
+
+
+def to_float(images: np.ndarray) -> np.ndarray:
+    """uint8 images as float32 value / 255 (what reading them as floats gave); float32 images
+    unchanged (the same array)."""
+    if images.dtype == np.uint8:
+        return images.astype(np.float32) / np.float32(255.0)
+    return images
 
 
 @dataclass
@@ -26,7 +38,7 @@ class Dataset:
     """A set of posed images with (optional) exact ground truth."""
 
     name: str
-    images: np.ndarray  # [N, H, W, 3] float32 in [0, 1]
+    images: np.ndarray  # [N, H, W, 3] float32 in [0, 1], or uint8 (read from disk)
     K: np.ndarray  # [N, 3, 3] float64 intrinsics
     c2w: np.ndarray  # [N, 4, 4] float64 camera-to-world, OpenCV axes
     train_ids: list[int]
@@ -43,6 +55,12 @@ class Dataset:
     scene: Any = (
         None  # the synthetic.Scene it was rendered from (per-part metrics); None if imported
     )
+    # [4] world centre (x, y, z) and radius of the region of interest when it is a ball inside
+    # the bbox (IDR/NeuS: scale_mat maps the unit sphere to it); None: the bbox is the region
+    sphere: np.ndarray | None = None
+    # how it was read from disk (data.load_dataset): {path, format, downscale, max_side,
+    # read_hw: the size of its files}; None for a dataset rendered in memory
+    source: dict[str, Any] | None = None
 
     @property
     def num_views(self) -> int:
@@ -52,20 +70,35 @@ class Dataset:
     def hw(self) -> tuple[int, int]:
         return int(self.images.shape[1]), int(self.images.shape[2])
 
+    def image(self, i: int) -> np.ndarray:
+        """View i as float32 [H, W, 3] in [0, 1] (uint8 images / 255, float ones as they are)."""
+        return to_float(self.images[i])
+
+    def float_images(self, ids: list[int] | None = None) -> np.ndarray:
+        """The images (or those of `ids`) as float32 [N, H, W, 3] in [0, 1]; float images are
+        returned as they are (no copy without `ids`)."""
+        return to_float(self.images if ids is None else self.images[ids])
+
     def validate(self) -> None:
         """Raise ValueError with a clear message when shapes or values are inconsistent."""
         n, h, w = self.images.shape[:3]
+        dtype = self.images.dtype
+        finite = dtype == np.uint8 or bool(np.isfinite(self.images).all())
         checks = [
             (self.images.ndim == 4 and self.images.shape[3] == 3, "images must be [N, H, W, 3]"),
+            (dtype in (np.float32, np.uint8), f"images must be float32 or uint8, got {dtype}"),
             (self.K.shape == (n, 3, 3), f"K must be [{n}, 3, 3], got {self.K.shape}"),
             (self.c2w.shape == (n, 4, 4), f"c2w must be [{n}, 4, 4], got {self.c2w.shape}"),
             (np.asarray(self.bbox).shape == (2, 3), "bbox must be [2, 3] (min corner, max corner)"),
-            (bool(np.all(np.isfinite(self.images))), "images contain NaN or inf"),
+            (finite, "images contain NaN or inf"),
             (all(0 <= i < n for i in self.train_ids + self.test_ids), "view ids out of range"),
             (len(self.train_ids) > 0, "no training views"),
         ]
         if self.masks is not None:
             checks.append((self.masks.shape == (n, h, w), f"masks must be [{n}, {h}, {w}]"))
+        if self.sphere is not None:
+            ok = np.shape(self.sphere) == (4,) and float(self.sphere[3]) > 0
+            checks.append((ok, "sphere must be [x, y, z, radius] with radius > 0"))
         for ok, msg in checks:
             if not ok:
                 raise ValueError(f"dataset {self.name!r}: {msg}")

@@ -107,7 +107,8 @@ def test_round_trip_cameras_images_split(ds, exported):
     assert back.num_views == N and back.hw == (H, W)
     assert max_abs(back.K, ds.K) < 1e-6
     assert max_abs(back.c2w, ds.c2w) < 1e-6
-    assert max_abs(back.images, ds.images) <= 0.5 / 255 + 1e-6
+    assert back.images.dtype == np.uint8  # read from disk: 8 bit, as the files
+    assert max_abs(back.float_images(), ds.images) <= 0.5 / 255 + 1e-6
     assert np.array_equal(back.masks, ds.masks)
     assert (back.train_ids, back.test_ids, back.name) == (ds.train_ids, ds.test_ids, ds.name)
     assert np.array_equal(back.bbox, ds.bbox)
@@ -249,7 +250,7 @@ def test_blender_layout_rgba_and_camera_angle(tmp_path):
     assert max_abs(back.K[0], [[4, 0, 2], [0, 4, 2], [0, 0, 1]]) < 1e-12  # f = 0.5·4/tan(atan .5)
     assert max_abs(back.c2w[0, :3, :3], np.diag([1.0, -1.0, -1.0])) == 0.0
     assert np.array_equal(back.masks[0, :, 0], [True, True, False, False])
-    assert max_abs(back.images[0, 3, 0], [1.0, 1.0, 1.0]) == 0.0  # transparent -> white
+    assert max_abs(back.image(0)[3, 0], [1.0, 1.0, 1.0]) == 0.0  # transparent -> white
 
 
 # --- malformed input ----------------------------------------------------------------------------

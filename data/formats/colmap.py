@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pycolmap
 
+from data.cameras import pinhole_params
 from data.dataset import Dataset
 from data.formats.common import (
     FormatError,
@@ -51,13 +52,11 @@ def find_model(root: Path) -> tuple[Path, Path] | None:
     return None
 
 
-def _camera_id(cams: dict[tuple, int], rec: pycolmap.Reconstruction, K: np.ndarray, hw) -> int:
-    if K[0, 1] != 0.0:
-        raise FormatError(
-            f"COLMAP's PINHOLE camera cannot store a skewed K (K[0, 1] = {K[0, 1]}); "
-            "export with fmt='idr' instead"
-        )
-    key = (K[0, 0], K[1, 1], K[0, 2], K[1, 2])
+def _camera_id(cams: dict[tuple, int], rec: pycolmap.Reconstruction, ds: Dataset, i: int) -> int:
+    """The id of view i's PINHOLE camera (a new one per distinct intrinsics); a round-off skew
+    is taken as zero (data/cameras.py)."""
+    hw = ds.hw
+    key = tuple(pinhole_params(ds.K[i], hw[0], i, "COLMAP's PINHOLE camera"))
     if key not in cams:
         cams[key] = len(cams) + 1
         cam = pycolmap.Camera(
@@ -83,7 +82,7 @@ def write_colmap(ds: Dataset, out: Path, points: np.ndarray | None = None) -> No
         write_rgb(out / "images" / name, ds.images[i])
         if ds.masks is not None:
             write_mask(out / "masks" / f"{name}.png", ds.masks[i])
-        cam_id = _camera_id(cams, rec, ds.K[i], ds.hw)
+        cam_id = _camera_id(cams, rec, ds, i)
         w2c = np.linalg.inv(ds.c2w[i])[:3, :4]
         image = pycolmap.Image(name=name, camera_id=cam_id, image_id=i + 1)
         rec.add_image_with_trivial_frame(image, pycolmap.Rigid3d(w2c))
@@ -154,7 +153,7 @@ def _poses(rec: pycolmap.Reconstruction, model: Path) -> tuple[list, np.ndarray,
     return images, Ks, c2w
 
 
-def read_colmap(root: Path) -> Dataset:
+def read_colmap(root: Path, progress: bool = False) -> Dataset:
     """Read a COLMAP folder; views sorted by image name, every 8th held out.
 
     bbox: the 1st–99th percentile box of the 3D points grown by 5 % per side, or from the
@@ -170,7 +169,7 @@ def read_colmap(root: Path) -> Dataset:
     for f in files:
         if not f.is_file():
             raise FormatError(f"{f}: image of the COLMAP model not found in {image_dir}")
-    rgb, alpha = read_images(files)
+    rgb, alpha = read_images(files, progress=progress)
     for im in images:
         cam = rec.cameras[im.camera_id]
         if (cam.height, cam.width) != rgb.shape[1:3]:
@@ -191,6 +190,6 @@ def read_colmap(root: Path) -> Dataset:
         train_ids=train,
         test_ids=test,
         bbox=bbox,
-        masks=read_masks(mask_files) if mask_files else alpha,
+        masks=read_masks(mask_files, progress=progress) if mask_files else alpha,
         meta={"source_format": "colmap", "source_path": str(root), "num_points3D": len(xyz)},
     )

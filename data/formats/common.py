@@ -16,6 +16,8 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
+from data.errors import FormatError
+
 __all__ = [
     "FormatError",
     "SIDECAR",
@@ -36,10 +38,6 @@ TEST_EVERY = 8  # foreign datasets: every 8th view is held out (the LLFF / mip-N
 IMAGE_EXTS = (".png", ".jpg", ".jpeg", ".PNG", ".JPG", ".JPEG")
 
 
-class FormatError(ValueError):
-    """A dataset folder or file is missing, malformed or cannot hold the data asked of it."""
-
-
 # --- 8-bit images -------------------------------------------------------------------------------
 
 
@@ -49,8 +47,8 @@ def to_uint8(x: np.ndarray) -> np.ndarray:
 
 
 def write_rgb(path: Path, image: np.ndarray) -> None:
-    """Write an [H, W, 3] float image in [0, 1] as an 8-bit RGB PNG."""
-    Image.fromarray(to_uint8(image)).save(path)
+    """Write an [H, W, 3] image (float in [0, 1], or uint8 as it is) as an 8-bit RGB PNG."""
+    Image.fromarray(image if image.dtype == np.uint8 else to_uint8(image)).save(path)
 
 
 def write_mask(path: Path, mask: np.ndarray) -> None:
@@ -67,51 +65,71 @@ def _open(path: Path) -> Image.Image:
     return img
 
 
-def _stack(arrays: list[np.ndarray], paths: list[Path]) -> np.ndarray:
-    shapes = {a.shape[:2] for a in arrays}
-    if len(shapes) > 1:
-        raise FormatError(
-            f"{paths[0].parent}: images differ in size {sorted(shapes)}; a dataset needs one "
-            "image size (resize or undistort them to a common size)"
-        )
-    return np.stack(arrays)
+class _Stack:
+    """[N, H, W, ...] filled one image at a time, allocated at the first (a list of images and
+    then np.stack would hold every image twice at the peak)."""
+
+    def __init__(self, paths: list[Path], dtype: type) -> None:
+        self.paths, self.dtype, self.array = paths, dtype, None
+
+    def put(self, i: int, arr: np.ndarray) -> None:
+        if self.array is None:
+            self.array = np.empty((len(self.paths), *arr.shape), dtype=self.dtype)
+        if arr.shape[:2] != self.array.shape[1:3]:
+            (h0, w0), (h, w) = self.array.shape[1:3], arr.shape[:2]
+            raise FormatError(
+                f"{self.paths[0].parent}: images differ in size ({self.paths[i].name} is "
+                f"{w}x{h}, {self.paths[0].name} {w0}x{h0}); a dataset needs one image size "
+                "(resize or undistort them to a common size)"
+            )
+        self.array[i] = arr
+
+
+def _progress(paths: list[Path], what: str, progress: bool) -> Iterator[tuple[int, Path]]:
+    from tqdm import tqdm
+
+    where = paths[0].parent.name if paths else ""
+    bar = tqdm(paths, desc=f"read {what} ({where})", disable=not progress, dynamic_ncols=True)
+    return enumerate(bar)
 
 
 def read_images(
-    paths: list[Path], white_background: bool = False
+    paths: list[Path], white_background: bool = False, progress: bool = False
 ) -> tuple[np.ndarray, np.ndarray | None]:
-    """Read 8-bit RGB(A) images -> ([N, H, W, 3] float32 in [0, 1], [N, H, W] alpha mask or None).
+    """Read 8-bit RGB(A) images -> ([N, H, W, 3] uint8, [N, H, W] alpha mask or None).
 
-    RGBA images (Blender NeRF renders) are composited on white when `white_background`
-    (C = α·rgb + (1 − α)), else on black; the alpha > 0.5 becomes the mask.
+    The images stay 8-bit (Dataset.image(i) gives floats): a real capture at full resolution
+    fits in memory that way. RGBA images (Blender NeRF renders) are composited on white when
+    `white_background` (C = α·rgb + (1 − α)), else on black, and rounded back to 8 bit; the
+    alpha > 0.5 becomes the mask. `progress`: a bar over the files.
     """
     if not paths:
         raise FormatError("no image paths given")
-    rgbs, alphas = [], []
-    for p in paths:
+    rgbs, alphas = _Stack(paths, np.uint8), _Stack(paths, bool)
+    n_alpha = 0
+    for i, p in _progress(paths, "images", progress):
         img = _open(p)
         has_alpha = img.mode in ("RGBA", "LA") or "transparency" in img.info
-        arr = np.asarray(img.convert("RGBA" if has_alpha else "RGB"), dtype=np.float32) / 255.0
         if has_alpha:
+            arr = np.asarray(img.convert("RGBA"), dtype=np.float32) / 255.0
             a = arr[..., 3:]
             bg = 1.0 if white_background else 0.0
-            rgbs.append(arr[..., :3] * a + bg * (1.0 - a))
-            alphas.append(a[..., 0] > 0.5)
+            rgbs.put(i, to_uint8(arr[..., :3] * a + bg * (1.0 - a)))
+            alphas.put(n_alpha, a[..., 0] > 0.5)
+            n_alpha += 1
         else:
-            rgbs.append(arr)
-    images = _stack(rgbs, paths).astype(np.float32)
-    if alphas and len(alphas) != len(paths):
+            rgbs.put(i, np.asarray(img.convert("RGB"), dtype=np.uint8))
+    if n_alpha and n_alpha != len(paths):
         raise FormatError(f"{paths[0].parent}: some images have alpha and some do not")
-    return images, (_stack(alphas, paths) if alphas else None)
+    return rgbs.array, (alphas.array if n_alpha else None)
 
 
-def read_masks(paths: list[Path]) -> np.ndarray:
+def read_masks(paths: list[Path], progress: bool = False) -> np.ndarray:
     """Read 8-bit masks (grey or RGB; > 127 on the object in any channel) -> [N, H, W] bool."""
-    masks = []
-    for p in paths:
-        arr = np.asarray(_open(p).convert("RGB"))
-        masks.append(np.any(arr > 127, axis=-1))
-    return _stack(masks, paths)
+    masks = _Stack(paths, bool)
+    for i, p in _progress(paths, "masks", progress):
+        masks.put(i, np.any(np.asarray(_open(p).convert("RGB")) > 127, axis=-1))
+    return masks.array
 
 
 def image_files(folder: Path) -> list[Path]:

@@ -30,6 +30,8 @@ from data.formats.common import (
 
 __all__ = [
     "CAMERA_FILES",
+    "IMAGE_DIRS",
+    "image_folder",
     "load_K_Rt_from_P",
     "projection_matrix",
     "scale_mat_for_bbox",
@@ -38,6 +40,8 @@ __all__ = [
 ]
 
 CAMERA_FILES = ("cameras_sphere.npz", "cameras.npz")  # NeuS name first, IDR's DTU release second
+IMAGE_DIRS = ("image", "images")  # the NeuS/IDR releases' name, and many published copies'
+MASK_DIRS = ("mask", "masks")
 
 
 def projection_matrix(K: np.ndarray, c2w: np.ndarray) -> np.ndarray:
@@ -151,20 +155,58 @@ def _sphere_bbox(S: np.ndarray, c2w: np.ndarray) -> np.ndarray:
     return box if np.all(box[1] > box[0]) else bbox_from_cameras(c2w)
 
 
-def read_idr(root: Path) -> Dataset:
-    """Read an IDR/NeuS folder: every 8th view held out, bbox = box of scale_mat_0·[−1, 1]³."""
+def image_folder(root: Path) -> Path | None:
+    """The image folder of an IDR/NeuS dataset: image/ (the NeuS and IDR releases) or images/
+    (many published copies); None when there is neither. Both at once is an error."""
+    found = [root / name for name in IMAGE_DIRS if (root / name).is_dir()]
+    if len(found) > 1:
+        raise FormatError(
+            f"{root}: both image/ and images/ exist; an IDR/NeuS dataset has one image folder "
+            "(remove or rename the other)"
+        )
+    return found[0] if found else None
+
+
+def _mask_folder(root: Path) -> Path | None:
+    found = [root / name for name in MASK_DIRS if (root / name).is_dir()]
+    if len(found) > 1:
+        raise FormatError(f"{root}: both mask/ and masks/ exist; keep one of them")
+    return found[0] if found else None
+
+
+def _roi_sphere(S: np.ndarray) -> np.ndarray:
+    """[x, y, z, r] of S·(unit ball): centre S[:3, 3]; radius the largest singular value of
+    S[:3, :3] (its scale for a similarity S = [[s·Q, c], [0, 1]]; the ball around the ellipsoid
+    otherwise)."""
+    radius = float(np.linalg.svd(S[:3, :3], compute_uv=False).max())
+    return np.array([*S[:3, 3], radius], dtype=np.float64)
+
+
+def read_idr(root: Path, progress: bool = False) -> Dataset:
+    """Read an IDR/NeuS folder: every 8th view held out, bbox = box of scale_mat_0·[−1, 1]³,
+    sphere = scale_mat_0·(unit ball), the region NeuS reconstructs."""
     cam_path = _camera_file(root)
-    files = image_files(root / "image")
-    images, alpha = read_images(files)
+    folder = image_folder(root)
+    if folder is None:
+        raise FormatError(f"{root}: no image/ (or images/) folder beside {cam_path.name}")
+    files = image_files(folder)
+    images, alpha = read_images(files, progress=progress)
     Ks, c2ws, S = _read_cameras(cam_path, len(files))
     masks = alpha
-    if (root / "mask").is_dir():
-        mask_files = image_files(root / "mask")
+    mask_dir = _mask_folder(root)
+    if mask_dir is not None:
+        mask_files = image_files(mask_dir)
         if len(mask_files) != len(files):
             raise FormatError(
-                f"{root / 'mask'}: {len(mask_files)} masks for {len(files)} images in image/"
+                f"{mask_dir}: {len(mask_files)} masks for {len(files)} images in {folder.name}/"
             )
-        masks = read_masks(mask_files)  # paired by sorted order: DTU names masks 000.png
+        # paired by sorted order: DTU names masks 000.png, images 000000.png
+        masks = read_masks(mask_files, progress=progress)
+        if masks.shape != images.shape[:3]:
+            raise FormatError(
+                f"{mask_dir}: masks are {masks.shape[2]}x{masks.shape[1]}, images "
+                f"{images.shape[2]}x{images.shape[1]}; they must have one size"
+            )
     train, test = every_nth_split(len(files))
     return Dataset(
         name=root.resolve().name,
@@ -176,4 +218,5 @@ def read_idr(root: Path) -> Dataset:
         bbox=_sphere_bbox(S, c2ws),
         masks=masks,
         meta={"source_format": "idr", "source_path": str(root), "idr_scale_mat": S.tolist()},
+        sphere=_roi_sphere(S) if abs(np.linalg.det(S[:3, :3])) > 0 else None,
     )

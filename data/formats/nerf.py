@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from data.cameras import pinhole_params
 from data.dataset import Dataset
 from data.formats.common import (
     FormatError,
@@ -35,13 +36,10 @@ BLENDER_SPLITS = ("transforms_train.json", "transforms_test.json")  # _val.json 
 INTRINSIC_KEYS = ("fl_x", "fl_y", "cx", "cy")
 
 
-def _intrinsics(K: np.ndarray) -> dict[str, float]:
-    if K[0, 1] != 0.0:
-        raise FormatError(
-            f"NeRF transforms.json cannot store a skewed K (K[0, 1] = {K[0, 1]}); "
-            "export with fmt='idr' instead"
-        )
-    return {"fl_x": K[0, 0], "fl_y": K[1, 1], "cx": K[0, 2], "cy": K[1, 2]}
+def _intrinsics(ds: Dataset, i: int) -> dict[str, float]:
+    """fl_x, fl_y, cx, cy of view i; a round-off skew is taken as zero (data/cameras.py)."""
+    params = pinhole_params(ds.K[i], ds.hw[0], i, "NeRF's transforms.json")
+    return dict(zip(INTRINSIC_KEYS, params))
 
 
 def _frame(ds: Dataset, i: int, common: dict[str, float]) -> dict[str, Any]:
@@ -52,7 +50,7 @@ def _frame(ds: Dataset, i: int, common: dict[str, float]) -> dict[str, Any]:
     if ds.masks is not None:
         frame["mask_path"] = f"masks/{i:06d}.png"
     # nerfstudio reads per-frame intrinsics that override the shared ones
-    own = _intrinsics(ds.K[i])
+    own = _intrinsics(ds, i)
     frame.update({k: v for k, v in own.items() if v != common[k]})
     return frame
 
@@ -66,7 +64,7 @@ def write_nerf(ds: Dataset, out: Path) -> None:
     if ds.masks is not None:
         (out / "masks").mkdir()
     h, w = ds.hw
-    common = _intrinsics(ds.K[0])
+    common = _intrinsics(ds, 0)
     frames = []
     for i in range(ds.num_views):
         write_rgb(out / "images" / f"{i:06d}.png", ds.images[i])
@@ -177,17 +175,18 @@ def _collect(
     return items, ids[0], ids[1]
 
 
-def read_nerf(root: Path) -> Dataset:
+def read_nerf(root: Path, progress: bool = False) -> Dataset:
     """Read a NeRF folder; RGBA images are composited on white (Blender's convention)."""
     items, train, test = _collect(root)
     main = items[0][1]
     files = [_resolve(root, str(f.get("file_path", "")), p) for p, _, f in items]
-    images, alpha = read_images(files, white_background=True)
+    images, alpha = read_images(files, white_background=True, progress=progress)
     n, h, w = images.shape[:3]
     cams = [_camera(doc, f, h, w, p) for p, doc, f in items]
     masks = alpha
     if all("mask_path" in f for _, _, f in items):
-        masks = read_masks([_resolve(root, str(f["mask_path"]), p) for p, _, f in items])
+        mask_files = [_resolve(root, str(f["mask_path"]), p) for p, _, f in items]
+        masks = read_masks(mask_files, progress=progress)
     if train is None and test is None:
         train, test = every_nth_split(n)
     elif test is None:

@@ -105,6 +105,7 @@ def apply_sidecar(ds: Dataset, root: Path, doc: dict) -> Dataset:
     if bbox.shape != (2, 3):
         raise FormatError(f"{path}: 'bbox' must be [[xmin, ymin, zmin], [xmax, ymax, zmax]]")
     ds.bbox = bbox
+    ds.sphere = None  # the recorded bbox is the region to reconstruct (no IDR sphere)
     ds.meta = dict(_sidecar_field(doc, "meta", path))
     if not doc.get("has_masks", True):
         ds.masks = None  # IDR always writes mask/ (NeuS needs it); all-255 masks mean "none"
