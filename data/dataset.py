@@ -51,6 +51,10 @@ class Dataset:
     gt_mesh: Any = None  # trimesh.Trimesh of the exact surface (dense marching cubes or a scan)
     gt_points: np.ndarray | None = None  # [M, 3] points sampled on the exact surface
     gt_sdf: Callable[[torch.Tensor], torch.Tensor] | None = None  # [P, 3] -> [P], exact SDF
+    # how the GT is measured: an eval protocol (docs/metrics.md) and its parameters, e.g.
+    # "dtu" with {"obs_mask": "ObsMask24_10.mat", "plane": "Plane24.mat"} for DTU's points
+    gt_protocol: str = "synthetic"
+    gt_params: dict[str, Any] = field(default_factory=dict)
     meta: dict[str, Any] = field(default_factory=dict)  # provenance: scene, resolution, seed, ...
     scene: Any = (
         None  # the synthetic.Scene it was rendered from (per-part metrics); None if imported

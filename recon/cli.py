@@ -1,18 +1,23 @@
 """`recon-train`: one reconstruction of a bundled scene, a scene file or a dataset folder.
 
     recon-train --scene NAME | --scene-file F.yaml | --data DIR [--scene-set key=value ...]
-                [--set key=value ...] [--device auto|cpu|cuda] [--quiet] --out DIR
+                [--format idr|nerf|colmap] [--downscale D] [--max-side N]
+                [--set key=value ...] [--device auto|cpu|cuda] [--threads N] [--quiet] --out DIR
 
 Writes mesh.ply, metrics.json, config.yaml and log.jsonl into --out (see recon/train.py) and
 prints the status and the headline figures. `--help` lists every config key. A user error (an
 unknown scene or key, a wrong type, a missing file, an --out that cannot be made, a checkpoint of
-another config, a closed stdout) exits 2 with a one-line message; a diverged run exits 1; a bug
-shows its traceback.
+another config, a camera MegaSurf's SfM cannot take, a closed stdout) exits 2 with a one-line
+message; a diverged run exits 1; a bug shows its traceback. A run that stops before it wrote
+anything leaves no --out folder behind.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
+import shutil
+from pathlib import Path
 from typing import Any
 
 from recon.checkpoint import CheckpointMismatch
@@ -43,6 +48,19 @@ def build_parser() -> argparse.ArgumentParser:
     src.add_argument("--scene-file", help="a scene YAML file (docs/scenes.md)")
     src.add_argument("--data", help="a dataset folder (idr, nerf or colmap format)")
     p.add_argument(
+        "--format", choices=["idr", "nerf", "colmap"], default=None,
+        help="--data: the layout to read (default: detected)",
+    )  # fmt: skip
+    p.add_argument(
+        "--downscale", type=_at_least_one(float), default=1.0, metavar="D",
+        help="--data: read the images and masks D times smaller (area filter; intrinsics "
+        "scaled to match), e.g. 4 for DTU's 1600x1200",
+    )  # fmt: skip
+    p.add_argument(
+        "--max-side", type=_at_least_one(int), default=None, metavar="N",
+        help="--data: and at most N pixels on the longer side",
+    )  # fmt: skip
+    p.add_argument(
         "--scene-set",
         action="extend",
         nargs="+",
@@ -64,9 +82,27 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="torch device (default: the config's, auto = CUDA when present)",
     )
+    p.add_argument(
+        "--threads", type=_at_least_one(int), default=None, metavar="N",
+        help="torch CPU threads (default: torch's, all cores; two runs side by side at the "
+        "default slow each other down several times over); recorded as cost.threads",
+    )  # fmt: skip
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
+
+
+def _at_least_one(kind: type) -> Any:
+    def parse(text: str) -> Any:
+        try:
+            value = kind(text)
+        except ValueError:
+            value = None
+        if value is None or not (1 <= value < math.inf):
+            raise argparse.ArgumentTypeError(f"expected a number >= 1, got {text!r}")
+        return value
+
+    return parse
 
 
 def _dataset(args: argparse.Namespace) -> Any:
@@ -76,7 +112,20 @@ def _dataset(args: argparse.Namespace) -> Any:
     if args.data is not None:
         if args.scene_set:
             raise _UserError("--scene-set applies to --scene / --scene-file, not to --data")
-        return data.load_dataset(args.data)
+        return data.load_dataset(
+            args.data, args.format, args.downscale, args.max_side, progress=not args.quiet
+        )
+    given = [
+        name
+        for name, used in (
+            ("--format", args.format is not None),
+            ("--downscale", args.downscale != 1.0),
+            ("--max-side", args.max_side is not None),
+        )
+        if used
+    ]
+    if given:
+        raise _UserError(f"{', '.join(given)}: for --data only (a scene sets image.width)")
     scene_overrides = parse_override_args(args.scene_set, synthetic.SceneError, "image.width=64")
     scene = synthetic.load_scene(args.scene or args.scene_file, scene_overrides or None)
     return synthetic.render(scene)
@@ -84,17 +133,26 @@ def _dataset(args: argparse.Namespace) -> Any:
 
 def _summary(result: Any) -> str:
     m = result.metrics
-    keys = ("chamfer", "f1", "psnr", "ssim")
+    keys = ("chamfer", "f1", "psnr", "ssim", "mask_iou")
     figs = ", ".join(f"{k}={m[k]:.4g}" for k in keys if isinstance(m.get(k), (int, float)))
     cost = m.get("cost", {})
-    return (
-        f"recon-train: {result.status}{': ' + result.reason if result.reason else ''}; "
-        f"{figs}; train {cost.get('train_s', 0):.1f} s, {cost.get('steps')} steps"
-    )
+    parts = [
+        f"{result.status}{': ' + result.reason if result.reason else ''}",
+        figs,
+        f"masks {m['masks']}" if m.get("masks") not in (None, "none") else "",
+        f"train {cost.get('train_s', 0):.1f} s, {cost.get('steps')} steps",
+    ]
+    return "recon-train: " + "; ".join(p for p in parts if p)
+
+
+def _drop_if_empty(out: Path, created: bool) -> None:
+    """Remove --out when this run made it and left nothing in it (it stopped early)."""
+    if created and out.is_dir() and not any(out.iterdir()):
+        shutil.rmtree(out)
 
 
 def main(argv: list[str] | None = None) -> int:
-    from data.formats import FormatError
+    from data import FormatError
     from synthetic import SceneError
 
     try:
@@ -117,10 +175,21 @@ def main(argv: list[str] | None = None) -> int:
         dataset = _dataset(args)
     except (ConfigError, SceneError, FormatError, _UserError) as e:
         return user_error(PROG, e)
+    if args.threads is not None:
+        import torch
+
+        torch.set_num_threads(args.threads)
+    out = Path(args.out)
+    created = not out.exists()
+    finished = False
     try:
-        result = train(cfg, dataset, args.out, progress=not args.quiet)
-    except CheckpointMismatch as e:  # --out holds another config's run
+        result = train(cfg, dataset, out, progress=not args.quiet)
+        finished = True
+    except (CheckpointMismatch, FormatError) as e:  # another config's run; a skewed camera
         return user_error(PROG, e)
+    finally:  # a user error, a bug (its traceback follows) or an interrupt: no empty folder
+        if not finished:
+            _drop_if_empty(out, created)
     from recon.curve import format_curve
 
     curve = format_curve(result.metrics.get("curve") or [])

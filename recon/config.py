@@ -345,6 +345,12 @@ class EvalConfig(StrictModel):
         description="held-out views rendered for PSNR / SSIM: this many, evenly spread over the "
         "dataset's test views (None = all of them)",
     )
+    # real captures: the held-out views at full size cost as much as the training (docs/formats.md)
+    downscale: Annotated[float, Field(ge=1), Neutral(1.0)] = Field(
+        1.0,
+        description="render the held-out views this many times smaller than the training images "
+        "(their images and masks area-downscaled to match; 1 = the training resolution)",
+    )
     geometry_points: Count | None = Field(
         None,
         description="points sampled per surface for the geometry metrics (None = the protocol's)",

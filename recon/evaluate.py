@@ -1,14 +1,23 @@
 """After training: render held-out views, and collect the metrics of docs/metrics.md for
-metrics.json."""
+metrics.json.
+
+Held-out views are evaluated at the dataset's (training) resolution, or `eval.downscale` times
+smaller (`held_out_set`). Geometry is measured under the dataset's protocol (`gt_protocol`:
+synthetic, or dtu with DTU's points, ObsMask and plane); a dataset with masks also gets the
+silhouette IoU of the mesh against its held-out masks (`mask_iou`), which needs no GT mesh.
+"""
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
 import torch
+from tqdm import tqdm
 
-from data.dataset import Dataset
+from data.dataset import Dataset, pixel_rays
+from data.downscale import downscale_dataset
 from eval import metadata
 from recon.config import EvalConfig
 from recon.fields import Frame
@@ -21,10 +30,15 @@ __all__ = [
     "render_view",
     "render_views",
     "held_out_views",
+    "held_out_set",
     "empty_metrics",
     "image_figures",
     "geometry_figures",
     "part_figures",
+    "silhouettes",
+    "mask_figures",
+    "mask_setting",
+    "data_record",
 ]
 
 # The flat geometry keys of metrics.json (docs/metrics.md), from eval.metadata.
@@ -39,6 +53,18 @@ def held_out_views(dataset: Dataset, cfg: EvalConfig) -> list[int]:
     if n is None or n >= len(ids):
         return ids
     return [ids[round(i * (len(ids) - 1) / max(n - 1, 1))] for i in range(n)]
+
+
+def held_out_set(dataset: Dataset, views: list[int], downscale: float = 1.0) -> Dataset:
+    """The views `views` of `dataset` as a dataset of their own (views 0, 1, ...), area-
+    downscaled by `downscale` (data/downscale.py; 1: the training resolution, as they are)."""
+    ids = list(views)
+    sub = dataclasses.replace(
+        dataset, images=dataset.images[ids], K=dataset.K[ids], c2w=dataset.c2w[ids],
+        masks=None if dataset.masks is None else dataset.masks[ids], depth=None, ray_depth=None,
+        normals=None, train_ids=list(range(len(ids))), test_ids=list(range(len(ids))),
+    )  # fmt: skip
+    return downscale_dataset(sub, downscale)
 
 
 def render_view(
@@ -82,18 +108,20 @@ def render_views(
     frame: Frame,
     state: StepState,
     chunk: int = 4096,
+    progress: bool = False,
 ) -> np.ndarray:
-    """Renders of several views [V, H, W, 3]."""
+    """Renders of several views [V, H, W, 3]; `progress`: a bar over the views."""
     h, w = dataset.hw
     if not views:
         return np.zeros((0, h, w, 3), np.float32)
-    return np.stack([render_view(model, dataset, v, frame, state, chunk) for v in views])
+    bar = tqdm(views, desc=f"render {len(views)} held-out views at {w}x{h}", disable=not progress)
+    return np.stack([render_view(model, dataset, v, frame, state, chunk) for v in bar])
 
 
 def empty_metrics() -> dict[str, Any]:
     """metrics.json with every metric key present and None (a run without that measurement)."""
     out: dict[str, Any] = {k: None for k in GEOMETRY_KEYS}
-    out.update(psnr=None, ssim=None, protocol=None, parts=None, visible=None)
+    out.update(psnr=None, ssim=None, mask_iou=None, protocol=None, parts=None, visible=None)
     return out
 
 
@@ -110,8 +138,15 @@ def geometry_figures(mesh: Any, dataset: Dataset, n_points: int | None = None) -
         return {}
     from eval.geometry import evaluate_mesh
     from eval.meshio import as_gt
-    from eval.protocols import resolve, sample
+    from eval.protocols import PROTOCOLS, resolve, sample
 
+    if dataset.gt_protocol != "synthetic":  # a real dataset's GT, e.g. DTU's points in mm
+        uniform = PROTOCOLS[dataset.gt_protocol].sampling == "uniform"
+        rec = evaluate_mesh(
+            mesh, gt, protocol=dataset.gt_protocol, n_points=n_points if uniform else None,
+            **dataset.gt_params,
+        )  # fmt: skip
+        return {**rec, "visible": None}
     if dataset.scene is None or dataset.gt_mesh is None:
         return {**evaluate_mesh(mesh, gt, protocol="synthetic", n_points=n_points), "visible": None}
     # sample the GT once, as the protocol would, so both records and the camera counts share it
@@ -160,6 +195,65 @@ def image_figures(preds: np.ndarray, dataset: Dataset, views: list[int]) -> dict
         return {}
     from eval.image import image_metrics
 
-    gts = np.asarray(dataset.images)[views]
+    gts = dataset.float_images(list(views))
     m = image_metrics(preds, gts)
     return {"psnr": float(m["psnr"]), "ssim": float(m["ssim"])}
+
+
+def silhouettes(mesh: Any, dataset: Dataset, views: list[int]) -> np.ndarray:
+    """[V, H, W] bool: the pixels of `views` whose ray through the pixel centre hits the mesh
+    (open3d's RaycastingScene; world units, the dataset's cameras)."""
+    import open3d as o3d  # imported here: open3d's import is slow and only this needs it
+
+    scene = o3d.t.geometry.RaycastingScene()
+    scene.add_triangles(
+        o3d.core.Tensor(np.asarray(mesh.vertices, np.float32)),
+        o3d.core.Tensor(np.asarray(mesh.faces, np.uint32)),
+    )
+    h, w = dataset.hw
+    out = np.zeros((len(views), h, w), bool)
+    for j, v in enumerate(views):
+        K = torch.as_tensor(dataset.K[v], dtype=torch.float64)
+        o, d = pixel_rays(K, torch.as_tensor(dataset.c2w[v], dtype=torch.float64), h, w)
+        rays = torch.cat([o, d], dim=-1).float().numpy()
+        hit = scene.cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy()
+        out[j] = np.isfinite(hit).reshape(h, w)
+    return out
+
+
+def mask_figures(mesh: Any, dataset: Dataset, views: list[int]) -> dict[str, Any]:
+    """`mask_iou`: the mean over `views` of |S ∩ M| / |S ∪ M|, S the mesh's silhouette
+    (`silhouettes`) and M the view's mask; {} without masks, views or faces. A geometry figure
+    for datasets without a GT mesh (docs/formats.md, "Real scans")."""
+    if dataset.masks is None or not views or len(getattr(mesh, "faces", ())) == 0:
+        return {}
+    sil = silhouettes(mesh, dataset, views)
+    masks = dataset.masks[list(views)]
+    inter = (sil & masks).sum(axis=(1, 2))
+    union = (sil | masks).sum(axis=(1, 2))
+    iou = np.where(union > 0, inter / np.maximum(union, 1), 1.0)  # nothing and nothing agree
+    return {"mask_iou": float(iou.mean())}
+
+
+# said once per run (the recon.train logger) when a dataset's masks go unused
+UNUSED_MASKS = (
+    "dataset %r has masks, but loss.mask_weight is 0: they are not used, and the background "
+    "(a table, a backdrop) is reconstructed with the object; --set loss.mask_weight=0.1 trains "
+    "with them (metrics.json masks: unused)"
+)
+
+
+def mask_setting(dataset: Dataset, mask_weight: float) -> str:
+    """What the run did with the dataset's masks: 'used' (loss.mask_weight > 0), 'unused'
+    (masks there, weight 0: the unmasked setting, background and all) or 'none'."""
+    if dataset.masks is None:
+        return "none"
+    return "used" if mask_weight > 0 else "unused"
+
+
+def data_record(dataset: Dataset) -> dict[str, Any] | None:
+    """metrics.json `data`: how a dataset read from disk was read (path, format, downscale,
+    max_side, the size of its files) and the size trained on; None for a rendered scene."""
+    if dataset.source is None:
+        return None
+    return {**dataset.source, "hw": list(dataset.hw), "views": dataset.num_views}

@@ -18,6 +18,7 @@ import torch
 import trimesh
 from skimage.measure import marching_cubes
 from torch import Tensor
+from tqdm import tqdm
 
 from recon.fields import Frame
 
@@ -27,6 +28,7 @@ __all__ = [
     "dense_sdf_grid",
     "sparse_sdf_grid",
     "extract_mesh",
+    "inside_sphere",
     "largest_component",
 ]
 
@@ -149,6 +151,17 @@ def _fill_exact(fn: SDFFn, vol: np.ndarray, where: np.ndarray, lin: Tensor, chun
         vol[where[:, 0], where[:, 1], where[:, 2]] = _eval_at(fn, lin, where, chunk)
 
 
+def inside_sphere(mesh: trimesh.Trimesh, sphere: tuple[float, ...]) -> trimesh.Trimesh:
+    """The faces of `mesh` whose centroid lies inside `sphere` (x, y, z, r), unused vertices
+    dropped: IDR/NeuS reconstruct the unit sphere, and what marching cubes finds in the box's
+    corners outside it (table, backdrop) is no part of the object."""
+    centre, radius = np.asarray(sphere[:3]), float(sphere[3])
+    keep = np.linalg.norm(mesh.triangles_center - centre, axis=1) <= radius
+    out = trimesh.Trimesh(mesh.vertices, mesh.faces[keep], process=False)
+    out.remove_unreferenced_vertices()
+    return out
+
+
 def largest_component(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
     """The connected component with the most faces."""
     parts = mesh.split(only_watertight=False)
@@ -165,14 +178,25 @@ def extract_mesh(
     chunk: int = 65536,
     device: str = "cpu",
     sparse: bool = True,
+    progress: bool = False,
 ) -> trimesh.Trimesh:
-    """Marching cubes of the zero level set of fn over the MLP box, vertices in world units.
+    """Marching cubes of the zero level set of fn over the MLP box, vertices in world units;
+    with `frame.sphere`, the faces inside the sphere only (`inside_sphere`). `progress`: a bar
+    counting the SDF evaluations (the sparse grid does not know their number beforehand).
 
     Raises NoSurface (a ValueError) when the SDF has no zero crossing in the box or is not
     finite (no surface to extract).
     """
     grid_fn = sparse_sdf_grid if sparse else dense_sdf_grid
-    vol = grid_fn(fn, resolution, chunk=chunk, device=device)
+    with tqdm(
+        desc=f"extract {resolution}^3", unit="pt", unit_scale=True, disable=not progress
+    ) as bar:
+
+        def counted(x: Tensor) -> Tensor:
+            bar.update(x.shape[0])
+            return fn(x)
+
+        vol = grid_fn(counted, resolution, chunk=chunk, device=device)
     if not np.all(np.isfinite(vol)):
         raise NoSurface("the SDF grid contains NaN or inf: the model has diverged")
     if not (vol.min() < 0 < vol.max()):
@@ -181,6 +205,10 @@ def extract_mesh(
         )
     h = 2.0 / (resolution - 1)
     verts, faces, _, _ = marching_cubes(vol, 0.0, spacing=(h, h, h), allow_degenerate=False)
-    verts_world = frame.to_world(torch.from_numpy(verts - 1.0).double()).numpy()
-    mesh = trimesh.Trimesh(verts_world, faces, process=False)
+    mesh = trimesh.Trimesh(verts - 1.0, faces, process=False)  # MLP frame
+    if frame.sphere is not None:
+        mesh = inside_sphere(mesh, frame.sphere)
+        if len(mesh.faces) == 0:
+            raise NoSurface("the SDF has no zero crossing inside the sphere of interest")
+    mesh.vertices = frame.to_world(torch.from_numpy(mesh.vertices).double()).numpy()
     return largest_component(mesh) if keep_largest else mesh

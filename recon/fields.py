@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import torch
@@ -22,10 +23,15 @@ __all__ = ["Frame", "SDFNetwork", "ColorNetwork", "Background", "geometric_init"
 
 @dataclass(frozen=True)
 class Frame:
-    """World <-> MLP frame: x_mlp = (x_world - center) / scale."""
+    """World <-> MLP frame: x_mlp = (x_world - center) / scale.
+
+    `sphere` (MLP frame: centre x, y, z and radius), when set, is the region of interest inside
+    the box (IDR/NeuS's unit sphere): the extracted mesh keeps only what lies inside it.
+    """
 
     center: tuple[float, float, float]
     scale: float
+    sphere: tuple[float, float, float, float] | None = None
 
     @classmethod
     def from_bbox(cls, bbox: np.ndarray, padding: float = 0.0) -> Frame:
@@ -36,6 +42,19 @@ class Frame:
         center = 0.5 * (bbox[0] + bbox[1])
         half = 0.5 * float(np.max(bbox[1] - bbox[0])) * (1.0 + padding)
         return cls(tuple(float(c) for c in center), half)
+
+    @classmethod
+    def for_dataset(cls, dataset: Any, padding: float = 0.0) -> Frame:
+        """`from_bbox(dataset.bbox, padding)`; with a `dataset.sphere` [x, y, z, r] (world) the
+        box is grown to hold the sphere's cube too, and the sphere is kept (MLP frame)."""
+        if getattr(dataset, "sphere", None) is None:
+            return cls.from_bbox(dataset.bbox, padding)
+        c, r = np.asarray(dataset.sphere[:3], np.float64), float(dataset.sphere[3])
+        box = np.asarray(dataset.bbox, dtype=np.float64)
+        box = np.stack([np.minimum(box[0], c - r), np.maximum(box[1], c + r)])
+        frame = cls.from_bbox(box, padding)
+        centre = (c - np.asarray(frame.center)) / frame.scale
+        return cls(frame.center, frame.scale, (*(float(x) for x in centre), r / frame.scale))
 
     def to_mlp(self, x: Tensor) -> Tensor:
         return (x - x.new_tensor(self.center)) / self.scale

@@ -10,6 +10,7 @@ status "diverged": train() returns, it never raises for that.
 from __future__ import annotations
 
 import json
+import logging
 import math
 import resource
 import time
@@ -44,6 +45,7 @@ from schema import config_hash, to_dict
 __all__ = ["PriorTransform", "TrainResult", "train", "resolve_device", "make_optimizer", "run_hash"]
 
 PriorTransform = Callable[[MVSPrior, Dataset], MVSPrior]
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -359,10 +361,14 @@ def _peak_mem_mb(device: torch.device) -> float:
 
 
 def _setup(
-    cfg: Config, dataset: Dataset, device: torch.device, prior_transform: PriorTransform | None
+    cfg: Config,
+    dataset: Dataset,
+    device: torch.device,
+    prior_transform: PriorTransform | None,
+    progress: bool = False,
 ) -> tuple[_Run, Frame]:
     torch.manual_seed(cfg.seed)
-    frame = Frame.from_bbox(dataset.bbox, cfg.sdf.bbox_padding)
+    frame = Frame.for_dataset(dataset, cfg.sdf.bbox_padding)
     prior_depth, prior_s, prior_eps = None, None, 0.0
     if cfg.prior.enabled:
         prior, prior_s = load_or_build_prior(
@@ -370,6 +376,7 @@ def _setup(
             cfg=mvs_config(cfg.prior),
             view_every=cfg.prior.mvs_view_every,
             min_consistent=cfg.prior.mvs_min_consistent,
+            progress=progress,
         )
         if prior_transform is not None:
             prior = prior_transform(prior, dataset)
@@ -403,7 +410,13 @@ class _Evaluation:
 
 
 def _finish(
-    cfg: Config, dataset: Dataset, run: _Run, frame: Frame, out: Path, device: torch.device
+    cfg: Config,
+    dataset: Dataset,
+    run: _Run,
+    frame: Frame,
+    out: Path,
+    device: torch.device,
+    progress: bool = False,
 ) -> _Evaluation:
     """Extract the mesh, evaluate geometry and held-out images. Raises NoSurface when the SDF
     has no surface to extract."""
@@ -418,6 +431,7 @@ def _finish(
         cfg.extract.largest_component,
         cfg.extract.chunk,
         str(device),
+        progress=progress,
     )
     extract_s = time.perf_counter() - t0
     mesh_path = out / "mesh.ply"
@@ -430,11 +444,18 @@ def _finish(
         metrics["parts"] = evaluate.part_figures(mesh, dataset, cfg.eval.parts_points)
     geometry_s = time.perf_counter() - t0
     t0 = time.perf_counter()
-    views = evaluate.held_out_views(dataset, cfg.eval) if cfg.eval.render_test_views else []
+    # the held-out views at the evaluation scale, as a dataset of their own (views 0..k-1)
+    test = evaluate.held_out_set(
+        dataset, evaluate.held_out_views(dataset, cfg.eval), cfg.eval.downscale
+    )
+    views = list(range(test.num_views)) if cfg.eval.render_test_views else []
     if views:
         model.update_sampler(state, 0, force=True)
-        preds = evaluate.render_views(model, dataset, views, frame, state, cfg.eval.chunk_rays)
-        metrics.update(evaluate.image_figures(preds, dataset, views))
+        preds = evaluate.render_views(
+            model, test, views, frame, state, cfg.eval.chunk_rays, progress=progress
+        )
+        metrics.update(evaluate.image_figures(preds, test, views))
+    metrics.update(evaluate.mask_figures(mesh, test, list(range(test.num_views))))
     secs = {"extract_s": extract_s, "geometry_s": geometry_s, "eval_s": time.perf_counter() - t0}
     return _Evaluation(metrics, mesh_path, geo_status, geo_reason, secs)
 
@@ -452,6 +473,7 @@ def _cost(cfg: Config, run: _Run, device: torch.device, secs: dict[str, float]) 
         "params": count_params(run.model),
         "peak_mem_mb": _peak_mem_mb(device),
         "device": str(device),
+        "threads": torch.get_num_threads(),
         **({} if run.prior_s is None else {"prior_s": run.prior_s}),
         **({} if run.curve is None else {"curve_s": run.curve.seconds}),
     }
@@ -486,7 +508,10 @@ def train(
             raise ValueError("prior_transform needs a config with prior.enabled=true")
         tname = getattr(prior_transform, "__name__", "custom")
         h = f"{h}+{tname}"
-    run, frame = _setup(cfg, dataset, device, prior_transform)
+    run, frame = _setup(cfg, dataset, device, prior_transform, progress)
+    masks = evaluate.mask_setting(dataset, cfg.loss.mask_weight)
+    if masks == "unused":
+        log.warning(evaluate.UNUSED_MASKS, dataset.name)
     log_path = out / "log.jsonl"
     ck = load_checkpoint(out / "checkpoint.pt", h)
     if ck is not None:
@@ -506,7 +531,7 @@ def train(
         # only "no surface to extract" ends a run as diverged; an error inside the evaluation
         # is a bug and propagates (the runner records the run as failed, with its traceback)
         try:
-            done = _finish(cfg, dataset, run, frame, out, device)
+            done = _finish(cfg, dataset, run, frame, out, device, progress)
         except NoSurface as e:
             status, reason = "diverged", f"mesh extraction failed: {e}"
         else:
@@ -514,6 +539,7 @@ def train(
             if done.geometry_status != "ok":
                 status, reason = "failed", f"geometry evaluation: {done.geometry_reason}"
     metrics.update(status=status, reason=reason, cost=_cost(cfg, run, device, secs))
+    metrics.update(masks=masks, data=evaluate.data_record(dataset))
     if run.curve is not None:
         metrics["curve"] = run.curve.points
     if tname is not None:

@@ -48,7 +48,8 @@ def prior_cache_dir() -> Path:
 def prior_key(ds: Dataset, cfg: MVSConfig, views: list[int]) -> str:
     h = hashlib.sha1()
     train = list(ds.train_ids)
-    h.update(np.ascontiguousarray(ds.images[train], dtype=np.float32).tobytes())
+    images = ds.images[train]  # their own bytes: uint8 read from disk, float32 rendered
+    h.update(np.ascontiguousarray(images, dtype=images.dtype).tobytes())
     h.update(np.ascontiguousarray(ds.K[train], dtype=np.float64).tobytes())
     h.update(np.ascontiguousarray(ds.c2w[train], dtype=np.float64).tobytes())
     meta = {
@@ -70,17 +71,19 @@ def load_or_build_prior(
     view_every: int = 1,
     min_consistent: int = 0,
     use_cache: bool = True,
+    progress: bool = False,
 ) -> tuple[MVSPrior, float]:
     """The prior on every `view_every`-th training view, and the seconds its construction took
     (SfM + MVS, measured when it was built). The cache holds the unfiltered prior;
-    `min_consistent` > 0 applies `consistency_filter` after reading it."""
+    `min_consistent` > 0 applies `consistency_filter` after reading it. `progress`: bars over
+    the SfM's steps and the MVS views while it is built."""
     cfg = cfg or MVSConfig()
     views = list(ds.train_ids)[:: max(1, view_every)]
     path = prior_cache_dir() / f"{prior_key(ds, cfg, views)}.npz"
     if use_cache and path.exists():
         prior, build_s = _read(path)
     else:
-        prior, build_s = _build(ds, cfg, views, path if use_cache else None)
+        prior, build_s = _build(ds, cfg, views, path if use_cache else None, progress)
     if min_consistent > 0:
         consistency_filter(prior, ds, min_consistent)
     return prior, build_s
@@ -102,12 +105,14 @@ def _read(path: Path) -> tuple[MVSPrior, float]:
 
 
 def _build(
-    ds: Dataset, cfg: MVSConfig, views: list[int], path: Path | None
+    ds: Dataset, cfg: MVSConfig, views: list[int], path: Path | None, progress: bool = False
 ) -> tuple[MVSPrior, float]:
     t0 = time.perf_counter()
     # the heavy baseline starts from random planes: it needs no SfM points
-    points = triangulate(ds).filtered().xyz if cfg.method == "light" else np.zeros((0, 3))
-    prior = mvs_prior(ds, points, cfg, views=views)
+    points = np.zeros((0, 3))
+    if cfg.method == "light":
+        points = triangulate(ds, progress=progress).filtered().xyz
+    prior = mvs_prior(ds, points, cfg, views=views, progress=progress)
     build_s = time.perf_counter() - t0
     prior.info.update(build_s=build_s, sfm_points=len(points))
     if path is not None:

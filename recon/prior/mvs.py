@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import torch
+from tqdm import tqdm
 
 from data.dataset import Dataset
 from recon.prior.fullpm import full_patchmatch_view
@@ -51,11 +52,13 @@ def mvs_prior(
     cfg: MVSConfig | None = None,
     views: list[int] | None = None,
     device: str | torch.device = "cpu",
+    progress: bool = False,
 ) -> MVSPrior:
     """Run the MVS on every training view (or `views`), sources among the training views:
     MegaSurf's lightweight growth from `points` [P, 3] (the SfM points, world units), or with
     `cfg.method == "full"` the heavy PatchMatch baseline (which ignores them). Unfiltered:
-    `consistency_filter` is a separate step (recon.prior.cache applies it after the cache)."""
+    `consistency_filter` is a separate step (recon.prior.cache applies it after the cache).
+    `progress`: a bar over the reference views."""
     cfg = cfg or MVSConfig()
     if cfg.method not in ("light", "full"):
         raise ValueError(f"MVS method must be 'light' or 'full', got {cfg.method!r}")
@@ -63,7 +66,7 @@ def mvs_prior(
     views = train if views is None else list(views)
     bbox = np.asarray(ds.bbox, dtype=np.float64)
     accuracy = cfg.accuracy * float((bbox[1] - bbox[0]).max())
-    all_views = make_views(ds.images, ds.K, ds.c2w, device)
+    all_views = make_views(ds.float_images(), ds.K, ds.c2w, device)
     centres = ds.c2w[:, :3, 3]
     pts = torch.as_tensor(points, dtype=torch.float32, device=device).reshape(-1, 3)
     h, w = ds.hw
@@ -73,7 +76,8 @@ def mvs_prior(
     mask = np.zeros((len(views), h, w), bool)
     info: dict = {"seeds": [], "rounds": [], "sources": [], "seconds": 0.0}
     t0 = time.perf_counter()
-    for j, i in enumerate(views):
+    bar = tqdm(views, desc=f"MVS prior ({cfg.method})", disable=not progress)
+    for j, i in enumerate(bar):
         src_ids = select_sources(centres, i, train, bbox.mean(0), cfg)
         info["sources"].append(src_ids)
         if len(src_ids) < cfg.best_k:

@@ -11,7 +11,10 @@ rejects almost every match on a checker texture.
 from __future__ import annotations
 
 import logging
+import os
 import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -19,11 +22,16 @@ import numpy as np
 import pycolmap
 import torch
 import torch.nn.functional as F
+from tqdm import tqdm
 
+from data.cameras import pinhole_params
 from data.dataset import Dataset
 from data.formats.common import write_rgb
 
-__all__ = ["SparsePoints", "triangulate"]
+__all__ = ["COLMAP_LOG_ENV", "SparsePoints", "triangulate"]
+
+# set (to anything) to let COLMAP's own log (glog, INFO lines by the hundred) through to stderr
+COLMAP_LOG_ENV = "SURFBENCH_COLMAP_LOG"
 
 log = logging.getLogger(__name__)
 
@@ -49,7 +57,7 @@ class SparsePoints:
 def _write_images(ds: Dataset, views: list[int], folder: Path, upsample: int) -> list[str]:
     names = []
     for i in views:
-        img = torch.from_numpy(ds.images[i]).permute(2, 0, 1)[None]
+        img = torch.from_numpy(ds.image(i)).permute(2, 0, 1)[None]
         if upsample > 1:
             img = F.interpolate(img, scale_factor=upsample, mode="bicubic").clamp(0.0, 1.0)
         name = f"{i:06d}.png"
@@ -60,7 +68,20 @@ def _write_images(ds: Dataset, views: list[int], folder: Path, upsample: int) ->
 
 def _scaled_params(K: np.ndarray, s: int) -> list[float]:
     # Pixel centres at (u + 0.5) * s after an s-fold upsampling: fx, fy, cx, cy all scale by s.
+    # (A round-off skew is dropped: triangulate checks that it is one.)
     return [K[0, 0] * s, K[1, 1] * s, K[0, 2] * s, K[1, 2] * s]
+
+
+@contextmanager
+def _colmap_log() -> Iterator[None]:
+    """COLMAP's glog quiet but for errors (unless $SURFBENCH_COLMAP_LOG is set), restored after."""
+    before = pycolmap.logging.minloglevel
+    if not os.environ.get(COLMAP_LOG_ENV):
+        pycolmap.logging.minloglevel = 2  # glog: 0 INFO, 1 WARNING, 2 ERROR
+    try:
+        yield
+    finally:
+        pycolmap.logging.minloglevel = before
 
 
 def _posed_model(db_path: Path, ds: Dataset, upsample: int) -> pycolmap.Reconstruction:
@@ -102,17 +123,21 @@ def triangulate(
     max_ratio: float = 0.9,
     min_inliers: int = 8,
     seed: int = 0,
+    progress: bool = False,
 ) -> SparsePoints:
     """SIFT on `views` (default: the training views), exhaustive matching with geometric
     verification, triangulation with the known poses. One camera model per image, so views with
     different intrinsics are fine. Runs on the CPU, on one thread with `seed` fixed, so that
-    the same views give the same points; about 13 s for 48 views of 128 px."""
+    the same views give the same points; about 13 s for 48 views of 128 px. A K whose skew is
+    round-off (data/cameras.py) is taken as unskewed; a real skew raises FormatError naming the
+    view. COLMAP's log is kept quiet (COLMAP_LOG_ENV); `progress`: a bar over its three steps."""
     views = list(ds.train_ids if views is None else views)
     if len(views) < 2:
         raise ValueError(f"triangulation needs at least two views, got {len(views)}")
-    if ds.K[views, 0, 1].any():
-        raise ValueError("PINHOLE cameras only: a skewed K cannot be written to COLMAP")
-    with tempfile.TemporaryDirectory(prefix="surfbench-sfm-") as tmp:
+    for i in views:
+        pinhole_params(ds.K[i], ds.hw[0], i, "MegaSurf's SfM (COLMAP's PINHOLE camera)")
+    bar = tqdm(total=3, desc=f"SfM on {len(views)} views", disable=not progress)
+    with tempfile.TemporaryDirectory(prefix="surfbench-sfm-") as tmp, _colmap_log(), bar:
         root = Path(tmp)
         (root / "images").mkdir()
         (root / "tri").mkdir()
@@ -132,6 +157,7 @@ def triangulate(
             extraction_options=extraction,
             device=pycolmap.Device.cpu,
         )
+        bar.update()
         matching = pycolmap.FeatureMatchingOptions()
         matching.sift.max_ratio = max_ratio
         matching.sift.max_distance = 0.9
@@ -147,11 +173,13 @@ def triangulate(
             verification_options=verification,
             device=pycolmap.Device.cpu,
         )
+        bar.update()
         rec = _posed_model(db_path, ds, upsample)
         tri = pycolmap.IncrementalPipelineOptions()
         tri.random_seed = seed
         tri.num_threads = 1
         rec = pycolmap.triangulate_points(rec, db_path, root / "images", root / "tri", options=tri)
+        bar.update()
     pts = list(rec.points3D.values())
     log.info("triangulated %d points from %d views", len(pts), len(views))
     return SparsePoints(
