@@ -19,7 +19,14 @@ from data.dataset import Dataset
 from recon.prior.fullpm import full_patchmatch_view
 from recon.prior.patchmatch import MVSConfig, ViewDepth, make_views, propagate_view, select_sources
 
-__all__ = ["MVSPrior", "consistency_filter", "mvs_prior", "prior_points", "prior_stats"]
+__all__ = [
+    "MVSPrior",
+    "consistency_filter",
+    "mvs_prior",
+    "prior_points",
+    "prior_stats",
+    "prior_coverage",
+]
 
 
 @dataclass
@@ -173,6 +180,20 @@ def prior_stats(prior: MVSPrior, ds: Dataset, taus: tuple[float, ...] = (0.01, 0
     }
     if ds.scene is not None:
         out["parts"] = _part_stats(prior, ds, gt, fg, taus)
+    return out
+
+
+def prior_coverage(prior: MVSPrior, ds: Dataset) -> dict:
+    """What can be said of a prior without exact depth (a real capture): the share of confident
+    pixels over all pixels, and over the mask (None without masks) with the confident pixels
+    outside it."""
+    conf = prior.mask
+    out = {"views": len(prior.views), "coverage_all": float(conf.mean()) if conf.size else None}
+    if ds.masks is not None:
+        m = ds.masks[prior.views]
+        out["coverage_mask"] = float((conf & m).sum() / max(m.sum(), 1))
+        out["outside_mask"] = int((conf & ~m).sum())
+    out["seconds"] = prior.info.get("seconds")
     return out
 
 
