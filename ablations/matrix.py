@@ -2,7 +2,9 @@
 
 A matrix YAML lists `name`, `description`, `base` (overrides for every variant), `variants`
 (`id`, `label`, `overrides`), `reference` (the Δ row), `scenes` (a name or {name, overrides,
-label}), `seeds`, `metrics`, `timeout_s`, `tables`, `charts`, `pictures` and `time_to`. Every
+label}, or a dataset entry {name, data, format, image, protocol, gt}), `seeds`, `metrics`,
+`timeout_s`, `tables`, `charts`, `pictures` and `time_to`. A dataset entry's paths are relative
+to the matrix file's folder or to $SURFBENCH_DATA (`DataSource`). Every
 problem is reported with its YAML path (`variants[3].overrides: ...`, 0-based indices) and the
 file name, all at once, before anything runs. Checks that need the trainer (config keys, scene
 names) live in `ablations.plan`. The schema is documented in docs/ablations.md.
@@ -12,17 +14,34 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import yaml
-from pydantic import AfterValidator, BeforeValidator, Field, ValidationInfo, field_validator
+from pydantic import (
+    AfterValidator,
+    BeforeValidator,
+    Field,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
 from pydantic import ValidationError as _PydanticError
 
 from eval.metadata import COST_METRICS, METRICS
-from schema import AS_TUPLE, Explain, Positive, StrictModel, did_you_mean, flatten, located
+from schema import (
+    AS_TUPLE,
+    Count,
+    Explain,
+    Positive,
+    StrictModel,
+    did_you_mean,
+    flatten,
+    located,
+)
 from schema import problems as _problems
 
 __all__ = [
@@ -30,6 +49,9 @@ __all__ = [
     "MatrixFile",
     "Variant",
     "SceneEntry",
+    "DataSource",
+    "DATA_ENV",
+    "GT_FILES",
     "TableSpec",
     "ChartSpec",
     "PictureSpec",
@@ -45,6 +67,8 @@ __all__ = [
 ]
 
 BUNDLED_DIR = Path(__file__).parent / "matrices"
+DATA_ENV = "SURFBENCH_DATA"  # the folder that relative `data:` and `gt:` paths may also be under
+GT_FILES = ("points", "mesh", "obs_mask", "plane")  # a dataset entry's `gt:` keys
 PLOTS = ("time", "params", "seeds", "curves")
 DEFAULT_COST = ("train_s", "extract_s", "steps_per_s", "params", "peak_mem_mb")
 _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.\-]*$")
@@ -146,16 +170,90 @@ def _scene_name_only(v: Any) -> Any:
     return {"name": v} if isinstance(v, str) else v  # `- csg-object` is {name: csg-object}
 
 
-class SceneItem(StrictModel):
-    """A scene: a bundled scene name, or this mapping."""
+class ImageItem(StrictModel):
+    """How a dataset entry's images are read (data.load_dataset's options)."""
 
-    name: str = Field(description="a bundled scene name (`synth list`)")
+    downscale: Annotated[float, Field(ge=1)] = Field(
+        1.0,
+        description="read the images and masks this many times smaller (area filter; the "
+        "intrinsics scaled to match), e.g. 4 for DTU's 1600x1200",
+    )
+    max_side: Count | None = Field(
+        None, description="and at most this many pixels on the longer side (null: no cap)"
+    )
+
+
+class GtItem(StrictModel):
+    """A dataset entry's ground truth (files, relative like `data`)."""
+
+    points: str | None = Field(
+        None, description="GT points (.ply), e.g. DTU's Points/stl/stl024_total.ply (mm)"
+    )
+    mesh: str | None = Field(None, description="a GT mesh instead of points")
+    obs_mask: str | None = Field(
+        None, description="protocol dtu: the observation mask, e.g. ObsMask/ObsMask24_10.mat"
+    )
+    plane: str | None = Field(None, description="protocol dtu: the ground plane, e.g. Plane24.mat")
+
+    @model_validator(mode="after")
+    def _points_or_mesh(self) -> GtItem:
+        if self.points is not None and self.mesh is not None:
+            raise located(("mesh",), "give `points` or `mesh`, not both")
+        if self.points is None and self.mesh is None:
+            raise ValueError("needs `points` or `mesh` (the ground truth to measure against)")
+        return self
+
+
+# the eval protocols a dataset's GT can be measured with (synthetic-obs needs a scene)
+DataProtocol = Literal["synthetic", "dtu", "tnt", "urban"]
+
+
+class SceneItem(StrictModel):
+    """A scene: a bundled scene name, or this mapping (with `data`: a dataset folder)."""
+
+    name: str = Field(description="a bundled scene name (`synth list`), or a dataset entry's name")
     overrides: Overrides = Field(
         {}, description="scene overrides (dotted keys), e.g. {image.width: 64}"
     )
     label: str | None = Field(
         None, description="display name (default: the name, or its key when two share it)"
     )
+    data: str | None = Field(
+        None,
+        description="a dataset folder (IDR/NeuS, NeRF or COLMAP) instead of a bundled scene: "
+        "relative to the matrix file's folder or to $SURFBENCH_DATA",
+    )
+    format: Literal["idr", "nerf", "colmap"] | None = Field(
+        None, description="the dataset's layout (null: detected)"
+    )
+    image: ImageItem | None = Field(None, description="how the dataset's images are read")
+    protocol: DataProtocol | None = Field(
+        None, description="the eval protocol of the dataset's `gt` (default synthetic)"
+    )
+    gt: GtItem | None = Field(None, description="the dataset's ground truth, if any")
+
+    @model_validator(mode="after")
+    def _dataset_keys(self) -> SceneItem:
+        own = ("format", "image", "protocol", "gt")
+        if self.data is None:
+            given = [k for k in own if getattr(self, k) is not None]
+            if given:
+                raise located((given[0],), "applies to a dataset entry only (one with `data`)")
+            return self
+        try:
+            _folder_name(self.name)  # a dataset entry's name is its key in file names
+        except ValueError as e:
+            raise located(("name",), str(e)) from None
+        if self.overrides:
+            raise located(("overrides",), "a dataset entry takes `image`, not scene overrides")
+        if self.protocol == "dtu" and (self.gt is None or self.gt.points is None):
+            raise located(("gt",), "protocol dtu needs gt.points (DTU's stl###_total.ply)")
+        gt = self.gt
+        if gt is not None and self.protocol != "dtu":
+            extra = [k for k in ("obs_mask", "plane") if getattr(gt, k) is not None]
+            if extra:
+                raise located(("gt", extra[0]), "belongs to protocol dtu (set protocol: dtu)")
+        return self
 
 
 class TableEntry(StrictModel):
@@ -383,12 +481,43 @@ class Variant:
 
 
 @dataclass(frozen=True)
+class DataSource:
+    """A dataset entry's data: the folder and GT files found (None: not found, with the places
+    looked in), and how to read and measure it."""
+
+    given: str  # `data:` as written
+    path: Path | None  # the folder, None when it is in none of `tried`
+    tried: tuple[Path, ...]
+    format: str | None  # None: detected
+    downscale: float
+    max_side: int | None
+    protocol: str
+    gt: dict[str, Path | None]  # GT_FILES key -> file (None: not found), for the keys given
+    gt_tried: dict[str, tuple[Path, ...]]
+
+    def missing(self) -> list[str]:
+        """One line per folder or file that is not there, naming where it was looked for."""
+        out = []
+        if self.path is None:
+            out.append(f"data {self.given!r}: no such folder ({_looked(self.tried)})")
+        for k, p in self.gt.items():
+            if p is None:
+                out.append(f"gt.{k}: no such file ({_looked(self.gt_tried[k])})")
+        return out
+
+    def read_options(self) -> dict[str, Any]:
+        """data.load_dataset's keyword arguments."""
+        return {"fmt": self.format, "downscale": self.downscale, "max_side": self.max_side}
+
+
+@dataclass(frozen=True)
 class SceneEntry:
     name: str
     overrides: dict[str, Any]  # scene overrides (dotted keys), e.g. {"image.width": 64}
     key: str  # unique, file-name-safe: the name, plus a short hash when overridden
     label: str  # display name in tables and pictures
     index: int
+    data: DataSource | None = None  # a dataset entry's data; None for a bundled scene
 
 
 @dataclass(frozen=True)
@@ -499,7 +628,8 @@ def parse_matrix(path: Path) -> Matrix:
     for j, s in enumerate(f.scenes):
         key = _scene_key(s.name, s.overrides)
         label = s.label if s.label is not None else (s.name if names.count(s.name) == 1 else key)
-        scenes.append(SceneEntry(s.name, s.overrides, key, label, j))
+        data = _data_source(s, path.parent) if s.data is not None else None
+        scenes.append(SceneEntry(s.name, s.overrides, key, label, j, data))
     return Matrix(
         path=path, text=text, hash=hashlib.sha256(text.encode()).hexdigest()[:16], name=f.name,
         description=f.description or "", base=f.base,
@@ -509,6 +639,37 @@ def parse_matrix(path: Path) -> Matrix:
         reference=f.reference or f.variants[0].id, scenes=tuple(scenes), seeds=f.seeds,
         metrics=f.metrics, timeout_s=f.timeout_s, tables=_tables(f), charts=_charts(f),
         pictures=_pictures(f.pictures), time_to={k: tuple(v) for k, v in f.time_to.items()},
+    )  # fmt: skip
+
+
+def _candidates(given: str, matrix_dir: Path) -> tuple[Path, ...]:
+    """Where a relative path may be: beside the matrix file, then under $SURFBENCH_DATA."""
+    p = Path(given).expanduser()
+    if p.is_absolute():
+        return (p,)
+    roots = [matrix_dir] + ([Path(os.environ[DATA_ENV])] if os.environ.get(DATA_ENV) else [])
+    return tuple(root / p for root in roots)
+
+
+def _looked(tried: tuple[Path, ...]) -> str:
+    where = ", ".join(str(p) for p in tried)
+    unset = "" if os.environ.get(DATA_ENV) or len(tried) != 1 else f"; ${DATA_ENV} is not set"
+    return f"looked in {where}{unset}"
+
+
+def _data_source(s: SceneItem, matrix_dir: Path) -> DataSource:
+    tried = _candidates(str(s.data), matrix_dir)
+    folder = next((p.resolve() for p in tried if p.is_dir()), None)
+    gt, gt_tried = {}, {}
+    for k in GT_FILES:
+        given = getattr(s.gt, k) if s.gt is not None else None
+        if given is not None:
+            gt_tried[k] = _candidates(given, matrix_dir)
+            gt[k] = next((p.resolve() for p in gt_tried[k] if p.is_file()), None)
+    image = s.image or ImageItem()
+    return DataSource(
+        given=str(s.data), path=folder, tried=tried, format=s.format, downscale=image.downscale,
+        max_side=image.max_side, protocol=s.protocol or "synthetic", gt=gt, gt_tried=gt_tried,
     )  # fmt: skip
 
 

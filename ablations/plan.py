@@ -1,10 +1,12 @@
 """From a matrix file to the list of runs: trainer-backed validation, run ids, narrowing.
 
 The whole matrix is validated before anything runs (config keys through `trainer.validate_config`,
-scene names and scene overrides through `trainer.known_scenes` / `validate_scene`). A run id is
-the hash of the resolved config + scene + scene overrides + seed (docs/ablations.md, "Runs and
-their ids"), so the same configuration on the same scene is one run whatever the variant is
-called.
+scene names and scene overrides through `trainer.known_scenes` / `validate_scene`, a dataset
+entry's folder and files, and its layout through the optional `trainer.validate_data`). A run
+id is the hash of the resolved config + scene + scene overrides + seed (docs/ablations.md, "Runs
+and their ids"), so the same configuration on the same scene is one run whatever the variant is
+called; a dataset entry's run also hashes the data's identity (`data_identity`: the folder's
+fingerprint, the read options, the protocol and the GT files).
 """
 
 from __future__ import annotations
@@ -16,8 +18,10 @@ from pathlib import Path
 from typing import Any
 
 from ablations.matrix import (
+    DataSource,
     Matrix,
     MatrixError,
+    SceneEntry,
     did_you_mean,
     parse_matrix,
     resolve_matrix_path,
@@ -25,7 +29,19 @@ from ablations.matrix import (
 from ablations.trainer import RunSpec, Trainer
 from schema import ConfigError, config_hash, parse_override_args
 
-__all__ = ["Plan", "build_plan", "parse_sets", "run_id", "run_context", "NEUTRAL_THREADS"]
+__all__ = [
+    "Plan",
+    "build_plan",
+    "parse_sets",
+    "run_id",
+    "run_context",
+    "data_identity",
+    "NEUTRAL_THREADS",
+    "NO_DATA_ID",
+]
+
+# the id shown for a run whose dataset is not there (--dry-run only: it cannot be hashed)
+NO_DATA_ID = "(no data)"
 
 
 @dataclass(frozen=True)
@@ -34,6 +50,7 @@ class Plan:
     sets: dict[str, Any]  # --set overrides applied to every variant
     runs: tuple[RunSpec, ...]  # the whole matrix: what the report covers
     selected: tuple[RunSpec, ...]  # after --only / --scenes / --seeds: what may run
+    missing: tuple[str, ...] = ()  # dataset folders and files not found (runs: NO_DATA_ID)
 
 
 # The thread count at which it is left out of the run id: every committed store was made at
@@ -127,10 +144,46 @@ def _variant_configs(m: Matrix, trainer: Trainer, sets: dict, problems: list[str
     return combined
 
 
+def data_identity(src: DataSource) -> dict[str, Any]:
+    """What a dataset entry's run id knows of its data: the folder's fingerprint (data/
+    fingerprint.py: camera files by content, the others by size), the read options, the
+    protocol and each GT file's fingerprint."""
+    from data.fingerprint import file_fingerprint, fingerprint
+
+    return {
+        "fingerprint": fingerprint(src.path), "format": src.format, "downscale": src.downscale,
+        "max_side": src.max_side, "protocol": src.protocol,
+        "gt": {k: file_fingerprint(p) for k, p in sorted(src.gt.items())},
+    }  # fmt: skip
+
+
+def data_spec(src: DataSource) -> dict[str, Any]:
+    """A dataset entry's data as RunSpec.data (plain types, for any executor): the folder, the
+    read options, the protocol and the GT files."""
+    return {
+        "path": str(src.path), **src.read_options(), "protocol": src.protocol,
+        "gt": {k: str(p) for k, p in src.gt.items()},
+    }  # fmt: skip
+
+
+def _check_data(s: SceneEntry, trainer: Trainer, problems: list[str]) -> None:
+    """A dataset entry whose data is there: its layout, through the optional
+    `trainer.validate_data(RunSpec.data)`; a trainer without it cannot take datasets."""
+    check = getattr(trainer, "validate_data", None)
+    if check is None:
+        problems.append(f"scenes[{s.index}] ({s.name}): this trainer does not read datasets")
+        return
+    _attempt(problems, f"scenes[{s.index}].data", check, data_spec(s.data))
+
+
 def _check_scenes(m: Matrix, trainer: Trainer, problems: list[str]) -> None:
     known = list(trainer.known_scenes())
     for s in m.scenes:
         path = f"scenes[{s.index}]"
+        if s.data is not None:
+            if not s.data.missing():
+                _check_data(s, trainer, problems)
+            continue
         if s.name not in known:
             problems.append(f"{path}: unknown scene {s.name!r}.{did_you_mean(s.name, known)}")
             continue
@@ -167,14 +220,19 @@ def _expand(m: Matrix, trainer: Trainer, combined: dict[str, dict], threads: int
     runs = []
     identity = getattr(trainer, "identity", None)  # optional (Trainer.identity)
     for s in m.scenes:
+        there = s.data is not None and not s.data.missing()
+        data = data_identity(s.data) if there else None
         for v in m.variants:
             for seed in m.seeds:
                 cfg = trainer.resolve({**combined[v.id], "seed": seed})
                 ctx = run_context(trainer, cfg, threads)
+                if data is not None:
+                    ctx["data"] = data
                 body = identity(cfg) if identity else cfg
+                rid = run_id(body, s.name, s.overrides, seed, ctx)
                 runs.append(
                     RunSpec(
-                        run_id=run_id(body, s.name, s.overrides, seed, ctx),
+                        run_id=rid if s.data is None or there else NO_DATA_ID,
                         variant=v.id,
                         label=v.label,
                         scene=s.name,
@@ -185,6 +243,7 @@ def _expand(m: Matrix, trainer: Trainer, combined: dict[str, dict], threads: int
                         config=cfg,
                         timeout_s=m.timeout_s,
                         context=ctx,
+                        data=data_spec(s.data) if there else None,
                     )  # fmt: skip
                 )
     return runs
@@ -199,12 +258,16 @@ def build_plan(
     scenes: Iterable[str] | None = None,
     seeds: Iterable[int] | None = None,
     threads: int = NEUTRAL_THREADS,
+    require_data: bool = True,
 ) -> Plan:
     """Parse, validate (everything, before any run) and expand a matrix into runs.
 
     Runs are ordered scene-major (scene, variant, seed) so that a worker reuses its rendered
     scene; `threads` is the torch thread count of the workers that will run them (part of the
-    ids). Raises MatrixError listing every problem with its YAML path or command-line option.
+    ids). Raises MatrixError listing every problem with its YAML path or command-line option;
+    a dataset folder or GT file that is not there is one for a selected scene when
+    `require_data` (else, and outside the selection, it is listed in `Plan.missing` and its
+    runs get the id NO_DATA_ID).
     """
     m = parse_matrix(resolve_matrix_path(matrix))
     problems: list[str] = []
@@ -216,10 +279,15 @@ def build_plan(
     _check_scenes(m, trainer, problems)
     only, scenes, seeds = (list(x) if x else None for x in (only, scenes, seeds))
     keep_v, keep_s, keep_seed = _narrow(m, only, scenes, seeds, problems)
+    missing = []
+    for s in m.scenes:
+        for line in s.data.missing() if s.data is not None else []:
+            where = f"scenes[{s.index}] ({s.name}): {line}"
+            (problems if require_data and s.key in keep_s else missing).append(where)
     if problems:
         raise MatrixError(str(m.path), problems)
     runs = _expand(m, trainer, combined, threads)
     selected = tuple(
         r for r in runs if r.variant in keep_v and r.scene_key in keep_s and r.seed in keep_seed
     )
-    return Plan(m, set_map, tuple(runs), selected)
+    return Plan(m, set_map, tuple(runs), selected, tuple(missing))

@@ -1,8 +1,10 @@
-"""The real trainer: synthetic scene -> rendered Dataset -> recon.train.train -> metrics.
+"""The real trainer: a synthetic scene (rendered) or a dataset folder (read, with its GT) ->
+recon.train.train -> metrics.
 
-Per worker process the last rendered Dataset is cached (keyed by scene + scene overrides):
-the runner orders runs scene-major, so a worker renders each scene once. Imports of recon and
-synthetic are lazy so that the harness (and its tests with a stub) never pays for torch.
+Per worker process the last Dataset is cached (keyed by scene + scene overrides, or by the
+dataset entry's data): the runner orders runs scene-major, so a worker renders or reads each
+scene once. Imports of recon, synthetic and data are lazy so that the harness (and its tests
+with a stub) never pays for torch.
 """
 
 from __future__ import annotations
@@ -11,6 +13,9 @@ import json
 import os
 from pathlib import Path
 from typing import Any
+
+import numpy as np
+import trimesh
 
 from ablations.trainer import RunOutcome, RunSpec
 
@@ -27,13 +32,34 @@ def _synthetic() -> tuple[Any, Any, Any]:
     return load_scene, render, scene_names
 
 
-def _dataset(scene: str, overrides: dict[str, Any]) -> Any:
-    key = json.dumps([scene, overrides], sort_keys=True, default=str)
+def _dataset(scene: str, overrides: dict[str, Any], data: dict[str, Any] | None = None) -> Any:
+    key = json.dumps([scene, overrides, data], sort_keys=True, default=str)
     if key not in _CACHE:
-        load_scene, render, _ = _synthetic()
         _CACHE.clear()
-        _CACHE[key] = render(load_scene(scene, overrides))
+        if data is not None:
+            _CACHE[key] = _read(data)
+        else:
+            load_scene, render, _ = _synthetic()
+            _CACHE[key] = render(load_scene(scene, overrides))
     return _CACHE[key]
+
+
+def _read(data: dict[str, Any]) -> Any:
+    """A dataset entry's Dataset (RunSpec.data): read and downscaled, its GT attached to be
+    measured with the entry's protocol (DTU: the points in mm, ObsMask and plane as files)."""
+    from data import load_dataset
+    from eval.meshio import load_geometry
+
+    ds = load_dataset(data["path"], data["fmt"], data["downscale"], data["max_side"])
+    gt = data["gt"]
+    if "points" in gt:  # a point cloud (a mesh file's vertices count as its points)
+        geom = load_geometry(gt["points"], "GT points")
+        ds.gt_points = np.asarray(geom.vertices if isinstance(geom, trimesh.Trimesh) else geom[0])
+    if "mesh" in gt:
+        ds.gt_mesh = load_geometry(gt["mesh"], "GT mesh")
+    ds.gt_protocol = data["protocol"]
+    ds.gt_params = {k: gt[k] for k in ("obs_mask", "plane") if k in gt}
+    return ds
 
 
 def _save_gt(dataset: Any, path: Path | None) -> None:
@@ -59,6 +85,13 @@ class ReconTrainer:
 
     def validate_scene(self, scene: str, overrides: dict[str, Any]) -> None:
         _synthetic()[0](scene, overrides)
+
+    def validate_data(self, data: dict[str, Any]) -> None:
+        """A dataset folder's layout can be told (or is the one named), before anything runs."""
+        from data.formats import detect_format
+
+        if data["fmt"] is None:
+            detect_format(data["path"])
 
     def resolve(self, overrides: dict[str, Any]) -> dict[str, Any]:
         from recon.config import make_config
@@ -87,7 +120,7 @@ class ReconTrainer:
         from recon.config import make_config
         from recon.train import train
 
-        dataset = _dataset(spec.scene, spec.scene_overrides)
+        dataset = _dataset(spec.scene, spec.scene_overrides, spec.data)
         _save_gt(dataset, spec.gt_path)
         cfg = make_config({**spec.overrides, "seed": spec.seed})
         result = train(cfg, dataset, out_dir, progress=spec.progress)

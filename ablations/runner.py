@@ -34,7 +34,7 @@ from ablations.check import BarResult, check_bars, format_check, load_thresholds
 from ablations.env import environment, git_state
 from ablations.errors import UsageError
 from ablations.executors import make_executor, remove_stale, threads_per_worker
-from ablations.plan import Plan, build_plan
+from ablations.plan import NO_DATA_ID, Plan, build_plan
 from ablations.progress import Progress
 from ablations.store import STORE_NAME, Store
 from ablations.trainer import RunSpec, Trainer
@@ -91,6 +91,7 @@ class Summary:
     bars: list[BarResult] | None = None  # --check
     check_report: Path | None = None  # OUT/check.md
     proposed: Path | None = None  # --propose-bars
+    missing: list[str] = field(default_factory=list)  # dataset folders and files not found
 
     @property
     def regressions(self) -> int:
@@ -333,13 +334,15 @@ def run_matrix(
         trainer = ReconTrainer()
     n_threads = _threads(threads, executor, workers)
     plan = build_plan(
-        path, trainer, sets=sets, only=only, scenes=scenes, seeds=seeds, threads=n_threads
-    )
+        path, trainer, sets=sets, only=only, scenes=scenes, seeds=seeds, threads=n_threads,
+        require_data=not dry_run,
+    )  # fmt: skip
     bars = load_thresholds(check, plan) if check is not None else None
     base = load_baseline(baseline) if baseline is not None and not dry_run else None
     out_dir = Path(out_dir)
     summary = Summary(plan.matrix.name, plan.matrix.path, out_dir, [], dry_run=dry_run)
     summary.threads = n_threads
+    summary.missing = list(plan.missing)
     if dry_run:  # reads the store if there is one, writes nothing
         summary.plan = _dry_plan(plan, out_dir / STORE_NAME, force)
         return summary
@@ -549,4 +552,10 @@ def format_plan(summary: Summary) -> str:
         f"{len(summary.plan)} runs selected, {len(summary.plan) - len(todo)} finished, "
         f"{len(todo)} to run (* = rerun); estimated time: {total}"
     )
+    if summary.missing:
+        lines.append(
+            f"missing data ({len(summary.missing)}; runs {NO_DATA_ID}: without it `ablate` stops "
+            "before it runs anything):"
+        )
+        lines += [f"  {m}" for m in summary.missing]
     return "\n".join(lines + _est_notes(todo))

@@ -36,9 +36,12 @@ class RunSpec:
     timeout_s: float | None = None
     gt_path: Path | None = None  # where the trainer may save the ground-truth mesh (once)
     progress: bool = False  # show the trainer's own progress bar
-    # What changes the result but is not in the config (torch threads, the prior's version):
-    # part of the run id (ablations/plan.py run_id) and recorded with the run.
+    # What changes the result but is not in the config (torch threads, the prior's version,
+    # a dataset's identity): part of the run id (ablations/plan.py run_id), recorded with the run.
     context: dict[str, Any] = field(default_factory=dict)
+    # A dataset entry's data (ablations/plan.py data_spec): {path, fmt, downscale, max_side,
+    # protocol, gt: {points, mesh, obs_mask, plane}}; None for a bundled scene
+    data: dict[str, Any] | None = None
 
 
 @dataclass(frozen=True)
@@ -73,7 +76,11 @@ class Trainer(Protocol):
         ...
 
     def validate_scene(self, scene: str, overrides: dict[str, Any]) -> None:
-        """Raise ValueError naming the bad key when the scene overrides do not apply."""
+        """Raise ValueError naming the bad key when the scene overrides do not apply.
+
+        A trainer that reads datasets (a matrix's entries with `data`) also defines
+        `validate_data(data) -> None`, raising ValueError when the folder (RunSpec.data) cannot
+        be read; the plan calls it once per entry whose data is there."""
         ...
 
     def resolve(self, overrides: dict[str, Any]) -> dict[str, Any]:

@@ -77,6 +77,14 @@ _GEOMETRY = [
 _IMAGE = [
     _m("psnr", True, "PSNR", "dB", ".2f"),
     _m("ssim", True, "SSIM", "", ".3f"),
+    _m(
+        "mask_iou",
+        True,
+        "Mask IoU",
+        "",
+        ".3f",
+        "mean over the held-out views of the IoU of the mesh's silhouette and the view's mask",
+    ),
 ]
 _COST = [
     _m("train_s", False, "Train", "s", ".1f"),

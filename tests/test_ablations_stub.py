@@ -7,7 +7,8 @@ chamfer = 0.01 · (1 + 0.5·analytic + 0.3·(not progressive) + 0.2·(curvature 
 · (1 + 0.05·seed). `stub.fail` raises, `stub.diverge` diverges, `stub.sleep_s` (plus the env var
 SURFBENCH_STUB_SLEEP) sleeps, `stub.alloc_mb` holds that much memory during the run;
 SURFBENCH_STUB_CALLS names a file that logs "start/done <run id>". Like recon, a run with
-`prior.enabled` has the prior's version (STUB_PRIOR_VERSION) in its context (`Trainer.context`).
+`prior.enabled` has the prior's version (STUB_PRIOR_VERSION) in its context (`Trainer.context`),
+and a matrix's dataset entries are taken (`validate_data`: an IDR folder) and ignored by `run`.
 """
 
 from __future__ import annotations
@@ -173,6 +174,10 @@ class StubTrainer:
 
     def validate_scene(self, scene: str, overrides: dict[str, Any]) -> None:
         apply_overrides(SceneCfg(), overrides)
+
+    def validate_data(self, data: dict[str, Any]) -> None:
+        if not (Path(data["path"]) / "cameras_sphere.npz").is_file():
+            raise ValueError(f"{data['path']}: the stub reads IDR folders (cameras_sphere.npz)")
 
     def resolve(self, overrides: dict[str, Any]) -> dict[str, Any]:
         return to_dict(apply_overrides(StubConfig(), overrides))

@@ -227,7 +227,29 @@ def _first_screen(plan: Plan, records: dict[str, RunRecord]) -> tuple[str, ...]:
         lines.append(
             "Overrides for every variant: " + ", ".join(f"{k}={v}" for k, v in plan.sets.items())
         )
-    return tuple(lines)
+    masks = _mask_note(plan, records)
+    return tuple(lines) + ((masks,) if masks else ())
+
+
+def _mask_note(plan: Plan, records: dict[str, RunRecord]) -> str:
+    """Which background setting the runs on datasets with masks used (metrics.json `masks`):
+    'unused' is the papers' unmasked setting (the table and backdrop are reconstructed with the
+    object), 'used' the masked one (loss.mask_weight > 0); "" when no such run is recorded."""
+    parts = []
+    for s in plan.matrix.scenes:
+        if s.data is None:
+            continue
+        recs = [records.get(r.run_id) for r in plan.runs if r.scene_key == s.key]
+        n = Counter(r.metrics.get("masks") for r in recs if r is not None)
+        counts = [f"{k} ×{n[k]}" for k in ("unused", "used") if n[k]]
+        if counts:
+            parts.append(f"{s.label} {', '.join(counts)}")
+    if not parts:
+        return ""
+    return (
+        "Masks of the datasets' runs (used: loss.mask_weight > 0; unused: the unmasked setting, "
+        "the background reconstructed with the object; docs/formats.md): " + "; ".join(parts)
+    )
 
 
 def _run_rows(plan: Plan, records: dict[str, RunRecord]) -> tuple[dict[str, str], ...]:
@@ -263,6 +285,8 @@ def _pixel(scene: SceneEntry) -> float | None:
     field of view; None for any other scene (a stub's, a real dataset's)."""
     import math
 
+    if scene.data is not None:
+        return None
     try:
         from synthetic.library import load_scene
 
