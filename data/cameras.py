@@ -1,11 +1,12 @@
 """Pinhole intrinsics for layouts without skew (NeRF's transforms.json, COLMAP's PINHOLE).
 
 A K read from a projection matrix (IDR/NeuS's world_mat, by RQ decomposition) carries
-round-off in its skew term K[0, 1]: about ±6e-4 px in DTU's float32 matrices and ~3e-14 px in
-this project's own float64 exports. Such a skew is no skew: a skew s moves the pixel at row v
-by s · (v − c_y) / f_y along x, so over an image of height H dropping it moves no pixel by more
-than |s| · max(c_y, H − c_y) / f_y. Below SKEW_TOLERANCE_PX that is taken as zero; above it
-the camera really is skewed and cannot be written without skew (the error names the view).
+round-off in its skew term K[0, 1]: ~1e-14 px in this project's own float64 exports, about f
+times float32's 6e-8 in a float32 matrix (DTU's). Such a skew is no skew: a skew s moves the
+pixel at row v by s · (v − c_y) / f_y along x, so over an image of height H dropping it moves
+no pixel by more than |s| · max(c_y, H − c_y) / f_y. Below SKEW_TOLERANCE_PX that is taken as
+zero; above it the camera really is skewed and cannot be written without skew (the error names
+the view).
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from data.errors import FormatError
 __all__ = ["SKEW_TOLERANCE_PX", "skew_shift_px", "pinhole_params"]
 
 # a hundredth of a pixel: far below what SIFT or a photometric loss resolves (~0.1 px), and
-# about 80 times DTU's round-off at full resolution (6e-4 px of skew shifts a pixel by 1.3e-4)
+# far above float32 round-off (a skew of 6e-8 f shifts a pixel by about 6e-8 H / 2)
 SKEW_TOLERANCE_PX = 0.01
 
 

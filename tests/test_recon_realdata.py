@@ -122,7 +122,8 @@ def test_recon_train_on_a_neus_folder(foreign_idr, tmp_path, capsys, caplog):
     from recon.cli import main
 
     out = tmp_path / "run"
-    args = ["--data", str(foreign_idr), "--downscale", "2", *_fast(), "--threads", "1"]
+    args = ["--data", str(foreign_idr), "--downscale", "2", *_fast({"eval.downscale": 2})]
+    args += ["--threads", "1"]
     assert main([*args, "--device", "cpu", "--out", str(out), "--quiet"]) == 0
     m = json.loads((out / "metrics.json").read_text())
     assert m["status"] == "ok" and m["cost"]["threads"] == 1
@@ -172,3 +173,16 @@ def test_data_options_apply_to_data_only(tmp_path, capsys):
     assert "--downscale: for --data only" in capsys.readouterr().err
     assert main(["--scene", "sphere", "--threads", "0", "--out", str(tmp_path)]) == 2
     assert "expected a number >= 1" in capsys.readouterr().err
+
+
+def test_recon_prior_takes_a_scene_file(tmp_path, capsys):
+    from recon.prior.__main__ import main
+    from synthetic.library import scene_path
+
+    scene = tmp_path / "ball.yaml"
+    scene.write_text(scene_path("sphere").read_text())
+    sets = ["--scene-set", "image.width=32", "--scene-set", "image.height=32",
+            "--scene-set", "cameras.views=6"]  # fmt: skip
+    assert main(["--scene-file", str(scene), *sets, "--no-cache", "--quiet"]) == 0
+    stats = json.loads(capsys.readouterr().out)
+    assert stats["scene"] == str(scene) and stats["views"] == 3 and "coverage" in stats

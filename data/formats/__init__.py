@@ -143,7 +143,8 @@ def load_dataset(
     if doc is not None:
         ds = apply_sidecar(ds, path, doc)
     read_hw = ds.hw
-    ds = downscale_dataset(read_gt(ds, path), downscale, max_side)
+    same_size = scaled_size(read_hw, downscale, max_side) == read_hw
+    ds = downscale_dataset(read_gt(ds, path, per_pixel=same_size), downscale, max_side)
     ds.source = {
         "path": str(path), "format": fmt, "downscale": downscale, "max_side": max_side,
         "read_hw": list(read_hw),

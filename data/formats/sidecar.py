@@ -156,8 +156,9 @@ def _load_npy(path: Path, shape: tuple[int, ...] | None) -> np.ndarray:
     return arr
 
 
-def read_gt(ds: Dataset, root: Path) -> Dataset:
-    """Attach whatever `gt/` holds to `ds` (in place) and return it."""
+def read_gt(ds: Dataset, root: Path, per_pixel: bool = True) -> Dataset:
+    """Attach whatever `gt/` holds to `ds` (in place) and return it; without `per_pixel` the
+    depth, ray depth and normals are not read (a downscaled read drops them anyway)."""
     gt = root / GT_DIR
     if not gt.is_dir():
         return ds
@@ -170,6 +171,6 @@ def read_gt(ds: Dataset, root: Path) -> Dataset:
     if (gt / "gt_points.npy").exists():
         ds.gt_points = _load_npy(gt / "gt_points.npy", None)
     for key, shape in (("depth", (n, h, w)), ("ray_depth", (n, h, w)), ("normals", (n, h, w, 3))):
-        if (gt / f"{key}.npy").exists():
+        if per_pixel and (gt / f"{key}.npy").exists():
             setattr(ds, key, _load_npy(gt / f"{key}.npy", shape))
     return ds
