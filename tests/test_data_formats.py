@@ -1,4 +1,4 @@
-"""Dataset export/import (synthetic.formats): round trips, foreign datasets, malformed input."""
+"""Dataset export/import (data.formats): round trips, foreign datasets, malformed input."""
 
 from __future__ import annotations
 
@@ -13,8 +13,8 @@ import pytest
 import trimesh
 from PIL import Image
 
-from synthetic.dataset import Dataset
-from synthetic.formats import (
+from data.dataset import Dataset
+from data.formats import (
     FormatError,
     detect_format,
     load_dataset,
@@ -22,9 +22,9 @@ from synthetic.formats import (
     read_points3D,
     save_dataset,
 )
-from synthetic.formats.colmap import write_colmap
-from synthetic.formats.common import bbox_from_cameras, bbox_from_points, every_nth_split
-from synthetic.formats.idr import projection_matrix, scale_mat_for_bbox
+from data.formats.colmap import write_colmap
+from data.formats.common import bbox_from_cameras, bbox_from_points, every_nth_split
+from data.formats.idr import projection_matrix, scale_mat_for_bbox
 
 FORMATS = ["idr", "nerf", "colmap"]
 H, W, N = 10, 12, 5
@@ -107,7 +107,8 @@ def test_round_trip_cameras_images_split(ds, exported):
     assert back.num_views == N and back.hw == (H, W)
     assert max_abs(back.K, ds.K) < 1e-6
     assert max_abs(back.c2w, ds.c2w) < 1e-6
-    assert max_abs(back.images, ds.images) <= 0.5 / 255 + 1e-6
+    assert back.images.dtype == np.uint8  # read from disk: 8 bit, as the files
+    assert max_abs(back.float_images(), ds.images) <= 0.5 / 255 + 1e-6
     assert np.array_equal(back.masks, ds.masks)
     assert (back.train_ids, back.test_ids, back.name) == (ds.train_ids, ds.test_ids, ds.name)
     assert np.array_equal(back.bbox, ds.bbox)
@@ -249,7 +250,7 @@ def test_blender_layout_rgba_and_camera_angle(tmp_path):
     assert max_abs(back.K[0], [[4, 0, 2], [0, 4, 2], [0, 0, 1]]) < 1e-12  # f = 0.5·4/tan(atan .5)
     assert max_abs(back.c2w[0, :3, :3], np.diag([1.0, -1.0, -1.0])) == 0.0
     assert np.array_equal(back.masks[0, :, 0], [True, True, False, False])
-    assert max_abs(back.images[0, 3, 0], [1.0, 1.0, 1.0]) == 0.0  # transparent -> white
+    assert max_abs(back.image(0)[3, 0], [1.0, 1.0, 1.0]) == 0.0  # transparent -> white
 
 
 # --- malformed input ----------------------------------------------------------------------------
@@ -406,3 +407,32 @@ def test_bbox_helpers_by_hand():
     assert np.array_equal(box, [[-1.0, -1.0, -1.0], [11.0, 11.0, 11.0]])
     with pytest.raises(FormatError, match="non-empty"):
         bbox_from_points(np.zeros((0, 3)))
+
+
+def test_the_data_layer_imports_no_other_package_of_the_project():
+    """data/ sits under synthetic, recon, eval and ablations: it may import none of them."""
+    import ast
+
+    root = Path(__file__).resolve().parents[1] / "data"
+    banned = {"synthetic", "recon", "eval", "ablations"}
+    found = []
+    for path in sorted(root.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = []
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                names = [node.module]
+            found += [f"{path.name}: {n}" for n in names if n.split(".")[0] in banned]
+    assert len(list(root.rglob("*.py"))) >= 7
+    assert found == []
+
+
+def test_synthetic_keeps_the_data_layer_functions():
+    import data
+    import synthetic
+
+    assert synthetic.Dataset is data.Dataset
+    ds = make_dataset()
+    assert synthetic.load_dataset is not None and callable(synthetic.save_dataset)
+    assert data.Dataset is Dataset and ds.num_views == N

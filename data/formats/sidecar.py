@@ -15,8 +15,8 @@ from typing import Any
 import numpy as np
 import trimesh
 
-from synthetic.dataset import Dataset
-from synthetic.formats.common import SIDECAR, FormatError
+from data.dataset import Dataset
+from data.formats.common import SIDECAR, FormatError
 
 __all__ = ["GT_DIR", "write_sidecar", "read_sidecar", "apply_sidecar", "write_gt", "read_gt"]
 
@@ -105,6 +105,7 @@ def apply_sidecar(ds: Dataset, root: Path, doc: dict) -> Dataset:
     if bbox.shape != (2, 3):
         raise FormatError(f"{path}: 'bbox' must be [[xmin, ymin, zmin], [xmax, ymax, zmax]]")
     ds.bbox = bbox
+    ds.sphere = None  # the recorded bbox is the region to reconstruct (no IDR sphere)
     ds.meta = dict(_sidecar_field(doc, "meta", path))
     if not doc.get("has_masks", True):
         ds.masks = None  # IDR always writes mask/ (NeuS needs it); all-255 masks mean "none"
@@ -155,8 +156,9 @@ def _load_npy(path: Path, shape: tuple[int, ...] | None) -> np.ndarray:
     return arr
 
 
-def read_gt(ds: Dataset, root: Path) -> Dataset:
-    """Attach whatever `gt/` holds to `ds` (in place) and return it."""
+def read_gt(ds: Dataset, root: Path, per_pixel: bool = True) -> Dataset:
+    """Attach whatever `gt/` holds to `ds` (in place) and return it; without `per_pixel` the
+    depth, ray depth and normals are not read (a downscaled read drops them anyway)."""
     gt = root / GT_DIR
     if not gt.is_dir():
         return ds
@@ -169,6 +171,6 @@ def read_gt(ds: Dataset, root: Path) -> Dataset:
     if (gt / "gt_points.npy").exists():
         ds.gt_points = _load_npy(gt / "gt_points.npy", None)
     for key, shape in (("depth", (n, h, w)), ("ray_depth", (n, h, w)), ("normals", (n, h, w, 3))):
-        if (gt / f"{key}.npy").exists():
+        if per_pixel and (gt / f"{key}.npy").exists():
             setattr(ds, key, _load_npy(gt / f"{key}.npy", shape))
     return ds
