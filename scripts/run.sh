@@ -4,4 +4,5 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 # two workers of one torch thread each: the two cores, without threads waiting on each other
-exec .venv/bin/ablate --matrix quick.yaml --workers 2 "$@"
+# and the quick bars checked: exit 1 when a figure leaves them (tests/thresholds/quick.yaml)
+exec .venv/bin/ablate --matrix quick.yaml --workers 2 --check tests/thresholds/quick.yaml "$@"

@@ -301,3 +301,13 @@ def test_the_committed_paper_store_holds_its_bars(tmp_path):
     done = {r.spec.variant for r in s.plan if not r.will_run}
     assert done == {"NG+P", "NG", "AG+P", "AG", "NG+P-curv", "NG+P-warmup"}
     assert s.left == 36 and {b.subject for b in s.bars} == done
+
+
+def test_the_quick_bars_name_the_quick_matrix():
+    """tests/thresholds/quick.yaml reads against the bundled quick matrix: every variant, scene
+    and metric it names is the matrix's (a renamed variant or scene fails here, not in a user's
+    check)."""
+    from ablations.recon_trainer import ReconTrainer
+
+    tf = load_thresholds(THRESHOLDS / "quick.yaml", build_plan("quick", ReconTrainer()))
+    assert {b.variant for b in tf.bars} == {"NG+P", "NG", "AG+P", "NG+P-curv"}
