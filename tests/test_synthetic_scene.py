@@ -166,6 +166,8 @@ def test_every_bundled_scene_loads(name):
     if name == "city-block":
         assert isinstance(scene.cameras, AirborneRig) and scene.bbox[1][0] == 8.0
         assert scene.lights.variation.exposure_std > 0
+    elif name == "city-block-wide":  # city-block's layout twice along x (docs/capacity.md)
+        assert isinstance(scene.cameras, AirborneRig) and scene.bbox[1][0] == 24.0
     else:  # object scenes: inside [-1, 1]^3, cameras at radius ~3 with a 40-50 degree fov
         assert scene.bbox == ((-1.0, -1.0, -1.0), (1.0, 1.0, 1.0))
         assert isinstance(scene.cameras, (SphereRig, HemisphereRig))
