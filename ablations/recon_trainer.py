@@ -76,12 +76,18 @@ class ReconTrainer:
     def context(self, resolved: dict[str, Any]) -> dict[str, Any]:
         """What changes a run's result outside its config: a MegaSurf run's prior comes from
         the prior cache, whose builds differ between versions (recon/prior/cache.py
-        PRIOR_VERSION), so the version joins the run id."""
-        if not (resolved.get("prior") or {}).get("enabled"):
-            return {}
-        from recon.prior.cache import PRIOR_VERSION
+        PRIOR_VERSION), and a model.size=auto run's sizes come from a rule that reads the data
+        (recon/capacity.py CAPACITY_RULE_VERSION), so those versions join the run id."""
+        out: dict[str, Any] = {}
+        if (resolved.get("prior") or {}).get("enabled"):
+            from recon.prior.cache import PRIOR_VERSION
 
-        return {"prior_version": PRIOR_VERSION}
+            out["prior_version"] = PRIOR_VERSION
+        if (resolved.get("model") or {}).get("size") == "auto":
+            from recon.capacity import CAPACITY_RULE_VERSION
+
+            out["capacity_rule"] = CAPACITY_RULE_VERSION
+        return out
 
     def run(self, spec: RunSpec, out_dir: Path) -> RunOutcome:
         from recon.config import make_config

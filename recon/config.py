@@ -31,6 +31,7 @@ __all__ = [
     "Config",
     "ConfigError",
     "EncodingConfig",
+    "ModelConfig",
     "SDFConfig",
     "ColorConfig",
     "BackgroundConfig",
@@ -111,6 +112,9 @@ class ColorConfig(StrictModel):
     # into the geometry without it (docs/recon.md, measured)
     grid_levels: NonNegativeInt = Field(
         8, description="levels of a separate appearance hash grid fed to the colour MLP (0 = none)"
+    )
+    grid_features: Annotated[Count, Neutral(2)] = Field(
+        2, description="features per level of the appearance hash grid"
     )
     grid_log2_table_size: Count = Field(
         15, description="log2 table size of the appearance hash grid"
@@ -468,6 +472,38 @@ class PriorConfig(StrictModel):
         return patch
 
 
+class ModelConfig(StrictModel):
+    """How big the model is: the sizes of the config as they are, or chosen from the data
+    before training (recon/capacity.py, docs/capacity.md)."""
+
+    size: Literal["manual", "auto"] = Field(
+        "manual",
+        description="manual: the encoding and colour-grid sizes of the config; auto: finest "
+        "resolution, table size and level count of both grids chosen from the training views",
+    )
+    # a cell finer than about one pixel footprint on the surface is seen by no pixel on its own
+    cell_footprints: Positive = Field(
+        1.0, description="auto: edge of a finest-level cell in pixel footprints on the surface"
+    )
+    footprint_quantile: Unit = Field(
+        0.5,
+        description="auto: quantile over the estimated surface of the finest footprint any "
+        "training view gives a point (0.5: the median point)",
+    )
+    # up to about 16 the grid still holds the exact surface within ~10 % of today's default
+    # (fitted directly; at 24 the error is 1.5-1.9x): docs/capacity.md, bench capacity_fit
+    table_load: Positive = Field(
+        16.0,
+        description="auto: finest-level vertices near the estimated surface per hash-table entry",
+    )
+    level_growth: Annotated[float, Field(gt=1.0)] = Field(
+        1.5, description="auto: largest resolution ratio between two neighbouring levels"
+    )
+    hull_resolution: Annotated[int, Field(ge=8, le=256)] = Field(
+        64, description="auto: voxels along the longest side of the visual-hull grid"
+    )
+
+
 class Config(StrictModel):
     """The reconstruction config (`recon-train --set KEY=VALUE`, a matrix's overrides); the
     defaults are Neuralangelo's NG+P."""
@@ -499,6 +535,24 @@ class Config(StrictModel):
     prior: Annotated[PriorConfig, Neutral(PriorConfig())] = Field(
         PriorConfig(), description="MegaSurf's MVS prior"
     )
+    # neutral at its defaults (the sizes of the config): runs made before it keep their ids
+    model: Annotated[ModelConfig, Neutral(ModelConfig())] = Field(
+        ModelConfig(), description="the model's size: as configured, or chosen from the data"
+    )
+
+    @model_validator(mode="after")
+    def _one_source_of_sizes(self) -> Config:
+        if self.model.size == "auto" and _auto_conflicts(self):
+            raise ValueError(
+                f"{', '.join(_auto_conflicts(self))} conflicts with model.size=auto, which picks "
+                "these sizes from the data; drop one of them"
+            )
+        if self.model.size == "manual" and _manual_with_rule_settings(self):
+            raise ValueError(
+                f"{', '.join(_manual_with_rule_settings(self))} has no effect with "
+                "model.size=manual; add model.size=auto or drop it"
+            )
+        return self
 
     @model_validator(mode="after")
     def _prior_samples_with_proposals(self) -> Config:
@@ -508,6 +562,36 @@ class Config(StrictModel):
                 "networks)"
             )
         return self
+
+
+# The sizes model.size=auto picks (recon/capacity.py): setting one as well would be overwritten
+AUTO_SIZED = {
+    "encoding": ("levels", "log2_table_size", "finest_resolution"),
+    "color": ("grid_levels", "grid_log2_table_size", "grid_finest_resolution"),
+}
+
+
+def _auto_conflicts(cfg: Config) -> list[str]:
+    """The `section.key=value` settings that model.size=auto would overwrite: sizes it picks
+    that differ from their defaults (color.grid_levels=0, no appearance grid, is kept)."""
+    out = []
+    for section, keys in AUTO_SIZED.items():
+        sub = getattr(cfg, section)
+        for key in keys:
+            value, default = getattr(sub, key), type(sub).model_fields[key].default
+            if value != default and not (key == "grid_levels" and value == 0):
+                out.append(f"{section}.{key}={value}")
+    return out
+
+
+def _manual_with_rule_settings(cfg: Config) -> list[str]:
+    """The model.* rule settings that differ from their defaults while model.size=manual."""
+    fields = ModelConfig.model_fields
+    return [
+        f"model.{k}={getattr(cfg.model, k)}"
+        for k in fields
+        if k != "size" and getattr(cfg.model, k) != fields[k].default
+    ]
 
 
 # The variants (their pinned meanings are in README.md): each is exactly these overrides.

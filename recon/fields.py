@@ -148,7 +148,7 @@ class ColorNetwork(nn.Module):
         extra = 0
         if cfg.grid_levels > 0:
             self.grid = HashGrid(
-                cfg.grid_levels, 2, cfg.grid_log2_table_size, base_resolution,
+                cfg.grid_levels, cfg.grid_features, cfg.grid_log2_table_size, base_resolution,
                 max(cfg.grid_finest_resolution, base_resolution),
             )  # fmt: skip
             extra = self.grid.output_dim

@@ -25,7 +25,7 @@ from torch import nn
 from torch.profiler import record_function
 from tqdm import tqdm
 
-from recon import evaluate
+from recon import capacity, evaluate
 from recon.checkpoint import load_checkpoint, save_checkpoint
 from recon.config import Config
 from recon.curve import CurveTracker, curve_point, gt_subsample
@@ -467,6 +467,7 @@ def train(
     config in out_dir, or device=cuda without CUDA; a diverging run returns status 'diverged'.
     """
     dataset.validate()
+    cfg, auto = capacity.resolve(cfg, dataset)  # model.size=auto: sizes from the data
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     device = resolve_device(cfg.device)
@@ -509,6 +510,9 @@ def train(
         metrics["curve"] = run.curve.points
     if tname is not None:
         metrics["prior_transform"] = tname
+    if auto is not None:  # what model.size=auto chose, from what (docs/capacity.md)
+        metrics["model"] = {"auto": auto.record()}
+        metrics["cost"]["capacity_s"] = auto.seconds
     metrics = _finite_or_none(metrics)
     (out / "metrics.json").write_text(json.dumps(metrics, indent=1, sort_keys=True))
     return TrainResult(status, reason, metrics, mesh_path, log_path)
