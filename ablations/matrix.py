@@ -47,6 +47,8 @@ __all__ = [
 BUNDLED_DIR = Path(__file__).parent / "matrices"
 PLOTS = ("time", "params", "seeds", "curves")
 DEFAULT_COST = ("train_s", "extract_s", "steps_per_s", "params", "peak_mem_mb")
+# kind capacity: the accuracy metric comes first (default: the matrix's first accuracy metric)
+CAPACITY_COST = ("params", "train_s", "peak_mem_mb")
 _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.\-]*$")
 _ID_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9+_.\-]*$")
 flatten_overrides = flatten  # {"a": {"b": 1}, "c.d": 2} -> {"a.b": 1, "c.d": 2}
@@ -164,8 +166,10 @@ class TableEntry(StrictModel):
     name: Annotated[str, AfterValidator(_table_name)] = Field(
         description="unique, file-name-safe: tables/NAME.md, .tex, .csv"
     )
-    kind: Literal["metrics", "cost"] = Field(
-        "metrics", description="accuracy metrics, or cost figures"
+    kind: Literal["metrics", "cost", "capacity"] = Field(
+        "metrics",
+        description="accuracy metrics, cost figures, or capacity: per scene the smallest model "
+        "(by params) within `within_pct` of the best value of its first metric",
     )
     metrics: (
         Annotated[
@@ -178,12 +182,16 @@ class TableEntry(StrictModel):
     ) = Field(
         None,
         description="its columns (default: the matrix's metrics; kind cost: train_s, extract_s, "
-        "steps_per_s, params, peak_mem_mb)",
+        "steps_per_s, params, peak_mem_mb; kind capacity: the matrix's first accuracy metric, "
+        "params, train_s, peak_mem_mb)",
     )
     delta: Annotated[tuple[str, ...], AS_TUPLE] | None = Field(
         None,
         description="metrics with a Δ-vs-reference column (default: the first metric; kind "
-        "cost: none)",
+        "cost and capacity: none)",
+    )
+    within_pct: Positive = Field(
+        5.0, description="kind capacity: how far from the best value a model still counts (%)"
     )
 
 
@@ -267,7 +275,7 @@ class MatrixFile(StrictModel):
             tuple[TableEntry, ...],
             AS_TUPLE,
             Field(min_length=1),
-            Explain("expected a non-empty list of {name, kind, metrics, delta}"),
+            Explain("expected a non-empty list of {name, kind, metrics, delta, within_pct}"),
         ]
         | None
     ) = Field(None, description="default: [{name: main, kind: metrics}, {name: cost, kind: cost}]")
@@ -342,6 +350,10 @@ class MatrixFile(StrictModel):
                 raise located((i, "name"), f"{t.name!r}: needs a unique file-name-safe name")
             names.add(t.name)
             cols = _table_columns(t, info.data.get("metrics"))
+            if t.kind == "capacity" and cols is None and info.data.get("metrics") is not None:
+                raise located((i, "metrics"), "a capacity table needs an accuracy metric")
+            if t.kind == "capacity" and cols is not None:
+                _capacity_columns(i, t, cols)
             if cols is not None and t.delta is not None and any(m not in cols for m in t.delta):
                 raise located(
                     (i, "delta"),
@@ -360,15 +372,28 @@ def _known_scene_names(by_scene: dict, info: ValidationInfo, at: tuple = ()) -> 
             )
 
 
+def _capacity_columns(i: int, t: TableEntry, cols: tuple[str, ...]) -> None:
+    """A capacity table ranks by its first metric (an accuracy metric) and sizes by params."""
+    if cols[0] not in METRICS:
+        raise located((i, "metrics"), f"{list(cols)!r}: the first must be an accuracy metric")
+    if "params" not in cols:
+        raise located((i, "metrics"), f"{list(cols)!r}: a capacity table needs params")
+    if t.delta:
+        raise located((i, "delta"), "a capacity table has no Δ columns; remove delta")
+
+
 def _table_columns(t: TableEntry, metrics: tuple[str, ...] | None) -> tuple[str, ...] | None:
     """A table's metrics (None while the matrix's own metrics are not valid)."""
     if t.metrics is not None:
         return t.metrics
-    return (
-        (metrics if t.kind == "metrics" else DEFAULT_COST)
-        if metrics is not None or t.kind == "cost"
-        else None
-    )
+    if t.kind == "cost":
+        return DEFAULT_COST
+    if metrics is None:
+        return None
+    if t.kind == "capacity":
+        first = next((x for x in metrics if x in METRICS), None)
+        return None if first is None else (first, *CAPACITY_COST)
+    return metrics
 
 
 # --- what the rest of the harness reads ---
@@ -394,9 +419,10 @@ class SceneEntry:
 @dataclass(frozen=True)
 class TableSpec:
     name: str
-    kind: str  # "metrics" | "cost"
+    kind: str  # "metrics" | "cost" | "capacity"
     metrics: tuple[str, ...]
     delta: tuple[str, ...]  # metrics that get a Δ-vs-reference column (relative, %)
+    within_pct: float = 5.0  # kind capacity: how far from the best a model still counts
 
 
 @dataclass(frozen=True)
@@ -520,7 +546,7 @@ def _tables(f: MatrixFile) -> tuple[TableSpec, ...]:
     for t in f.tables:
         cols = _table_columns(t, f.metrics)
         delta = t.delta if t.delta is not None else (cols[:1] if t.kind == "metrics" else ())
-        out.append(TableSpec(t.name, t.kind, cols, tuple(delta)))
+        out.append(TableSpec(t.name, t.kind, cols, tuple(delta), t.within_pct))
     return tuple(out)
 
 

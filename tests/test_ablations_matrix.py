@@ -186,10 +186,10 @@ def test_bad_options_are_errors(tmp_path, kwargs, message):
 
 
 def test_bundled_matrices_resolve_by_bare_name():
-    assert bundled_matrices() == ["paper", "quick", "smoke"]
+    assert bundled_matrices() == ["capacity", "paper", "quick", "smoke"]
     assert resolve_matrix_path("paper") == resolve_matrix_path("paper.yaml")
     assert resolve_matrix_path("paper").parent.name == "matrices"
-    with pytest.raises(MatrixError, match="bundled matrices: paper, quick, smoke"):
+    with pytest.raises(MatrixError, match="bundled matrices: capacity, paper, quick, smoke"):
         resolve_matrix_path("papr")
 
 
@@ -236,7 +236,10 @@ def test_cli_bad_matrix_exits_2_with_the_path_and_no_traceback(tmp_path, capsys)
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["--matrix", "nope"], "nope: no such matrix file; bundled matrices: paper, quick, smoke"),
+        (
+            ["--matrix", "nope"],
+            "nope: no such matrix file; bundled matrices: capacity, paper, quick, smoke",
+        ),
         (["--matrix", "smoke", "--trainer", "nosuchmodule:X"], "cannot import 'nosuchmodule'"),
         (
             ["--matrix", "smoke", "--trainer", "test_ablations_stub"],

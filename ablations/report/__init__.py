@@ -12,6 +12,7 @@ from pathlib import Path
 from ablations.bars import saturation_warnings
 from ablations.matrix import SceneEntry, TableSpec
 from ablations.plan import Plan
+from ablations.report.capacity import capacity_blocks, capacity_csv, capacity_note
 from ablations.report.charts import Chart
 from ablations.report.claims import claims_page
 from ablations.report.curves import DEFAULT_QUANTILES, time_to_blocks, time_to_csv
@@ -99,10 +100,14 @@ def _tables(plan: Plan, results: list[Result], out_dir: Path) -> list[TablePage]
     m = plan.matrix
     pages = []
     for spec in m.tables:
-        blocks = build_blocks(results, m, spec)
-        note = _note(plan, spec)
+        if spec.kind == "capacity":  # the smallest model within a tolerance of the best
+            blocks, note = capacity_blocks(results, m, spec), capacity_note(spec)
+            csv_text = capacity_csv(results, m, spec)
+        else:
+            blocks, note = build_blocks(results, m, spec), _note(plan, spec)
+            csv_text = to_csv(blocks)
         pages.append(
-            _table_page(out_dir, spec.name, note, blocks, to_csv(blocks), f"{m.name}: {spec.name}")
+            _table_page(out_dir, spec.name, note, blocks, csv_text, f"{m.name}: {spec.name}")
         )
     blocks = time_to_blocks(results, m)
     if blocks:  # how long until a variant is as good as X

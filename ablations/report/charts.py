@@ -5,7 +5,8 @@ scenes), each legible at its natural width: the page shows every PNG unscaled, t
   min–max as a band; ablations/report/curves.py) and the Pareto front over all of them;
 - accuracy against training time (one point per variant, mean ± std over seeds; a variant that
   records prior_s, MegaSurf's MVS prior, gets a second, hollow marker at training + prior build
-  time, and the front is taken over that total), and against the parameter count;
+  time, and the front is taken over that total), and against the parameter count beside the
+  training time (the capacity chart, each axis with its own Pareto front);
 - the spread over seeds (box + points);
 - training curves from log.jsonl: one axis per loss term (MegaSurf's terms are other losses than
   Neuralangelo's, so no two terms ever share an axis) and one for the training PSNR.
@@ -191,13 +192,44 @@ def _tradeoff(
     """Accuracy against `xname` on one scene; None when nothing is drawn. With `extra` (the
     time chart: prior_s), a variant that records it gets a second, hollow marker at x + extra
     joined to the first, and the front is taken over x + extra."""
-    info = metric_info(m.charts.metric)
-    sign = 1.0 if not info.higher_is_better else -1.0
-    style = _style(m)
-    pts = _points(results, m, scene.key, xname, info.name, extra)
+    pts = _points(results, m, scene.key, xname, m.charts.metric, extra)
     if not pts:
         return None
     fig, ax = plt.subplots(figsize=(_W, _H))
+    _tradeoff_axis(ax, pts, m, xname, px, extra)
+    ax.set_title(scene.label)
+    _legend(fig, ax, ncol=4)
+    fig.tight_layout(rect=(0, 0.14, 1, 1))
+    return fig
+
+
+def _params(results: Sequence[Result], m: Matrix, scene: SceneEntry, px: float | None) -> Any:
+    """The capacity chart: accuracy against the parameter count and, beside it, against the
+    training time, each with its Pareto front (a smaller model is only worth it if it is not
+    also slower); None when nothing is drawn."""
+    by_params = _points(results, m, scene.key, "params", m.charts.metric)
+    by_time = _points(results, m, scene.key, "train_s", m.charts.metric)
+    if not by_params and not by_time:
+        return None
+    fig, axes = plt.subplots(1, 2, figsize=(2 * _W - 0.6, _H))
+    for ax, pts, xname in ((axes[0], by_params, "params"), (axes[1], by_time, "train_s")):
+        if pts:
+            _tradeoff_axis(ax, pts, m, xname, px)
+        else:
+            ax.set_visible(False)
+    fig.suptitle(scene.label, fontsize=11)
+    _legend(fig, axes[0] if by_params else axes[1], ncol=8)
+    fig.tight_layout(rect=(0, 0.12, 1, 1))
+    return fig
+
+
+def _tradeoff_axis(
+    ax: Any, pts: list[_Point], m: Matrix, xname: str, px: float | None, extra: str | None = None
+) -> None:
+    """One accuracy-against-x axis: the points, their Pareto front, the pixel line."""
+    info = metric_info(m.charts.metric)
+    sign = 1.0 if not info.higher_is_better else -1.0
+    style = _style(m)
     for vid, x, y, e, total in pts:
         st = style[vid]
         ax.errorbar([x], [y], yerr=[e], fmt=st["marker"], color=st["color"], label=vid, capsize=3)
@@ -216,11 +248,8 @@ def _tradeoff(
     xlabel = column_title(metric_info(xname))
     if extra and any(p.x_total > p.x for p in pts):
         xlabel += f"; hollow: + {metric_info(extra).label.lower()} build"
-    ax.set(title=scene.label, xlabel=xlabel, ylabel=f"{column_title(info)} (scene units)")
+    ax.set(xlabel=xlabel, ylabel=f"{column_title(info)} (scene units)")
     ax.grid(alpha=0.3)
-    _legend(fig, ax, ncol=4)
-    fig.tight_layout(rect=(0, 0.14, 1, 1))
-    return fig
 
 
 def _geometry(results: Sequence[Result], m: Matrix, scene: SceneEntry, px: float | None) -> Any:
@@ -358,7 +387,11 @@ def _captions(m: Matrix, results: Sequence[Result], scene: SceneEntry) -> dict[s
             f"{info.label} (mean ± std over seeds) against training time; hollow markers add the "
             "prior's build time, over which the Pareto front (dashed) is taken."
         ),
-        "params": f"{info.label} (mean ± std over seeds) against the parameter count.",
+        "params": (
+            f"{info.label} (mean ± std over seeds) against the parameter count (left) and "
+            "against training time (right), each with its Pareto front (dashed): the variants "
+            "no other one beats on both."
+        ),
         "seeds": f"{info.label} of every seed (points) and their box per variant.",
         "curves": (
             "Every run's training losses, one axis per loss term (the terms differ between "
@@ -380,7 +413,7 @@ def _draw(
     if kind == "time":
         return _tradeoff(results, m, s, "train_s", px, extra="prior_s")
     if kind == "params":
-        return _tradeoff(results, m, s, "params", px)
+        return _params(results, m, s, px)
     if kind == "seeds":
         return _seeds(results, m, s, px)
     return _curves(runs, m, s)
@@ -391,7 +424,7 @@ def _titles(m: Matrix) -> dict[str, str]:
     return {
         "geometry": "Chamfer against training time",
         "time": f"{label} against training time, per run",
-        "params": f"{label} against parameter count",
+        "params": f"{label} against parameter count and training time",
         "seeds": f"{label}: spread over seeds",
         "curves": "Training curves",
     }
