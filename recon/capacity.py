@@ -31,7 +31,7 @@ import argparse
 import json
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -87,10 +87,9 @@ class AutoSize:
     `model.auto`)."""
 
     chosen: dict[str, int]  # dotted config keys -> values
-    inputs: dict[str, Any]
+    inputs: dict[str, Any]  # what they were computed from (and notes on fallbacks)
     seconds: float
     version: int = CAPACITY_RULE_VERSION
-    notes: list[str] = field(default_factory=list)
 
     def record(self) -> dict[str, Any]:
         return {
@@ -121,13 +120,13 @@ def _seen(u: np.ndarray, v: np.ndarray, z: np.ndarray, hw: tuple[int, int]) -> n
     return (z > 0) & (u >= 0) & (u < w) & (v >= 0) & (v < h)
 
 
-def _grid(bbox: np.ndarray, resolution: int) -> tuple[np.ndarray, float, tuple[int, int, int]]:
+def _grid(bbox: np.ndarray, resolution: int) -> tuple[np.ndarray, float, tuple[int, ...]]:
     """Origin, voxel edge and shape of cubic voxels over `bbox`, `resolution` along its longest
     side (each side gets ceil(side / voxel) voxels)."""
     lo, hi = np.asarray(bbox[0], dtype=np.float64), np.asarray(bbox[1], dtype=np.float64)
     voxel = float((hi - lo).max()) / resolution
     shape = tuple(max(1, int(math.ceil((hi - lo)[a] / voxel - 1e-9))) for a in range(3))
-    return lo, voxel, shape  # type: ignore[return-value]
+    return lo, voxel, shape
 
 
 def visual_hull(
@@ -266,26 +265,33 @@ def _footprint(dataset: Dataset, points: np.ndarray, quantile: float, views: lis
     return float(np.quantile(fp, quantile))
 
 
+def _surface(
+    dataset: Dataset, views: list[int], resolution: int
+) -> tuple[Hull, np.ndarray, np.ndarray, list[str]]:
+    """The training views' hull, its face centres [F, 3], which of them some view faces [F]
+    and notes on the fallbacks taken."""
+    masks = None if dataset.masks is None else np.asarray(dataset.masks[views], dtype=bool)
+    K, c2w = dataset.K[views], dataset.c2w[views]
+    hull = visual_hull(K, c2w, masks, dataset.hw, dataset.bbox, resolution)
+    notes = []
+    if not hull.occupied.any():  # the masks carved everything: nothing to go on
+        hull = Hull(np.ones_like(hull.occupied), hull.origin, hull.voxel, "bbox (empty hull)")
+        notes.append("the masks carved the whole bbox away; the bbox stands for the surface")
+    centres, normals = hull_faces(hull)
+    faced = facing_some_view(centres, normals, K, c2w, dataset.hw)
+    if not faced.any():
+        notes.append("no training view faces the hull; all its faces stand for the surface")
+        faced[:] = True
+    return hull, centres, faced, notes
+
+
 def choose(cfg: Config, dataset: Dataset) -> AutoSize:
     """The sizes model.size=auto picks for `dataset` under `cfg.model`'s rule settings."""
     t0 = time.perf_counter()
     mc, enc = cfg.model, cfg.encoding
     views = list(dataset.train_ids)
-    masks = None if dataset.masks is None else np.asarray(dataset.masks[views], dtype=bool)
-    hull = visual_hull(
-        dataset.K[views], dataset.c2w[views], masks, dataset.hw, dataset.bbox, mc.hull_resolution
-    )
-    notes = []
-    if not hull.occupied.any():  # the masks carved everything: nothing to go on
-        hull = Hull(np.ones_like(hull.occupied), hull.origin, hull.voxel, "bbox (empty hull)")
-        notes.append("the masks carved the whole bbox away; the bbox stands for the surface")
-    frame = Frame.from_bbox(dataset.bbox, cfg.sdf.bbox_padding)
-    cube = 2.0 * frame.scale  # world units spanned by the encoding's [0, 1]
-    centres, normals = hull_faces(hull)
-    faced = facing_some_view(centres, normals, dataset.K[views], dataset.c2w[views], dataset.hw)
-    if not faced.any():
-        notes.append("no training view faces the hull; all its faces stand for the surface")
-        faced[:] = True
+    hull, centres, faced, notes = _surface(dataset, views, mc.hull_resolution)
+    cube = 2.0 * Frame.from_bbox(dataset.bbox, cfg.sdf.bbox_padding).scale  # the encoding's [0, 1]
     footprint = _footprint(dataset, centres[faced], mc.footprint_quantile, views)
     finest = finest_resolution(cube, footprint, mc.cell_footprints, enc.base_resolution)
     faces = int(faced.sum())
@@ -325,7 +331,7 @@ def choose(cfg: Config, dataset: Dataset) -> AutoSize:
         "level_growth": mc.level_growth,
         "notes": notes,
     }
-    return AutoSize(chosen, inputs, time.perf_counter() - t0, notes=notes)
+    return AutoSize(chosen, inputs, time.perf_counter() - t0)
 
 
 def resolve(cfg: Config, dataset: Dataset) -> tuple[Config, AutoSize | None]:
