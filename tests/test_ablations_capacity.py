@@ -164,3 +164,17 @@ def test_the_bundled_capacity_matrix():
     }
     assert sizes["default"] == 870_907 and list(sizes.values()) == sorted(sizes.values())
     assert 80 < sizes["xl"] / sizes["xs"] < 120  # about 100x
+
+
+def test_the_report_writes_the_capacity_table(matrix, tmp_path):
+    from types import SimpleNamespace
+
+    from ablations.report import _tables
+    from ablations.report.tables import to_html
+
+    page = _tables(SimpleNamespace(matrix=matrix), _results(), tmp_path)[0]  # then time_to
+    assert page.files == tuple(f"tables/capacity.{ext}" for ext in ("md", "tex", "csv"))
+    md = (tmp_path / "tables" / "capacity.md").read_text()
+    assert md.startswith("## Table: capacity") and "| s1: mid (best: mid) |" in md
+    assert "smallest within 5 \\%" in (tmp_path / "tables" / "capacity.tex").read_text()
+    assert "<strong>0.0200 ± 0.0000</strong>" in to_html(page.blocks[1])

@@ -297,3 +297,14 @@ def test_cli_prints_the_choice_and_rejects_bad_input(capsys):
     assert cap.main(["--scene", "sphere", "--set", "encoding.finest_resolution=64"]) == 2
     assert "conflicts with model.size=auto" in capsys.readouterr().err
     assert cap.main(["--scene", "shpere"]) == 2
+
+
+def test_cost_params_count_what_the_default_allocates():
+    # SDF grid, 16 -> 256 in 8 levels (16, 23, 35, 52, 78, 115, 172, 256): 16 and 23 are dense
+    # ((res + 1)^3 rows), the rest hashed (2^15 rows each), 2 features per row; the appearance
+    # grid the same; MLPs: SDF 19·64 + 64 + 64·16 + 16 = 2,320, colour 40·64 + 64 + 64·64 + 64
+    # + 64·3 + 3 = 6,979, sky 3·32 + 32 + 32·3 + 3 = 227, and log s
+    grid = (17**3 + 24**3 + 6 * 2**15) * 2
+    model = SurfaceModel.from_config(make_config({}))
+    assert model.sdf_net.encoding.resolutions == [16, 23, 35, 52, 78, 115, 172, 256]
+    assert count_params(model) == 2 * grid + 2_320 + 6_979 + 227 + 1 == 870_907
