@@ -186,10 +186,10 @@ def test_bad_options_are_errors(tmp_path, kwargs, message):
 
 
 def test_bundled_matrices_resolve_by_bare_name():
-    assert bundled_matrices() == ["capacity", "paper", "quick", "smoke"]
+    assert bundled_matrices() == ["capacity", "dtu", "paper", "quick", "smoke"]
     assert resolve_matrix_path("paper") == resolve_matrix_path("paper.yaml")
     assert resolve_matrix_path("paper").parent.name == "matrices"
-    with pytest.raises(MatrixError, match="bundled matrices: capacity, paper, quick, smoke"):
+    with pytest.raises(MatrixError, match="bundled matrices: capacity, dtu, paper, quick, smoke"):
         resolve_matrix_path("papr")
 
 
@@ -209,7 +209,7 @@ def test_paper_matrix_has_the_pinned_variants():
         },
         "MS-nocc": {"prior.enabled": True, "sampling.mode": "proposal", "prior.nocc_weight": 0},
     }  # fmt: skip
-    # the file's overrides are recon's VARIANTS (DESIGN.md's pinned meanings)
+    # the file's overrides are recon's VARIANTS (the pinned meanings of docs/design.md, "Variants")
     for v in m.variants:
         assert make_config(v.overrides) == make_config(VARIANTS[v.id]), v.id
     assert [s.name for s in m.scenes] == ["csg-object", "thin-rods", "bowl", "textureless-planes"]
@@ -219,7 +219,9 @@ def test_paper_matrix_has_the_pinned_variants():
 
 @pytest.mark.parametrize(("name", "runs"), [("quick", 8), ("smoke", 2)])
 def test_small_bundled_matrices(name, runs):
-    plan = build_plan(name, StubTrainer())
+    from ablations.recon_trainer import ReconTrainer
+
+    plan = build_plan(name, ReconTrainer())  # the bundled matrices are recon's
     assert len(plan.runs) == runs
     assert plan.runs[0].overrides["train.steps"] <= 300
 
@@ -238,7 +240,7 @@ def test_cli_bad_matrix_exits_2_with_the_path_and_no_traceback(tmp_path, capsys)
     [
         (
             ["--matrix", "nope"],
-            "nope: no such matrix file; bundled matrices: capacity, paper, quick, smoke",
+            "nope: no such matrix file; bundled matrices: capacity, dtu, paper, quick, smoke",
         ),
         (["--matrix", "smoke", "--trainer", "nosuchmodule:X"], "cannot import 'nosuchmodule'"),
         (
@@ -292,11 +294,14 @@ PINNED_RUN_IDS = {
 def test_recon_run_ids_are_the_ones_stores_hold():
     from ablations.recon_trainer import ReconTrainer
 
-    plan = build_plan("paper", ReconTrainer(), seeds=[0])
+    # the runs were made with the sampling defaults of before empty-space skipping
+    old = {"sampling.occupancy": False, "sampling.uniform_samples": 8,
+           "sampling.importance_samples": 24}  # fmt: skip
+    plan = build_plan("paper", ReconTrainer(), seeds=[0], sets=old)
     got = {r.variant: r.run_id for r in plan.runs if r.scene_key == "csg-object" and r.seed == 0}
     assert got == PINNED_RUN_IDS
-    quick = build_plan("quick", ReconTrainer())  # a scene with overrides in the id
-    assert [r.run_id for r in quick.runs[:2]] == ["0c43f0c09cc42c07", "09e0efddb55a7867"]
+    quick = build_plan("quick", ReconTrainer(), sets=old)  # a scene with overrides in the id
+    assert [r.run_id for r in quick.runs[:2]] == ["2fb4ca9c7bfabda2", "5936e21eb157722f"]
 
 
 @pytest.mark.parametrize(

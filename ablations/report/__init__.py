@@ -14,7 +14,7 @@ from ablations.matrix import SceneEntry, TableSpec
 from ablations.plan import Plan
 from ablations.report.capacity import capacity_blocks, capacity_csv, capacity_note
 from ablations.report.charts import Chart
-from ablations.report.claims import claims_page
+from ablations.report.claims import claims_html, claims_markdown, store_claim_rows
 from ablations.report.curves import DEFAULT_QUANTILES, time_to_blocks, time_to_csv
 from ablations.report.html import (
     Image,
@@ -232,7 +232,29 @@ def _first_screen(plan: Plan, records: dict[str, RunRecord]) -> tuple[str, ...]:
         lines.append(
             "Overrides for every variant: " + ", ".join(f"{k}={v}" for k, v in plan.sets.items())
         )
-    return tuple(lines)
+    masks = _mask_note(plan, records)
+    return tuple(lines) + ((masks,) if masks else ())
+
+
+def _mask_note(plan: Plan, records: dict[str, RunRecord]) -> str:
+    """Which background setting the runs on datasets with masks used (metrics.json `masks`):
+    'unused' is the papers' unmasked setting (the table and backdrop are reconstructed with the
+    object), 'used' the masked one (loss.mask_weight > 0); "" when no such run is recorded."""
+    parts = []
+    for s in plan.matrix.scenes:
+        if s.data is None:
+            continue
+        recs = [records.get(r.run_id) for r in plan.runs if r.scene_key == s.key]
+        n = Counter(r.metrics.get("masks") for r in recs if r is not None)
+        counts = [f"{k} ×{n[k]}" for k in ("unused", "used") if n[k]]
+        if counts:
+            parts.append(f"{s.label} {', '.join(counts)}")
+    if not parts:
+        return ""
+    return (
+        "Masks of the datasets' runs (used: loss.mask_weight > 0; unused: the unmasked setting, "
+        "the background reconstructed with the object; docs/formats.md): " + "; ".join(parts)
+    )
 
 
 def _run_rows(plan: Plan, records: dict[str, RunRecord]) -> tuple[dict[str, str], ...]:
@@ -268,6 +290,8 @@ def _pixel(scene: SceneEntry) -> float | None:
     field of view; None for any other scene (a stub's, a real dataset's)."""
     import math
 
+    if scene.data is not None:
+        return None
     try:
         from synthetic.library import load_scene
 
@@ -313,6 +337,11 @@ def build_report(plan: Plan, store: Store, out_dir: Path, say: Say | None = None
                 time_blocks.get(s.key), pixels[s.key],
             )
         )  # fmt: skip
+    say("claims of the papers")
+    claim_rows = store_claim_rows(plan, store, out_dir)
+    claims_md = (
+        "" if claim_rows is None else claims_markdown(claim_rows, f"Claims of the papers: {m.name}")
+    )
     say("3-D viewer: three.js and the run list")
     view = viewer(plan, records, out_dir)
     page = Page(
@@ -320,6 +349,7 @@ def build_report(plan: Plan, store: Store, out_dir: Path, say: Say | None = None
         first_screen=_first_screen(plan, records), provenance=_provenance(plan, records, store),
         verdict_rule=VERDICT_RULE, scenes=tuple(sections), tables=tuple(tables), viewer=view,
         runs=_run_rows(plan, records), time_to_note=TIME_TO_NOTE,
+        claims_html=tuple(claims_html(claim_rows)) if claim_rows else (), claims_md=claims_md,
     )  # fmt: skip
     written = [f"{c.stem}.{ext}" for c in charts for ext in ("png", "svg")]
     written += [c.image.path for sec in sections for c in sec.cards]
@@ -328,9 +358,8 @@ def build_report(plan: Plan, store: Store, out_dir: Path, say: Say | None = None
     say("index.md, index.html")
     write_atomic(out_dir / INDEX_MD, to_index_markdown(page))
     write_atomic(out_dir / INDEX_HTML, to_index_html(page))
-    claims = claims_page(plan, store, out_dir)
-    if claims is not None:
-        write_atomic(out_dir / CLAIMS_MD, claims)
+    if claims_md:
+        write_atomic(out_dir / CLAIMS_MD, claims_md)
     return out_dir / INDEX_HTML
 
 

@@ -13,12 +13,20 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import torch
+from tqdm import tqdm
 
+from data.dataset import Dataset
 from recon.prior.fullpm import full_patchmatch_view
 from recon.prior.patchmatch import MVSConfig, ViewDepth, make_views, propagate_view, select_sources
-from synthetic.dataset import Dataset
 
-__all__ = ["MVSPrior", "consistency_filter", "mvs_prior", "prior_points", "prior_stats"]
+__all__ = [
+    "MVSPrior",
+    "consistency_filter",
+    "mvs_prior",
+    "prior_points",
+    "prior_stats",
+    "prior_coverage",
+]
 
 
 @dataclass
@@ -51,11 +59,13 @@ def mvs_prior(
     cfg: MVSConfig | None = None,
     views: list[int] | None = None,
     device: str | torch.device = "cpu",
+    progress: bool = False,
 ) -> MVSPrior:
     """Run the MVS on every training view (or `views`), sources among the training views:
     MegaSurf's lightweight growth from `points` [P, 3] (the SfM points, world units), or with
     `cfg.method == "full"` the heavy PatchMatch baseline (which ignores them). Unfiltered:
-    `consistency_filter` is a separate step (recon.prior.cache applies it after the cache)."""
+    `consistency_filter` is a separate step (recon.prior.cache applies it after the cache).
+    `progress`: a bar over the reference views."""
     cfg = cfg or MVSConfig()
     if cfg.method not in ("light", "full"):
         raise ValueError(f"MVS method must be 'light' or 'full', got {cfg.method!r}")
@@ -63,7 +73,7 @@ def mvs_prior(
     views = train if views is None else list(views)
     bbox = np.asarray(ds.bbox, dtype=np.float64)
     accuracy = cfg.accuracy * float((bbox[1] - bbox[0]).max())
-    all_views = make_views(ds.images, ds.K, ds.c2w, device)
+    all_views = make_views(ds.float_images(), ds.K, ds.c2w, device)
     centres = ds.c2w[:, :3, 3]
     pts = torch.as_tensor(points, dtype=torch.float32, device=device).reshape(-1, 3)
     h, w = ds.hw
@@ -73,7 +83,8 @@ def mvs_prior(
     mask = np.zeros((len(views), h, w), bool)
     info: dict = {"seeds": [], "rounds": [], "sources": [], "seconds": 0.0}
     t0 = time.perf_counter()
-    for j, i in enumerate(views):
+    bar = tqdm(views, desc=f"MVS prior ({cfg.method})", disable=not progress)
+    for j, i in enumerate(bar):
         src_ids = select_sources(centres, i, train, bbox.mean(0), cfg)
         info["sources"].append(src_ids)
         if len(src_ids) < cfg.best_k:
@@ -169,6 +180,20 @@ def prior_stats(prior: MVSPrior, ds: Dataset, taus: tuple[float, ...] = (0.01, 0
     }
     if ds.scene is not None:
         out["parts"] = _part_stats(prior, ds, gt, fg, taus)
+    return out
+
+
+def prior_coverage(prior: MVSPrior, ds: Dataset) -> dict:
+    """What can be said of a prior without exact depth (a real capture): the share of confident
+    pixels over all pixels, and over the mask (None without masks) with the confident pixels
+    outside it."""
+    conf = prior.mask
+    out = {"views": len(prior.views), "coverage_all": float(conf.mean()) if conf.size else None}
+    if ds.masks is not None:
+        m = ds.masks[prior.views]
+        out["coverage_mask"] = float((conf & m).sum() / max(m.sum(), 1))
+        out["outside_mask"] = int((conf & ~m).sum())
+    out["seconds"] = prior.info.get("seconds")
     return out
 
 

@@ -8,15 +8,16 @@ exact z-depth of the scene, so that coverage and accuracy can be separated:
     mvs_within    the MVS depth, only on the confident pixels within `tol` of the truth (the
                   MVS's accurate part, nothing else)
 
-`python -m bench prior_oracle` trains MS with each of them (docs/recon.md, "Session 7").
+`python -m bench prior_oracle` trains MS with each of them (docs/findings.md, "The ceiling of MS:
+an exact prior").
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from data.dataset import Dataset
 from recon.prior.mvs import MVSPrior
-from synthetic.dataset import Dataset
 
 ORACLES = ("exact", "exact_on_mvs", "mvs_within")
 
