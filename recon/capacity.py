@@ -40,7 +40,7 @@ from scipy.ndimage import distance_transform_edt
 from recon.config import Config, ModelConfig
 from recon.fields import Frame
 from schema import apply_overrides
-from synthetic.dataset import Dataset
+from data.dataset import Dataset
 
 __all__ = [
     "CAPACITY_RULE_VERSION",
