@@ -37,10 +37,10 @@ from typing import Any
 import numpy as np
 from scipy.ndimage import distance_transform_edt
 
+from data.dataset import Dataset
 from recon.config import Config, ModelConfig
 from recon.fields import Frame
 from schema import apply_overrides
-from data.dataset import Dataset
 
 __all__ = [
     "CAPACITY_RULE_VERSION",
