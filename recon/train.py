@@ -27,7 +27,8 @@ from torch.profiler import record_function
 from tqdm import tqdm
 
 from data.dataset import Dataset
-from recon import evaluate
+from eval import run_figures
+from recon import heldout
 from recon.checkpoint import load_checkpoint, save_checkpoint
 from recon.config import Config
 from recon.curve import CurveTracker, curve_point, gt_subsample
@@ -437,25 +438,25 @@ def _finish(
     mesh_path = out / "mesh.ply"
     mesh.export(mesh_path)
     t0 = time.perf_counter()
-    metrics = evaluate.empty_metrics()
-    metrics.update(evaluate.geometry_figures(mesh, dataset, cfg.eval.geometry_points))
+    metrics = run_figures.empty_metrics()
+    metrics.update(run_figures.geometry_figures(mesh, dataset, cfg.eval.geometry_points))
     geo_status, geo_reason = metrics.pop("status", "ok"), metrics.pop("reason", "")
     if cfg.eval.parts and geo_status == "ok":
-        metrics["parts"] = evaluate.part_figures(mesh, dataset, cfg.eval.parts_points)
+        metrics["parts"] = run_figures.part_figures(mesh, dataset, cfg.eval.parts_points)
     geometry_s = time.perf_counter() - t0
     t0 = time.perf_counter()
     # the held-out views at the evaluation scale, as a dataset of their own (views 0..k-1)
-    test = evaluate.held_out_set(
-        dataset, evaluate.held_out_views(dataset, cfg.eval), cfg.eval.downscale
+    test = heldout.held_out_set(
+        dataset, heldout.held_out_views(dataset, cfg.eval), cfg.eval.downscale
     )
     views = list(range(test.num_views)) if cfg.eval.render_test_views else []
     if views:
         model.update_sampler(state, 0, force=True)
-        preds = evaluate.render_views(
+        preds = heldout.render_views(
             model, test, views, frame, state, cfg.eval.chunk_rays, progress=progress
         )
-        metrics.update(evaluate.image_figures(preds, test, views))
-    metrics.update(evaluate.mask_figures(mesh, test, list(range(test.num_views))))
+        metrics.update(run_figures.image_figures(preds, test, views))
+    metrics.update(run_figures.mask_figures(mesh, test, list(range(test.num_views))))
     secs = {"extract_s": extract_s, "geometry_s": geometry_s, "eval_s": time.perf_counter() - t0}
     return _Evaluation(metrics, mesh_path, geo_status, geo_reason, secs)
 
@@ -509,9 +510,9 @@ def train(
         tname = getattr(prior_transform, "__name__", "custom")
         h = f"{h}+{tname}"
     run, frame = _setup(cfg, dataset, device, prior_transform, progress)
-    masks = evaluate.mask_setting(dataset, cfg.loss.mask_weight)
+    masks = run_figures.mask_setting(dataset, cfg.loss.mask_weight)
     if masks == "unused":
-        log.warning(evaluate.UNUSED_MASKS, dataset.name)
+        log.warning(run_figures.UNUSED_MASKS, dataset.name)
     log_path = out / "log.jsonl"
     ck = load_checkpoint(out / "checkpoint.pt", h)
     if ck is not None:
@@ -524,7 +525,7 @@ def train(
         reason = _loop(cfg, run, frame, out, h, progress)
     except Diverged as e:
         status, reason = "diverged", str(e)
-    metrics, mesh_path = evaluate.empty_metrics(), None
+    metrics, mesh_path = run_figures.empty_metrics(), None
     secs: dict[str, float] = {}
     if status == "ok":
         _checkpoint(out / "checkpoint.pt", run, h)
@@ -539,7 +540,7 @@ def train(
             if done.geometry_status != "ok":
                 status, reason = "failed", f"geometry evaluation: {done.geometry_reason}"
     metrics.update(status=status, reason=reason, cost=_cost(cfg, run, device, secs))
-    metrics.update(masks=masks, data=evaluate.data_record(dataset))
+    metrics.update(masks=masks, data=run_figures.data_record(dataset))
     if run.curve is not None:
         metrics["curve"] = run.curve.points
     if tname is not None:

@@ -17,9 +17,9 @@ from eval.metadata import (
 
 
 def test_every_key_list_derives_from_the_metadata():
-    from recon.evaluate import GEOMETRY_KEYS as recon_keys
+    from eval.run_figures import GEOMETRY_KEYS as run_keys
 
-    assert geometry.RECORD_KEYS is RECORD_KEYS and recon_keys is GEOMETRY_KEYS
+    assert geometry.RECORD_KEYS is RECORD_KEYS and run_keys is GEOMETRY_KEYS
     assert RECORD_KEYS[: len(GEOMETRY_KEYS)] == GEOMETRY_KEYS
     assert {"chamfer_clamped", "acc_clamped", "comp_clamped"} <= set(GEOMETRY_KEYS)
     scalar = [k for k in GEOMETRY_KEYS if k not in ("tau", "f1_at")]

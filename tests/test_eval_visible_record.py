@@ -1,5 +1,5 @@
-"""metrics.json's `visible` record and the per-part visible fraction (recon.evaluate over
-eval and synthetic.visibility) on the bundled sanity sphere."""
+"""metrics.json's `visible` record and the per-part visible fraction (eval.run_figures over
+eval.geometry and synthetic.visibility) on the bundled sanity sphere."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import pytest
 import trimesh
 
 from eval.metadata import GEOMETRY_KEYS, metric_value
-from recon.evaluate import empty_metrics, geometry_figures, part_figures
+from eval.run_figures import empty_metrics, geometry_figures, part_figures
 
 
 @pytest.fixture(autouse=True, scope="module")

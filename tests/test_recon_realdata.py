@@ -17,9 +17,10 @@ from test_recon_train import TINY
 import synthetic
 from data import load_dataset, save_dataset
 from data.dataset import Dataset
-from recon.evaluate import held_out_set, mask_figures, silhouettes
+from eval.run_figures import mask_figures, silhouettes
 from recon.extract import extract_mesh
 from recon.fields import Frame
+from recon.heldout import held_out_set
 
 
 def _camera_looking_up_z(f: float = 10.0, c: float = 10.0) -> tuple[np.ndarray, np.ndarray]:

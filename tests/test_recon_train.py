@@ -209,7 +209,7 @@ def test_every_mode_trains(tiny_sphere, tmp_path, overrides):
 def test_part_figures_only_for_synthetic_scenes(tiny_sphere):
     import dataclasses
 
-    from recon.evaluate import part_figures
+    from eval.run_figures import part_figures
 
     mesh = tiny_sphere.gt_mesh
     parts = part_figures(mesh, tiny_sphere, 5000)
@@ -245,13 +245,13 @@ def test_a_bug_in_the_evaluation_propagates_and_no_surface_is_diverged(
 ):
     # only "no surface to extract" is a diverged run; any other error after training is a bug
     # that must show (the runner records it as failed, with its traceback)
-    import recon.evaluate as ev
+    from eval import run_figures
 
     def broken(*args, **kwargs):
         raise RuntimeError("a bug in the evaluation")
 
     cfg = make_config({**TINY, "train.steps": 2, "eval.render_test_views": False})
-    monkeypatch.setattr(ev, "geometry_figures", broken)
+    monkeypatch.setattr(run_figures, "geometry_figures", broken)
     with pytest.raises(RuntimeError, match="a bug in the evaluation"):
         train(cfg, tiny_sphere, tmp_path / "bug", progress=False)
     monkeypatch.undo()
