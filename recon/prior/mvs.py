@@ -1,5 +1,6 @@
-"""The MVS prior of a whole dataset (SfM points -> lightweight PatchMatch per training view), and
-its accuracy against the exact depth of a synthetic scene.
+"""The MVS prior of a whole dataset (SfM points -> lightweight PatchMatch per training view); its
+accuracy against the exact depth of a synthetic scene is measured by eval.depth_maps
+(`prior_stats` hands it the prior's arrays).
 
     sparse = triangulate(ds).filtered()
     prior = mvs_prior(ds, sparse.xyz)
@@ -16,6 +17,7 @@ import torch
 from tqdm import tqdm
 
 from data.dataset import Dataset
+from eval.depth_maps import confident_coverage, depth_accuracy
 from recon.prior.fullpm import full_patchmatch_view
 from recon.prior.patchmatch import MVSConfig, ViewDepth, make_views, propagate_view, select_sources
 
@@ -160,64 +162,36 @@ def consistency_filter(prior: MVSPrior, ds: Dataset, min_views: int) -> None:
 
 
 def prior_stats(prior: MVSPrior, ds: Dataset, taus: tuple[float, ...] = (0.01, 0.02)) -> dict:
-    """Coverage and accuracy of the prior against the exact z-depth (synthetic scenes):
-    coverage = confident pixels / foreground pixels; abs error median and mean; the fraction
-    of confident pixels within each tau (world units); per part when ds.scene is set."""
+    """The prior against the exact z-depth of a synthetic scene (eval.depth_maps.depth_accuracy:
+    coverage of the foreground, abs error median and mean, the share within each tau), per part
+    when ds.scene is set, with the number of views and the seconds it took."""
     if ds.depth is None:
         raise ValueError(f"dataset {ds.name!r} has no exact depth: prior_stats needs one")
     gt = ds.depth[prior.views]
     fg = np.isfinite(gt)
-    m = prior.mask & fg
-    err = np.abs(prior.depth - gt)[m]
-    out = {
-        "views": len(prior.views),
-        "coverage": float(m.sum() / max(fg.sum(), 1)),
-        "outside_foreground": int((prior.mask & ~fg).sum()),
-        "abs_err_median": float(np.median(err)) if err.size else None,
-        "abs_err_mean": float(err.mean()) if err.size else None,
-        **{f"within_{t:g}": float((err < t).mean()) if err.size else None for t in taus},
-        "seconds": prior.info.get("seconds"),
-    }
-    if ds.scene is not None:
-        out["parts"] = _part_stats(prior, ds, gt, fg, taus)
+    labels, names = _pixel_parts(prior, ds, gt, fg) if ds.scene is not None else (None, ())
+    figures = depth_accuracy(prior.depth, prior.mask, gt, fg, taus, labels, names)
+    parts = figures.pop("parts", None)
+    out = {"views": len(prior.views), **figures, "seconds": prior.info.get("seconds")}
+    if parts is not None:
+        out["parts"] = parts
     return out
 
 
 def prior_coverage(prior: MVSPrior, ds: Dataset) -> dict:
-    """What can be said of a prior without exact depth (a real capture): the share of confident
-    pixels over all pixels, and over the mask (None without masks) with the confident pixels
-    outside it."""
-    conf = prior.mask
-    out = {"views": len(prior.views), "coverage_all": float(conf.mean()) if conf.size else None}
-    if ds.masks is not None:
-        m = ds.masks[prior.views]
-        out["coverage_mask"] = float((conf & m).sum() / max(m.sum(), 1))
-        out["outside_mask"] = int((conf & ~m).sum())
-    out["seconds"] = prior.info.get("seconds")
-    return out
+    """The prior of a capture without exact depth (eval.depth_maps.confident_coverage: the share
+    of confident pixels over all pixels and over the masks), with the views and the seconds."""
+    masks = None if ds.masks is None else ds.masks[prior.views]
+    figures = confident_coverage(prior.mask, masks)
+    return {"views": len(prior.views), **figures, "seconds": prior.info.get("seconds")}
 
 
-def _part_stats(prior, ds, gt, fg, taus) -> dict:
+def _pixel_parts(prior: MVSPrior, ds: Dataset, gt: np.ndarray, fg: np.ndarray) -> tuple:
+    """The part of each foreground pixel [V, H, W] (-1 elsewhere): that of the exact surface point
+    it sees (synthetic.parts), and the part names the labels index."""
     from synthetic.parts import part_names, surface_labels
 
-    pts, err, conf = [], [], []
-    for j, i in enumerate(prior.views):
-        f = fg[j]
-        pts.append(_unproject(ds, i, gt[j], f))  # the exact surface point of every pixel
-        err.append(np.abs(prior.depth[j][f] - gt[j][f]))
-        conf.append(prior.mask[j][f])
-    pts_a, err_a, conf_a = np.concatenate(pts), np.concatenate(err), np.concatenate(conf)
-    labels = surface_labels(ds.scene, pts_a)
-    out = {}
-    for k, name in enumerate(part_names(ds.scene)):
-        sel = labels == k
-        if not sel.any():
-            continue
-        e = err_a[sel & conf_a]
-        out[name] = {
-            "pixels": int(sel.sum()),
-            "coverage": float(conf_a[sel].mean()),
-            "abs_err_median": float(np.median(e)) if e.size else None,
-            **{f"within_{t:g}": float((e < t).mean()) if e.size else None for t in taus},
-        }
-    return out
+    pts = [_unproject(ds, i, gt[j], fg[j]) for j, i in enumerate(prior.views)]
+    labels = np.full(gt.shape, -1, np.int64)
+    labels[fg] = surface_labels(ds.scene, np.concatenate(pts))
+    return labels, part_names(ds.scene)
