@@ -1,4 +1,5 @@
-"""recon.section: cross-sections of a trained SDF against the scene's exact one."""
+"""tools.section (`python -m tools.section`): cross-sections of a trained SDF against the
+scene's exact one."""
 
 from __future__ import annotations
 
@@ -11,8 +12,8 @@ import synthetic
 from recon.config import make_config
 from recon.fields import Frame
 from recon.model import SurfaceModel
-from recon.section import load_trained_sdf, main, parse_plane, plane_points, section_values
 from schema import to_dict
+from tools.section import load_trained_sdf, main, parse_plane, plane_points, section_values
 
 
 def test_parse_plane_reads_axis_and_value_and_rejects_the_rest():
@@ -71,3 +72,17 @@ def test_cli_writes_the_figure_and_exits_2_on_a_folder_without_checkpoint(tmp_pa
     assert out.stat().st_size > 1000
     assert main([*args, str(tmp_path)]) == 2
     assert "not a recon-train output folder" in capsys.readouterr().err
+
+
+def test_it_runs_as_a_module_of_the_tools_package():
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    env = {**os.environ, "PYTHONPATH": str(root)}
+    cmd = [sys.executable, "-m", "tools.section", "--help"]
+    r = subprocess.run(cmd, cwd=root, env=env, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.startswith("usage: python -m tools.section")
