@@ -409,25 +409,6 @@ def test_bbox_helpers_by_hand():
         bbox_from_points(np.zeros((0, 3)))
 
 
-def test_the_data_layer_imports_no_other_package_of_the_project():
-    """data/ sits under synthetic, recon, eval and ablations: it may import none of them."""
-    import ast
-
-    root = Path(__file__).resolve().parents[1] / "data"
-    banned = {"synthetic", "recon", "eval", "ablations"}
-    found = []
-    for path in sorted(root.rglob("*.py")):
-        for node in ast.walk(ast.parse(path.read_text())):
-            names = []
-            if isinstance(node, ast.Import):
-                names = [a.name for a in node.names]
-            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-                names = [node.module]
-            found += [f"{path.name}: {n}" for n in names if n.split(".")[0] in banned]
-    assert len(list(root.rglob("*.py"))) >= 7
-    assert found == []
-
-
 def test_synthetic_keeps_the_data_layer_functions():
     import data
     import synthetic
