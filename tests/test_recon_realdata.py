@@ -17,9 +17,10 @@ from test_recon_train import TINY
 import synthetic
 from data import load_dataset, save_dataset
 from data.dataset import Dataset
-from recon.evaluate import held_out_set, mask_figures, silhouettes
+from eval.run_figures import mask_figures, silhouettes
 from recon.extract import extract_mesh
 from recon.fields import Frame
+from recon.heldout import held_out_set
 
 
 def _camera_looking_up_z(f: float = 10.0, c: float = 10.0) -> tuple[np.ndarray, np.ndarray]:
@@ -135,6 +136,21 @@ def test_recon_train_on_a_neus_folder(foreign_idr, tmp_path, capsys, caplog):
     assert len(said) == 1 and said[0].levelname == "WARNING"  # once, on stderr by default
     summary = capsys.readouterr().out.strip().splitlines()[-1]
     assert "; ;" not in summary and "masks unused" in summary and "mask_iou=" in summary
+
+
+def test_a_rendered_scene_records_its_unused_masks_without_a_warning(tmp_path, capsys, caplog):
+    """A rendered scene's masks are exact and its background is the sky model: the run records
+    masks: unused, and says nothing (a matrix would print it for every run)."""
+    from recon.cli import main
+
+    scene = ["--scene", "sphere", "--scene-set", "image.width=16", "--scene-set", "image.height=16"]
+    out = tmp_path / "run"
+    assert (
+        main([*scene, *_fast(), "--threads", "1", "--device", "cpu", "--out", str(out), "--quiet"])
+        == 0
+    )
+    assert json.loads((out / "metrics.json").read_text())["masks"] == "unused"
+    assert not [r for r in caplog.records if "has masks, but" in r.message]
 
 
 def test_a_real_skew_stops_megasurf_naming_the_view_and_leaves_no_folder(tmp_path, capsys):
