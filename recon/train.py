@@ -37,7 +37,7 @@ from recon.fields import Frame
 from recon.losses import psnr_from_mse
 from recon.model import SurfaceModel, count_params
 from recon.objective import Objective, StepLoss
-from recon.prior import MVSPrior, load_or_build_prior, mvs_config
+from recon.prior import MVSPrior, load_or_build_prior, mvs_config, prior_record
 from recon.rays import RayBank, RayBatch
 from recon.sampling import SDFGrid
 from recon.schedule import StepState, step_state
@@ -546,6 +546,8 @@ def train(
     metrics.update(masks=masks, data=run_figures.data_record(dataset))
     if run.curve is not None:
         metrics["curve"] = run.curve.points
+    if cfg.prior.enabled:  # which prior: its code version and cache key (docs/recon.md, MegaSurf)
+        metrics["prior"] = prior_record(dataset, mvs_config(cfg.prior), cfg.prior.mvs_view_every)
     if tname is not None:
         metrics["prior_transform"] = tname
     if auto is not None:  # what model.size=auto chose, from what (docs/capacity.md)

@@ -199,7 +199,16 @@ def test_megasurf_variants_train_through_both_stages(tiny_sphere, tmp_path, monk
     assert ("nocc" in stage2) == (variant != "MS-nocc")
     assert ("interlevel" in stage2) == (variant != "MS-frozen")
     assert res.metrics["cost"]["prior_s"] > 0
-    assert list((tmp_path / "cache" / "prior").glob("*.npz"))  # built once, cached
+    cached = list((tmp_path / "cache" / "prior").glob("*.npz"))  # built once, cached
+    assert len(cached) == 1
+    from recon.prior.cache import PRIOR_VERSION
+
+    # metrics.json says which prior: its code version and the key of the cached file
+    every = make_config(over).prior.mvs_view_every  # the prior's reference views
+    assert res.metrics["prior"] == {
+        "version": PRIOR_VERSION, "cache_key": cached[0].stem,
+        "views": len(list(tiny_sphere.train_ids)[::every]),
+    }  # fmt: skip
 
 
 def test_prior_cli_prints_the_figures_and_rejects_a_bad_scene(tmp_path, monkeypatch, capsys):

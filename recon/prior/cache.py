@@ -23,7 +23,14 @@ from recon.prior.patchmatch import MVSConfig
 from recon.prior.sfm import triangulate
 from schema import identity_dict
 
-__all__ = ["PRIOR_VERSION", "prior_cache_dir", "prior_key", "load_or_build_prior", "mvs_config"]
+__all__ = [
+    "PRIOR_VERSION",
+    "prior_cache_dir",
+    "prior_key",
+    "prior_record",
+    "load_or_build_prior",
+    "mvs_config",
+]
 
 # bump when the prior's construction changes: old entries are then ignored. 2: the SfM is
 # seeded and single-threaded (deterministic); version-1 priors came from a random SfM
@@ -63,6 +70,14 @@ def prior_key(ds: Dataset, cfg: MVSConfig, views: list[int]) -> str:
     }
     h.update(json.dumps(meta, sort_keys=True).encode())
     return h.hexdigest()[:20]
+
+
+def prior_record(ds: Dataset, cfg: MVSConfig, view_every: int = 1) -> dict[str, Any]:
+    """metrics.json `prior`: what a run's prior is (the code's PRIOR_VERSION and the cache key,
+    which hashes the dataset's views, the MVS settings and the bbox), so that two runs on
+    different priors never look alike."""
+    views = list(ds.train_ids)[:: max(1, view_every)]
+    return {"version": PRIOR_VERSION, "cache_key": prior_key(ds, cfg, views), "views": len(views)}
 
 
 def load_or_build_prior(
