@@ -116,6 +116,18 @@ def _timed(fn, *args, **kwargs) -> tuple[tuple[float, float], object]:
     return (time.perf_counter() - t0, time.process_time() - c0), out
 
 
+def _interleaved(jobs: dict, repeat: int) -> tuple[dict, dict, dict]:
+    """Each job `repeat` times, interleaved so that a burst of load hits every candidate alike:
+    the best wall and CPU seconds per job, and its last result."""
+    wall, cpu = dict.fromkeys(jobs, np.inf), dict.fromkeys(jobs, np.inf)
+    results = {}
+    for _ in range(repeat):
+        for name, (fn, fargs, fkwargs) in jobs.items():
+            (w, c), results[name] = _timed(fn, *fargs, **fkwargs)
+            wall[name], cpu[name] = min(wall[name], w), min(cpu[name], c)
+    return wall, cpu, results
+
+
 def _speed(args: argparse.Namespace) -> dict:
     gt_mesh = trimesh.creation.icosphere(subdivisions=5)
     pred_mesh = gt_mesh.copy()
@@ -133,12 +145,7 @@ def _speed(args: argparse.Namespace) -> dict:
     jobs = {name: (fn, (pred, gt), {}) for name, fn in backends.items()}
     jobs["metrics"] = (evaluate_points, (pred, gt), {"pred_normals": pred_n, "gt_normals": gt_n})
     jobs["evaluate_mesh"] = (evaluate_mesh, (pred_mesh, gt_mesh), {"n_points": args.points})
-    wall, cpu = dict.fromkeys(jobs, np.inf), dict.fromkeys(jobs, np.inf)
-    results = {}
-    for _ in range(args.repeat):  # interleaved, so a burst of load hits every candidate alike
-        for name, (fn, fargs, fkwargs) in jobs.items():
-            (w, c), results[name] = _timed(fn, *fargs, **fkwargs)
-            wall[name], cpu[name] = min(wall[name], w), min(cpu[name], c)
+    wall, cpu, results = _interleaved(jobs, args.repeat)
     rec = results.pop("metrics")
     results.pop("evaluate_mesh")
     ref = results["ckdtree"]
@@ -288,12 +295,7 @@ def _real(args: argparse.Namespace) -> dict:
     kw = {"pred_normals": pred_n, "gt_normals": gt_n}
     jobs["metrics"] = (evaluate_points, (pred, gt), kw)
     jobs["evaluate_mesh"] = (evaluate_mesh, (pred_mesh, gt_mesh), {"n_points": args.points})
-    wall, cpu = dict.fromkeys(jobs, np.inf), dict.fromkeys(jobs, np.inf)
-    results = {}
-    for _ in range(args.repeat):  # interleaved, so a burst of load hits every candidate alike
-        for name, (fn, fargs, fkwargs) in jobs.items():
-            (w, c), results[name] = _timed(fn, *fargs, **fkwargs)
-            wall[name], cpu[name] = min(wall[name], w), min(cpu[name], c)
+    wall, cpu, results = _interleaved(jobs, args.repeat)
     (ref_ab, ref_ba), (fast_ab, fast_ba) = results["exact_plain"], results["exact_fast"]
     out["exact_fast_equal"] = all(
         np.array_equal(x, y) for x, y in zip((*ref_ab, *ref_ba), (*fast_ab, *fast_ba))
