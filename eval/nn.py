@@ -55,6 +55,14 @@ def morton_order(points: np.ndarray) -> np.ndarray:
     return np.argsort(key)
 
 
+def _points(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Both sets as float64 [N, 3]; a nearest neighbour needs a non-empty target."""
+    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    if len(b) == 0:
+        raise ValueError("nn_query: the target point set is empty")
+    return a, b
+
+
 def nn_query(
     a: np.ndarray,
     b: np.ndarray,
@@ -68,10 +76,7 @@ def nn_query(
     >>> nn_query(np.zeros((1, 3)), np.array([[0.0, 0, 3], [0, 4, 0]]))
     (array([3.]), array([0]))
     """
-    a = np.asarray(a, dtype=np.float64)
-    b = np.asarray(b, dtype=np.float64)
-    if len(b) == 0:
-        raise ValueError("nn_query: the target point set is empty")
+    a, b = _points(a, b)
     if len(a) == 0:
         return np.zeros(0), np.zeros(0, dtype=np.int64)
     oa = morton_order(a) if order_a is None else order_a
@@ -87,10 +92,7 @@ def nn_query(
 
 def nn_query_plain(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Reference twin of `nn_query`: scipy's cKDTree with its defaults, points as given."""
-    a = np.asarray(a, dtype=np.float64)
-    b = np.asarray(b, dtype=np.float64)
-    if len(b) == 0:
-        raise ValueError("nn_query: the target point set is empty")
+    a, b = _points(a, b)
     if len(a) == 0:
         return np.zeros(0), np.zeros(0, dtype=np.int64)
     d, idx = cKDTree(b).query(a, k=1)
