@@ -118,6 +118,7 @@ class _Run:
     train_s: float = 0.0
     prior_eps: float = 0.0  # MegaSurf's epsilon buffer in the MLP frame
     prior_s: float | None = None  # seconds the MVS prior took to build (None: no prior)
+    prior_record: dict[str, Any] | None = None  # metrics.json `prior` (None: no prior)
     hit_frac: float = 1.0  # running share of drawn rays that reach occupied space (occupancy)
     hit_ema: Any = 1.0  # the same on the device (a tensor where rays stay in place), read at syncs
     objective: Objective | None = None
@@ -372,12 +373,14 @@ def _setup(
     frame = Frame.for_dataset(dataset, cfg.sdf.bbox_padding)
     prior_depth, prior_s, prior_eps = None, None, 0.0
     if cfg.prior.enabled:
+        record = prior_record(dataset, mvs_config(cfg.prior), cfg.prior.mvs_view_every)
         prior, prior_s = load_or_build_prior(
             dataset,
             cfg=mvs_config(cfg.prior),
             view_every=cfg.prior.mvs_view_every,
             min_consistent=cfg.prior.mvs_min_consistent,
             progress=progress,
+            key=record["cache_key"],
         )
         if prior_transform is not None:
             prior = prior_transform(prior, dataset)
@@ -391,6 +394,7 @@ def _setup(
     gen.manual_seed(cfg.seed)
     run = _Run(model, make_optimizer(model, cfg), gen, bank)
     run.prior_eps, run.prior_s = prior_eps, prior_s
+    run.prior_record = record if cfg.prior.enabled else None
     run.objective = Objective(cfg, prior_eps)
     if cfg.curve.enabled:
         run.curve_gt = gt_subsample(dataset.gt_points, dataset.gt_mesh, cfg.curve.points, cfg.seed)
@@ -546,8 +550,8 @@ def train(
     metrics.update(masks=masks, data=run_figures.data_record(dataset))
     if run.curve is not None:
         metrics["curve"] = run.curve.points
-    if cfg.prior.enabled:  # which prior: its code version and cache key (docs/recon.md, MegaSurf)
-        metrics["prior"] = prior_record(dataset, mvs_config(cfg.prior), cfg.prior.mvs_view_every)
+    if run.prior_record is not None:  # which prior: its code version and cache key
+        metrics["prior"] = run.prior_record
     if tname is not None:
         metrics["prior_transform"] = tname
     if auto is not None:  # what model.size=auto chose, from what (docs/capacity.md)

@@ -87,14 +87,16 @@ def load_or_build_prior(
     min_consistent: int = 0,
     use_cache: bool = True,
     progress: bool = False,
+    key: str | None = None,
 ) -> tuple[MVSPrior, float]:
     """The prior on every `view_every`-th training view, and the seconds its construction took
     (SfM + MVS, measured when it was built). The cache holds the unfiltered prior;
     `min_consistent` > 0 applies `consistency_filter` after reading it. `progress`: bars over
-    the SfM's steps and the MVS views while it is built."""
+    the SfM's steps and the MVS views while it is built. `key`: `prior_record`'s cache key of
+    these arguments, when the caller has it (the key hashes every training image)."""
     cfg = cfg or MVSConfig()
     views = list(ds.train_ids)[:: max(1, view_every)]
-    path = prior_cache_dir() / f"{prior_key(ds, cfg, views)}.npz"
+    path = prior_cache_dir() / f"{key or prior_key(ds, cfg, views)}.npz"
     if use_cache and path.exists():
         prior, build_s = _read(path)
     else:
