@@ -11,6 +11,7 @@ import time
 from collections import Counter
 from pathlib import Path
 
+import pytest
 from test_ablations_stub import StubTrainer
 
 from ablations.store import Store
@@ -141,6 +142,7 @@ class KillAtSwapTrainer(StubTrainer):
         return super().run(spec, out_dir)
 
 
+@pytest.mark.slow  # a forced rerun killed mid-way, 30 s; the default tier keeps the plain kills
 def test_a_kill_between_the_renames_of_a_forced_rerun_loses_nothing(tmp_path):
     cmd, env, out, calls = _setup(tmp_path, "test_ablations_kill:KillAtSwapTrainer")
     assert subprocess.run(cmd, env=env, capture_output=True).returncode == 0
@@ -162,6 +164,7 @@ def test_a_kill_between_the_renames_of_a_forced_rerun_loses_nothing(tmp_path):
     assert not list(runs.glob(".*"))
 
 
+@pytest.mark.slow  # a forced rerun killed mid-way, 30 s; the default tier keeps the plain kills
 def test_a_killed_forced_rerun_leaves_no_partial_folder_behind(tmp_path):
     cmd, env, out, calls = _setup(tmp_path)
     assert subprocess.run(cmd, env=env, capture_output=True).returncode == 0

@@ -36,6 +36,7 @@ def local_ray(monkeypatch):
     ray.shutdown()
 
 
+@pytest.mark.slow  # starts a local Ray cluster, 30 s; the default tier runs the local executor
 def test_ray_executor_matches_local_and_resumes(tmp_path, local_ray):
     m = tmp_path / "m.yaml"
     m.write_text(MATRIX)

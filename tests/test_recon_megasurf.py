@@ -184,7 +184,15 @@ def test_training_with_an_exact_prior_uses_it(tiny_sphere, tmp_path, monkeypatch
     assert logs["exact"][-1]["stage"] == 2
 
 
-@pytest.mark.parametrize("variant", ["MS", "MS-frozen", "MS-nocc"])
+@pytest.mark.parametrize(
+    "variant",
+    # the three share every path but one switch: MS in the default tier, the others slow
+    [
+        "MS",
+        pytest.param("MS-frozen", marks=pytest.mark.slow),
+        pytest.param("MS-nocc", marks=pytest.mark.slow),
+    ],
+)
 def test_megasurf_variants_train_through_both_stages(tiny_sphere, tmp_path, monkeypatch, variant):
     monkeypatch.setenv("SURFBENCH_CACHE", str(tmp_path / "cache"))
     over = {**TINY, **VARIANTS[variant], "train.steps": 4, "prior.stage1_steps": 2}
