@@ -18,19 +18,13 @@ import argparse
 import time
 from typing import Any
 
+from bench._configs import parse_configs
+
 SCOPES = ("sampling", "sdf_and_derivatives", "color", "forward", "backward", "optimizer")
 DEFAULT_CONFIGS = {
     "before": {"sampling.occupancy": False},
     "occupancy": {"sampling.occupancy": True},
 }
-
-
-def _parse(items: list[str]) -> dict[str, dict[str, str]]:
-    out = {}
-    for item in items:
-        name, _, rest = item.partition("=")
-        out[name] = dict(kv.split("=", 1) for kv in rest.split(",") if kv)
-    return out
 
 
 def _profile(cfg: Any, run: Any, step: int, n: int) -> dict[str, float]:
@@ -68,7 +62,7 @@ def run(argv: list[str]) -> dict[str, Any]:
     p.add_argument("--steps", type=int, default=5)
     p.add_argument("--config", action="append", default=[], help="NAME=key=value,key=value")
     args = p.parse_args(argv)
-    configs = _parse(args.config) if args.config else DEFAULT_CONFIGS
+    configs = parse_configs(args.config) if args.config else DEFAULT_CONFIGS
     ds = synthetic.render(synthetic.load_scene(args.scene))
     state = None
     if args.checkpoint:

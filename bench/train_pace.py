@@ -23,25 +23,9 @@ import os
 import time
 from typing import Any
 
+from bench._configs import parse_configs
+
 DEFAULT_CONFIGS = {"default": {}, "auto": {"model.size": "auto"}}
-
-
-def parse_configs(items: list[str]) -> dict[str, dict[str, str]]:
-    """NAME=key=value,key=value items as {NAME: {key: value}}; a bare NAME= is the defaults.
-
-    >>> parse_configs(["default=", "auto=model.size=auto,seed=1"])
-    {'default': {}, 'auto': {'model.size': 'auto', 'seed': '1'}}
-    """
-    out: dict[str, dict[str, str]] = {}
-    for item in items:
-        name, sep, rest = item.partition("=")
-        if not name or not sep:
-            raise SystemExit(f"--config {item!r}: expected NAME=key=value,... (or NAME=)")
-        pairs = [kv for kv in rest.split(",") if kv]
-        if any("=" not in kv for kv in pairs):
-            raise SystemExit(f"--config {item!r}: every override is key=value")
-        out[name] = dict(kv.split("=", 1) for kv in pairs)
-    return out
 
 
 def race(
@@ -62,8 +46,7 @@ def race(
     total = steps if steps is not None else next(iter(runs.values()))[0].train.steps
     if any(cfg.train.steps < total for cfg, _, _ in runs.values()):
         raise SystemExit(f"--steps {total} is past the schedule of a config")
-    quarter = [0.0] * 4
-    secs = {name: list(quarter) for name in runs}
+    secs = {name: [0.0] * 4 for name in runs}  # per quarter of the schedule
     for start in range(0, total, block):
         for name, (cfg, run, _) in runs.items():
             for step in range(start, min(start + block, total)):

@@ -371,7 +371,7 @@ def _setup(
 ) -> tuple[_Run, Frame]:
     torch.manual_seed(cfg.seed)
     frame = Frame.for_dataset(dataset, cfg.sdf.bbox_padding)
-    prior_depth, prior_s, prior_eps = None, None, 0.0
+    prior_depth, prior_s, prior_eps, record = None, None, 0.0, None
     if cfg.prior.enabled:
         record = prior_record(dataset, mvs_config(cfg.prior), cfg.prior.mvs_view_every)
         prior, prior_s = load_or_build_prior(
@@ -394,7 +394,7 @@ def _setup(
     gen.manual_seed(cfg.seed)
     run = _Run(model, make_optimizer(model, cfg), gen, bank)
     run.prior_eps, run.prior_s = prior_eps, prior_s
-    run.prior_record = record if cfg.prior.enabled else None
+    run.prior_record = record
     run.objective = Objective(cfg, prior_eps)
     if cfg.curve.enabled:
         run.curve_gt = gt_subsample(dataset.gt_points, dataset.gt_mesh, cfg.curve.points, cfg.seed)

@@ -2,7 +2,8 @@
 
 import pytest
 
-from bench.train_pace import parse_configs, race
+from bench._configs import parse_configs
+from bench.train_pace import race
 
 
 def test_configs_take_turns_and_each_gets_its_own_figures(tiny_sphere):
