@@ -17,19 +17,18 @@ part of the scene and the GT settings (Scene.geometry_key). Loading returns the 
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
 
+from data.cache import cache_root, cached_arrays
 from synthetic.meshsdf import MeshShape
 from synthetic.scene import Scene
 from synthetic.trace import intra_op_threads, sdf_and_grad
 
-__all__ = ["ground_truth", "cache_dir", "gt_key", "save_atomic", "marching_cubes_sdf"]
+__all__ = ["ground_truth", "cache_dir", "gt_key", "marching_cubes_sdf"]
 __all__ += ["project_to_surface", "GT_VERSION"]
 
 GT_VERSION = 1  # bump when the GT construction changes: old cache entries are then ignored
@@ -39,7 +38,7 @@ EVAL_CHUNK = 1 << 20
 
 
 def cache_dir() -> Path:
-    return Path(os.environ.get("SURFBENCH_CACHE", "~/.cache/surfbench")).expanduser() / "gt"
+    return cache_root() / "gt"
 
 
 def gt_key(scene: Scene) -> str:
@@ -194,18 +193,15 @@ def ground_truth(
     import trimesh
 
     key = gt_key(scene)
-    path = cache_dir() / f"{key}.npz"
-    if use_cache and path.is_file():
-        with np.load(path, allow_pickle=False) as z:
-            verts, faces, pts = z["vertices"], z["faces"], z["points"]
-            dropped, source = int(z["dropped"]), str(z["source"])
-    else:
+
+    def build() -> dict[str, Any]:
         with intra_op_threads(threads):
             verts, faces, pts, dropped, source = _build(scene)
-        if use_cache:
-            save_atomic(
-                path, vertices=verts, faces=faces, points=pts, dropped=dropped, source=source
-            )
+        return dict(vertices=verts, faces=faces, points=pts, dropped=dropped, source=source)
+
+    z = cached_arrays(cache_dir() / f"{key}.npz", build, use_cache)
+    verts, faces, pts = z["vertices"], z["faces"], z["points"]
+    dropped, source = int(z["dropped"]), str(z["source"])
     info = {
         "gt_mesh_resolution": scene.gt.mesh_resolution if source == "marching_cubes" else None,
         "gt_mesh_source": source,
@@ -215,17 +211,3 @@ def ground_truth(
         "gt_key": key,
     }
     return trimesh.Trimesh(verts, faces, process=False), pts, info
-
-
-def save_atomic(path: Path, **arrays: Any) -> None:
-    """np.savez to a temporary file in the same folder, then an atomic rename: a reader never
-    sees half a cache entry, and two builders racing leave one whole file."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp.npz")
-    os.close(fd)
-    try:
-        np.savez(tmp, **arrays)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)

@@ -34,8 +34,9 @@ from typing import Any, NamedTuple
 import numpy as np
 import torch
 
+from data.cache import cached_arrays
 from data.dataset import pixel_rays
-from synthetic.groundtruth import cache_dir, gt_key, save_atomic
+from synthetic.groundtruth import cache_dir, gt_key
 from synthetic.render import _intersect, camera_rig
 from synthetic.scene import Scene
 from synthetic.trace import intra_op_threads, ray_box
@@ -174,16 +175,6 @@ def _key(scene: Scene, rule: tuple, points: np.ndarray | None = None) -> str:
     return h.hexdigest()[:20]
 
 
-def _cached(path, use_cache: bool, build) -> dict[str, np.ndarray]:
-    if use_cache and path.is_file():
-        with np.load(path, allow_pickle=False) as z:
-            return {k: z[k] for k in z.files}
-    arrays = build()
-    if use_cache:
-        save_atomic(path, **arrays)
-    return arrays
-
-
 def scene_obs(
     scene: Scene,
     gt_points: np.ndarray,
@@ -208,15 +199,15 @@ def scene_obs(
     pts_key = _key(scene, ("points", offset), gt_points)
     folder = cache_dir()
     with intra_op_threads(threads):
-        vol = _cached(
+        vol = cached_arrays(
             folder / f"{gt_key(scene)}-obsvol-{vol_key}.npz",
-            use_cache,
             lambda: dict(zip(("counts", "bb"), volume_counts(scene, voxel, margin))),
-        )
-        pts = _cached(
-            folder / f"{gt_key(scene)}-obspts-{pts_key}.npz",
             use_cache,
+        )
+        pts = cached_arrays(
+            folder / f"{gt_key(scene)}-obspts-{pts_key}.npz",
             lambda: {"gt_counts": point_camera_counts(scene, gt_points, offset)},
+            use_cache,
         )
     key = f"{vol_key}-{pts_key}"
     return Observation(vol["counts"], vol["bb"], voxel, margin, pts["gt_counts"], key)

@@ -155,14 +155,18 @@ def test_cache_is_reused_and_a_camera_change_rebuilds(tmp_path, monkeypatch):
     monkeypatch.setenv("SURFBENCH_CACHE", str(tmp_path))
     gt = np.array([[0.0, 0.0, 0.1], [0.0, 0.0, -0.1]])
     first = scene_obs(scene([SLAB], views=2, elevation=45.0), gt)
-    files = sorted(p.name for p in (tmp_path / "gt").iterdir())
+
+    def entries() -> list[str]:  # the cache entries, not their lock files (data.cache)
+        return sorted(p.name for p in (tmp_path / "gt").glob("*.npz"))
+
+    files = entries()
     assert len(files) == 2 and "-obspts-" in files[0] and "-obsvol-" in files[1]
     again = scene_obs(scene([SLAB], views=2, elevation=45.0), gt)
     assert again.key == first.key and np.array_equal(again.counts, first.counts)
     other = scene_obs(scene([SLAB], views=3, elevation=45.0), gt)  # one more camera
-    assert other.key != first.key and len(list((tmp_path / "gt").iterdir())) == 4
+    assert other.key != first.key and len(entries()) == 4
     rule = scene_obs(scene([SLAB], views=2, elevation=45.0), gt, margin=0.1)  # another rule
-    assert rule.key not in (first.key, other.key) and len(list((tmp_path / "gt").iterdir())) == 5
+    assert rule.key not in (first.key, other.key) and len(entries()) == 5
     # other points reuse the volume: one new file, the point counts
     scene_obs(scene([SLAB], views=2, elevation=45.0), gt[:1])
-    assert len(list((tmp_path / "gt").iterdir())) == 6
+    assert len(entries()) == 6

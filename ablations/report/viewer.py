@@ -12,13 +12,14 @@ reached the report is built without the viewer and says so.
 
 from __future__ import annotations
 
-import os
 import shutil
 import subprocess
 import tarfile
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
+
+from data.cache import cache_root
 
 __all__ = ["THREE_VERSION", "VENDOR_DIR", "ViewerRun", "Vendored", "vendor_three", "asset"]
 
@@ -57,8 +58,7 @@ def asset(name: str) -> str:
 
 
 def _cache_dir() -> Path:
-    root = Path(os.environ.get("SURFBENCH_CACHE", "~/.cache/surfbench")).expanduser()
-    return root / "npm" / f"three-{THREE_VERSION}"
+    return cache_root() / "npm" / f"three-{THREE_VERSION}"
 
 
 def _complete(folder: Path) -> bool:

@@ -1,22 +1,22 @@
 """The MVS prior of a dataset, built once and cached on disk.
 
 Key: the training images (bytes), intrinsics, poses and view ids, the MVS settings and
-PRIOR_VERSION. Cache: `$SURFBENCH_CACHE/prior/<key>.npz` (default ~/.cache/surfbench). The
-seconds it took to build are stored with it, so a run that reads the cache still reports what
-the prior cost (metrics.json cost.prior_s).
+PRIOR_VERSION. Cache: `$SURFBENCH_CACHE/prior/<key>.npz` (default ~/.cache/surfbench; data.cache:
+parallel runs of one scene build it once). The seconds it took to build are stored with it, so a
+run that reads the cache still reports what the prior cost (metrics.json cost.prior_s).
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
-import os
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from data.cache import cache_root, cached_arrays
 from data.dataset import Dataset
 from recon.prior.mvs import MVSPrior, consistency_filter, mvs_prior
 from recon.prior.patchmatch import MVSConfig
@@ -49,7 +49,7 @@ def mvs_config(prior: Any) -> MVSConfig:
 
 
 def prior_cache_dir() -> Path:
-    return Path(os.environ.get("SURFBENCH_CACHE", "~/.cache/surfbench")).expanduser() / "prior"
+    return cache_root() / "prior"
 
 
 def prior_key(ds: Dataset, cfg: MVSConfig, views: list[int]) -> str:
@@ -97,18 +97,9 @@ def load_or_build_prior(
     cfg = cfg or MVSConfig()
     views = list(ds.train_ids)[:: max(1, view_every)]
     path = prior_cache_dir() / f"{key or prior_key(ds, cfg, views)}.npz"
-    if use_cache and path.exists():
-        prior, build_s = _read(path)
-    else:
-        prior, build_s = _build(ds, cfg, views, path if use_cache else None, progress)
-    if min_consistent > 0:
-        consistency_filter(prior, ds, min_consistent)
-    return prior, build_s
-
-
-def _read(path: Path) -> tuple[MVSPrior, float]:
-    z = np.load(path, allow_pickle=False)
-    info = json.loads(str(z["info"]))
+    z = cached_arrays(
+        path, lambda: _arrays(_build(ds, cfg, views, progress)), use_cache, compressed=True
+    )
     prior = MVSPrior(
         views=[int(v) for v in z["views"]],
         depth=z["depth"],
@@ -116,34 +107,31 @@ def _read(path: Path) -> tuple[MVSPrior, float]:
         cost=z["cost"],
         mask=z["mask"],
         accuracy=float(z["accuracy"]),
-        info=info,
+        info=json.loads(str(z["info"])),
     )
-    return prior, float(info["build_s"])
+    if min_consistent > 0:
+        consistency_filter(prior, ds, min_consistent)
+    return prior, float(prior.info["build_s"])
 
 
-def _build(
-    ds: Dataset, cfg: MVSConfig, views: list[int], path: Path | None, progress: bool = False
-) -> tuple[MVSPrior, float]:
+def _build(ds: Dataset, cfg: MVSConfig, views: list[int], progress: bool = False) -> MVSPrior:
     t0 = time.perf_counter()
     # the heavy baseline starts from random planes: it needs no SfM points
     points = np.zeros((0, 3))
     if cfg.method == "light":
         points = triangulate(ds, progress=progress).filtered().xyz
     prior = mvs_prior(ds, points, cfg, views=views, progress=progress)
-    build_s = time.perf_counter() - t0
-    prior.info.update(build_s=build_s, sfm_points=len(points))
-    if path is not None:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(".tmp.npz")
-        np.savez_compressed(
-            tmp,
-            views=np.array(views),
-            depth=prior.depth,
-            normal=prior.normal,
-            cost=prior.cost,
-            mask=prior.mask,
-            accuracy=np.array(prior.accuracy),
-            info=np.array(json.dumps(prior.info, default=int)),
-        )
-        os.replace(tmp, path)  # atomic: parallel runs of one scene never read half a file
-    return prior, build_s
+    prior.info.update(build_s=time.perf_counter() - t0, sfm_points=len(points))
+    return prior
+
+
+def _arrays(prior: MVSPrior) -> dict[str, np.ndarray]:
+    return dict(
+        views=np.array(prior.views),
+        depth=prior.depth,
+        normal=prior.normal,
+        cost=prior.cost,
+        mask=prior.mask,
+        accuracy=np.array(prior.accuracy),
+        info=np.array(json.dumps(prior.info, default=int)),
+    )
