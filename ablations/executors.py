@@ -4,9 +4,12 @@ Both executors call the same `execute_run` inside the worker: a run works in run
 and the folder is renamed to runs/<id> when the run ends, so runs/<id> is always complete. A run
 that was killed leaves its partial folder; the next attempt starts in it (recon resumes from its
 checkpoint there). Per-run timeouts kill the worker: a fresh process replaces it (local), or
-Ray's force-cancel kills the task's worker (ray). A worker runs a run at the torch thread count
-of its spec (`spec.context["threads"]`, part of the run id) and measures the run's own peak
-memory (`PeakMemory`): a reused worker's ru_maxrss would be an earlier run's peak.
+Ray's force-cancel kills the task's worker (ray). A local run's clock starts when its worker
+takes it up, so a replacement worker's start (spawn, imports) is not the run's time; a worker
+that has not started its run WORKER_START_S after the hand-over is killed and the run failed.
+A worker runs a run at the torch thread count of its spec (`spec.context["threads"]`, part of
+the run id) and measures the run's own peak memory (`PeakMemory`): a reused worker's ru_maxrss
+would be an earlier run's peak.
 """
 
 from __future__ import annotations
@@ -23,7 +26,7 @@ import time
 import traceback
 from collections import deque
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import asdict, replace
+from dataclasses import asdict, dataclass, replace
 from multiprocessing.connection import Connection, wait
 from pathlib import Path
 from typing import Any
@@ -306,6 +309,22 @@ def _set_threads(n: int) -> None:
     torch.set_num_threads(n)
 
 
+_STARTED = "started"  # a worker's first message about a run; its outcome follows
+WORKER_START_S = 300.0  # a fresh worker's spawn and imports: seconds, minutes on a loaded machine
+
+
+@dataclass
+class _Task:
+    spec: RunSpec
+    since: float  # the hand-over, then (started) the run's start in its worker
+    started: bool = False
+
+    def deadline(self) -> float | None:
+        if not self.started:
+            return self.since + WORKER_START_S + (self.spec.timeout_s or 0.0)
+        return None if self.spec.timeout_s is None else self.since + self.spec.timeout_s
+
+
 def _worker_main(
     conn: Connection, trainer: Trainer, env: dict, parent_pid: int, threads: int
 ) -> None:
@@ -319,7 +338,11 @@ def _worker_main(
             return
         spec, run_root = msg
         n = spec.context.get("threads", threads)  # the count the run id was made with
-        _set_threads(n)
+        _set_threads(n)  # the first call imports torch: seconds, part of the worker's start
+        try:
+            conn.send(_STARTED)  # the run's clock starts here, not at the hand-over
+        except (BrokenPipeError, OSError):
+            return
         outcome = execute_run(trainer, spec, run_root, {**env, "threads": n})
         try:
             conn.send(outcome)
@@ -337,7 +360,7 @@ class _Worker:
         )
         self.proc.start()
         child.close()  # so that the worker's death reads as EOF here
-        self.task: tuple[RunSpec, float] | None = None
+        self.task: _Task | None = None
         self.slot = 0  # which progress line shows its run
 
     def stop(self, kill: bool = False) -> None:
@@ -383,12 +406,16 @@ class LocalExecutor:
                     w.slot = free.pop(0)
                     on_start(w.slot, spec)
                     w.conn.send((spec, run_root))
-                    w.task = (spec, time.time())
+                    w.task = _Task(spec, time.time())
                     busy[w.conn] = w
                 for conn in wait(list(busy), timeout=_next_deadline(busy.values())):
-                    w = busy.pop(conn)
+                    w = busy[conn]
+                    result = self._receive(w, idle)
+                    if result is None:  # the run has started: its timeout counts from now
+                        continue
+                    del busy[conn]
                     free.append(w.slot)
-                    yield self._receive(w, idle)
+                    yield result
                 for w, result in self._expire(busy, run_root, env):
                     free.append(w.slot)
                     yield result
@@ -396,31 +423,41 @@ class LocalExecutor:
             for w in [*idle, *busy.values()]:
                 w.stop(kill=w in busy.values())
 
-    def _receive(self, w: _Worker, idle: list[_Worker]) -> Result:
-        spec, started = w.task
-        w.task = None
+    def _receive(self, w: _Worker, idle: list[_Worker]) -> Result | None:
+        """The run's result, or None when the message was the worker's start of the run."""
+        task = w.task
         try:
             outcome = w.conn.recv()
+            if outcome == _STARTED:
+                w.task = _Task(task.spec, time.time(), started=True)
+                return None
             idle.append(w)
         except (EOFError, OSError):
             w.proc.join(timeout=5)
             reason = f"worker process died (exit code {w.proc.exitcode})"
-            outcome = RunOutcome("failed", reason, started=started, finished=time.time())
+            outcome = RunOutcome("failed", reason, started=task.since, finished=time.time())
             w.stop(kill=True)
-        return spec, outcome
+        w.task = None
+        return task.spec, outcome
 
     def _expire(self, busy: dict, run_root: Path, env: dict) -> Iterator[tuple[_Worker, Result]]:
         now = time.time()
         for conn, w in list(busy.items()):
-            spec, started = w.task
-            if spec.timeout_s is not None and now - started >= spec.timeout_s:
-                del busy[conn]
-                w.stop(kill=True)
-                yield w, (spec, _timeout_outcome(spec, started, env))
+            task, deadline = w.task, w.task.deadline()
+            if deadline is None or now < deadline:
+                continue
+            del busy[conn]
+            w.stop(kill=True)
+            if task.started:
+                yield w, (task.spec, _timeout_outcome(task.spec, task.since, env))
+            else:
+                reason = f"the worker did not start the run within {WORKER_START_S:g} s"
+                yield w, (task.spec, RunOutcome("failed", reason, env=env, started=task.since,
+                                                finished=now))  # fmt: skip
 
 
 def _next_deadline(workers: Any) -> float | None:
-    deadlines = [w.task[1] + w.task[0].timeout_s for w in workers if w.task and w.task[0].timeout_s]
+    deadlines = [d for w in workers if w.task and (d := w.task.deadline()) is not None]
     return max(0.0, min(deadlines) - time.time()) if deadlines else None
 
 

@@ -77,6 +77,45 @@ def test_failures_and_divergence_are_recorded_and_the_rest_finishes(tmp_path, ca
     assert not list((tmp_path / "out" / "runs").glob(".partial-*"))
 
 
+def _late_stub() -> StubTrainer:
+    time.sleep(3.0)
+    return SlowToStartTrainer()
+
+
+class SlowToStartTrainer(StubTrainer):
+    """The stub, 3 s late into every worker: a worker unpickles its trainer as it starts, where
+    the real trainer's imports take their time."""
+
+    def __reduce__(self):
+        return (_late_stub, ())
+
+
+def _run_late(tmp_path: Path):
+    m = tmp_path / "m.yaml"
+    m.write_text(MATRIX.replace("scenes:", "timeout_s: 2\nscenes:"))
+    return run_matrix(m, tmp_path / "out", trainer=SlowToStartTrainer(), progress=False,
+                      report=False, only=["NG+P"], workers=2)  # fmt: skip
+
+
+def test_a_workers_start_is_not_its_first_runs_time(tmp_path, calls):
+    # each fresh worker takes 3 s to start; the runs themselves are far under the 2 s timeout
+    s = _run_late(tmp_path)
+    assert s.counts == {"ok": 2}
+    with Store(tmp_path / "out" / "results.sqlite") as store:
+        assert all(r.wall_s < 2 for r in store.runs().values())
+
+
+def test_a_worker_that_never_starts_its_run_is_killed(tmp_path, calls, monkeypatch):
+    import ablations.executors
+
+    monkeypatch.setattr(ablations.executors, "WORKER_START_S", 0.5)
+    s = _run_late(tmp_path)  # 3 s to start, 0.5 s + the 2 s timeout allowed
+    assert s.counts == {"failed": 2} and not calls()
+    with Store(tmp_path / "out" / "results.sqlite") as store:
+        reasons = {r.reason for r in store.runs().values()}
+    assert reasons == {"the worker did not start the run within 0.5 s"}
+
+
 def test_rerun_skips_finished_retries_failed_and_force_reruns_all(tmp_path, calls):
     run(tmp_path)
     assert sum(calls().values()) == 8
@@ -99,15 +138,15 @@ def test_narrowed_rerun_runs_only_the_selection(tmp_path, calls):
 
 def test_timeout_kills_the_worker_and_the_next_runs_finish(tmp_path, calls):
     text = MATRIX.replace("{stub.fail: true}", "{stub.sleep_s: 60}").replace(
-        "scenes:", "timeout_s: 8\nscenes:"
-    )  # 8 s: the clock includes the worker's start (spawn + imports), slow on a loaded machine
+        "scenes:", "timeout_s: 3\nscenes:"
+    )  # a run's clock starts in its worker: a replacement's start (imports) is not counted
     text = text.replace("  - {id: DIV, overrides: {stub.diverge: true}}\n", "")
     s = run(tmp_path, text, only=["FAIL", "NG+P"])
     assert s.counts == {"timeout": 2, "ok": 2}
     with Store(tmp_path / "out" / "results.sqlite") as store:
         rows = [r for r in store.runs().values() if r.status == "timeout"]
-    assert all("timed out after 8 s" in r.reason for r in rows)
-    assert all(8 <= r.wall_s < 40 for r in rows)
+    assert all("timed out after 3 s" in r.reason for r in rows)
+    assert all(3 <= r.wall_s < 30 for r in rows)
 
 
 def test_two_workers_give_the_same_results(tmp_path, calls):
