@@ -1,5 +1,7 @@
 from __future__ import annotations
 
+import os
+
 import pytest
 import torch
 
@@ -15,6 +17,16 @@ def _scans_found() -> bool:
     except ValueError:
         return False
     return True
+
+
+def pytest_configure(config):
+    # Under pytest-xdist (scripts/test.sh runs `-n auto`) each worker process gets its share of
+    # the cores for torch's intra-op pool, so that the workers' pools do not oversubscribe them.
+    workers = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
+    if workers > 1:
+        from ablations.executors import threads_per_worker
+
+        torch.set_num_threads(threads_per_worker(workers))
 
 
 def pytest_collection_modifyitems(config, items):

@@ -68,6 +68,16 @@ def _records(path):
 
 
 @pytest.fixture()
+def one_thread():
+    """Train at one torch thread (the runs compared here must take the same float paths), and
+    give the process its setting back."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
+@pytest.fixture()
 def tiny_cfg():
     return {"train.steps": 12, "train.log_every": 4, "train.rays_per_batch": 64,
             "extract.resolution": 32, "eval.geometry_points": 5000, "eval.parts": False,
@@ -76,9 +86,8 @@ def tiny_cfg():
 
 
 def test_curve_points_are_logged_and_change_nothing_of_the_training(
-    tiny_sphere, tmp_path, tiny_cfg
+    tiny_sphere, tmp_path, tiny_cfg, one_thread
 ):
-    torch.set_num_threads(1)
     on = train(make_config(tiny_cfg), tiny_sphere, tmp_path / "on", progress=False)
     off = train(make_config({**tiny_cfg, "curve.enabled": False}), tiny_sphere, tmp_path / "off",
                 progress=False)  # fmt: skip
@@ -96,10 +105,9 @@ def test_curve_points_are_logged_and_change_nothing_of_the_training(
     assert all(math.isfinite(p["chamfer"]) for p in logged if p["status"] == "ok")
 
 
-def test_a_resumed_run_keeps_its_curve(tiny_sphere, tmp_path, tiny_cfg, monkeypatch):
+def test_a_resumed_run_keeps_its_curve(tiny_sphere, tmp_path, tiny_cfg, monkeypatch, one_thread):
     import recon.train as rt
 
-    torch.set_num_threads(1)
     cfg = make_config({**tiny_cfg, "train.checkpoint_every": 6})
     full = train(cfg, tiny_sphere, tmp_path / "full", progress=False)
     real_step = rt._step

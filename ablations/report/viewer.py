@@ -12,6 +12,7 @@ reached the report is built without the viewer and says so.
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 import tarfile
@@ -88,7 +89,11 @@ def _npm_pack(dest: Path) -> str | None:
                 src = tar.extractfile(member)
                 if src is None:
                     return f"the three@{THREE_VERSION} tarball lacks {member}"
-                (dest / name).write_bytes(src.read())
+                # each file whole or not at all (a rename in its folder): another process
+                # may be reading the cache
+                part = dest / f".{name}.{os.getpid()}.part"
+                part.write_bytes(src.read())
+                os.replace(part, dest / name)
     return None
 
 
