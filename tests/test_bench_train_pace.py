@@ -7,7 +7,10 @@ from bench.train_pace import race
 
 
 def test_configs_take_turns_and_each_gets_its_own_figures(tiny_sphere):
-    configs = {"default": {}, "auto": {"model.size": "auto"}, "small": {"encoding.levels": 4}}
+    # the figures' bookkeeping is under test, not speed: few rays, a coarse occupancy grid
+    small = {"train.rays_per_batch": 256, "sampling.grid_resolution": 32}
+    configs = {"default": small, "auto": {**small, "model.size": "auto"},
+               "small": {**small, "encoding.levels": 4}}  # fmt: skip
     out = race(configs, tiny_sphere, steps=6, block=4, seed=0)
     assert out["steps"] == 6 and out["block"] == 4
     for name in configs:
