@@ -274,7 +274,11 @@ def test_per_part_metrics_rejects_bad_arguments(kwargs, match):
 
 
 def test_evaluate_parts_of_the_gt_mesh_itself(gt_cache):
-    scene = synthetic.load_scene("sphere", {"gt.mesh_resolution": 64, "gt.points": 1000})
+    # a small rig: the parts' visible fractions (a sphere-traced volume, most of the time at the
+    # default 48 views) are not what this test checks
+    scene = synthetic.load_scene("sphere", {"gt.mesh_resolution": 64, "gt.points": 1000,
+                                            "image.width": 32, "image.height": 32,
+                                            "cameras.views": 8})  # fmt: skip
     mesh = ground_truth(scene)[0]
     rec = evaluate_parts(mesh, scene, n_points=20_000, tau=0.05)
     assert rec["status"] == "ok" and (rec["tau"], rec["n_points"]) == (0.05, 20_000)
