@@ -28,7 +28,8 @@ import torch
 from torch import Tensor
 
 from recon import _encoding_fast as fe
-from recon.encoding import HashGrid, LevelSpec, _reference_level
+from recon.encoding import HashGrid, _reference_level
+from recon.levels import LevelSpec
 
 # (N, levels, features, log2_table_size, finest): typical sizes of this project on CPU (brief).
 SETTINGS = {

@@ -27,7 +27,7 @@ from functools import lru_cache
 import torch
 from torch import Tensor
 
-from recon.encoding import HASH_PRIMES, LevelSpec
+from recon.levels import HASH_PRIMES, LevelSpec
 
 __all__ = ["fast_encode", "encode_jet", "index_dtype"]
 

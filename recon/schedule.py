@@ -2,7 +2,7 @@
 
 docs/design.md, "Formulas": `start_levels` hash levels are active at step 0 and one more every
 `level_every` steps; eps = eps_cells x the cell size of the finest active level (the resolutions
-are recon.encoding.grid_resolutions, so eps always matches HashGrid.cell_size); the curvature
+are recon.levels.grid_resolutions, so eps always matches HashGrid.cell_size); the curvature
 weight warms up linearly, w_curv(step) = w_curv * min(1, step / warmup). Each variant flag changes
 exactly one input: `schedule.progressive` only the level count (hence eps), `curvature_warmup` only
 the curvature weight, so a leave-one-out ablation changes one thing (docs/design.md,
@@ -17,7 +17,7 @@ import math
 from dataclasses import dataclass
 
 from recon.config import Config
-from recon.encoding import grid_resolutions
+from recon.levels import grid_resolutions
 
 __all__ = ["StepState", "step_state", "lr_scale", "cos_anneal"]
 

@@ -24,8 +24,8 @@ import numpy as np
 import torch
 
 from data.cache import cache_root, cached_arrays
-from synthetic.meshsdf import MeshShape
 from synthetic.scene import Scene
+from synthetic.shapes import MeshShape
 from synthetic.trace import intra_op_threads, sdf_and_grad
 
 __all__ = ["ground_truth", "cache_dir", "gt_key", "marching_cubes_sdf"]

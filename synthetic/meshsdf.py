@@ -23,14 +23,12 @@ import math
 import os
 from functools import lru_cache
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 import torch
 
-from synthetic.shapes import MeshShape
-
-__all__ = ["MeshShape", "MeshSdf", "resolve_data_path", "data_roots", "load_normalised_mesh"]
+__all__ = ["MeshSdf", "resolve_data_path", "data_roots", "load_normalised_mesh"]
 __all__ += ["mesh_ray_caster", "mesh_engine", "mesh_distance", "file_digest"]
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
@@ -167,7 +165,14 @@ def file_digest(path: str) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
 
 
-def mesh_ray_caster(shapes: list[MeshShape]) -> Any:
+class PlacedMesh(Protocol):
+    """What the ray caster needs of a scene's mesh node (synthetic.shapes.MeshShape, which
+    imports this module): its triangles placed in the scene."""
+
+    def world_mesh(self) -> Any: ...
+
+
+def mesh_ray_caster(shapes: list[PlacedMesh]) -> Any:
     """Exact first hits on the placed meshes: a callable (o [R, 3], d [R, 3]) -> t [R] (inf: none).
 
     Used by the renderer for scenes made only of meshes: ray casting finds the same surface as

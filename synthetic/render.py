@@ -17,8 +17,9 @@ import torch
 from data.dataset import Dataset, pixel_rays
 from synthetic.cameras import intrinsics
 from synthetic.materials import view_lighting
-from synthetic.meshsdf import MeshShape, mesh_ray_caster
+from synthetic.meshsdf import mesh_ray_caster
 from synthetic.scene import Scene
+from synthetic.shapes import MeshShape
 from synthetic.trace import Trace, intra_op_threads, ray_box, refine_hits, sphere_trace
 
 __all__ = ["render", "render_views", "camera_rig"]

@@ -18,6 +18,13 @@ from pydantic import Field, field_validator, model_validator
 
 from schema import AS_TUPLE, Count, NonNegative, Positive, StrictModel, tag_field, tagged_union
 from synthetic import sdf
+from synthetic.meshsdf import (
+    file_digest,
+    load_normalised_mesh,
+    mesh_distance,
+    mesh_engine,
+    resolve_data_path,
+)
 
 __all__ = ["Shape", "AnyShape", "SHAPES", "Sphere", "Box", "RoundedBox", "Torus", "Capsule"]
 __all__ += ["Cylinder", "Cone", "Plane", "MeshShape", "Union", "Intersection", "Subtraction"]
@@ -217,8 +224,6 @@ class MeshShape(Shape):
     @field_validator("path")
     @classmethod
     def _exists(cls, path: str) -> str:
-        from synthetic.meshsdf import resolve_data_path
-
         resolve_data_path(path)  # a ValueError that names the roots searched
         return path
 
@@ -232,25 +237,17 @@ class MeshShape(Shape):
     @cached_property
     def resolved(self) -> Path:
         """The mesh file under the first data root that has it."""
-        from synthetic.meshsdf import resolve_data_path
-
         return resolve_data_path(self.path)
 
     @property
     def mesh(self) -> Any:
-        from synthetic.meshsdf import load_normalised_mesh
-
         return load_normalised_mesh(str(self.resolved), self.normalize, self.margin)
 
     @property
     def engine(self) -> Any:
-        from synthetic.meshsdf import mesh_engine
-
         return mesh_engine(str(self.resolved), self.normalize, self.margin, self.sign_rays)
 
     def local(self, p: torch.Tensor) -> torch.Tensor:
-        from synthetic.meshsdf import mesh_distance
-
         if p.shape[0] == 0:
             return p.new_zeros(0)
         return mesh_distance(p, self.engine)
@@ -265,8 +262,6 @@ class MeshShape(Shape):
         return trimesh.Trimesh(verts, np.asarray(self.mesh.faces), process=False)
 
     def file_digest(self) -> str:
-        from synthetic.meshsdf import file_digest
-
         return file_digest(str(self.resolved))
 
 

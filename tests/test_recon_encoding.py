@@ -3,13 +3,8 @@ from __future__ import annotations
 import pytest
 import torch
 
-from recon.encoding import (
-    HashGrid,
-    dense_index,
-    grid_resolutions,
-    hash_index,
-    level_specs,
-)
+from recon.encoding import HashGrid, dense_index, hash_index
+from recon.levels import grid_resolutions, level_specs
 
 IMPLS = ["reference", "fast"]
 

@@ -8,7 +8,8 @@ import torch
 import yaml
 
 import synthetic
-from synthetic.meshsdf import MeshSdf, MeshShape, load_normalised_mesh, resolve_data_path
+from synthetic.meshsdf import MeshSdf, load_normalised_mesh, resolve_data_path
+from synthetic.shapes import MeshShape
 
 BUNNY_SMALL = "stanford_bunny/bun_zipper_res2.ply"
 
