@@ -4,14 +4,18 @@ observation files, a dataset's MVS prior).
 
 An entry is written whole, to a temporary file and then an atomic rename, so a reader never sees
 half of one. Its build holds an exclusive lock (fcntl) on the entry's `.lock` file: parallel runs
-of one scene (`ablate --workers N`) build it once, and the others wait and then read it.
+of one scene (`ablate --workers N`) build it once, and the others wait and then read it. An
+entry that cannot be read (torn by a writer from before entries were written whole) is built
+again, once, with a line on stderr.
 """
 
 from __future__ import annotations
 
 import fcntl
 import os
+import sys
 import tempfile
+import zipfile
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -65,5 +69,16 @@ def cached_arrays(
         with _building(path):
             if not path.is_file():  # another process may have built it while this one waited
                 save_atomic(path, build(), compressed)
+    try:
+        return _read(path)
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
+        # a torn entry (written before entries were written whole): build it again, once
+        print(f"cache: rebuilding {path} ({type(e).__name__}: {e})", file=sys.stderr)
+        with _building(path):
+            save_atomic(path, build(), compressed)
+        return _read(path)
+
+
+def _read(path: Path) -> Arrays:
     with np.load(path, allow_pickle=False) as z:
         return {k: z[k] for k in z.files}

@@ -73,3 +73,12 @@ def test_without_the_cache_nothing_touches_the_disk(tmp_path):
     arrays = cached_arrays(path, _slow_build(calls, 4), use_cache=False)
     assert int(arrays["n"]) == 4 and calls == [4]
     assert not (tmp_path / "sub").exists()
+
+
+def test_a_torn_entry_is_built_again(tmp_path, capsys):
+    path = tmp_path / "entry.npz"
+    path.write_bytes(b"PK\x03\x04 not a whole zip file")
+    calls: list[int] = []
+    assert int(cached_arrays(path, _slow_build(calls, 5))["n"]) == 5 and calls == [5]
+    assert "cache: rebuilding" in capsys.readouterr().err
+    assert int(cached_arrays(path, _slow_build(calls, 6))["n"]) == 5  # whole now: read
