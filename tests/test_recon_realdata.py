@@ -153,8 +153,12 @@ def test_a_rendered_scene_records_its_unused_masks_without_a_warning(tmp_path, c
     assert not [r for r in caplog.records if "has masks, but" in r.message]
 
 
-def test_a_real_skew_stops_megasurf_naming_the_view_and_leaves_no_folder(tmp_path, capsys):
+def test_a_real_skew_stops_megasurf_naming_the_view_and_leaves_no_folder(
+    tmp_path, capsys, monkeypatch
+):
     from recon.cli import main
+
+    monkeypatch.setenv("SURFBENCH_CACHE", str(tmp_path / "cache"))  # not the user's cache
 
     scene = synthetic.load_scene("sphere", {"image.width": 16, "image.height": 16})
     ds = synthetic.render(scene)
