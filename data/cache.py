@@ -25,6 +25,7 @@ import numpy as np
 __all__ = ["cache_root", "cached_arrays", "save_atomic"]
 
 Arrays = dict[str, np.ndarray]
+_TORN = (OSError, ValueError, EOFError, zipfile.BadZipFile)  # what np.load raises on a bad file
 
 
 def cache_root() -> Path:
@@ -71,10 +72,14 @@ def cached_arrays(
                 save_atomic(path, build(), compressed)
     try:
         return _read(path)
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
-        # a torn entry (written before entries were written whole): build it again, once
-        print(f"cache: rebuilding {path} ({type(e).__name__}: {e})", file=sys.stderr)
+    except _TORN as e:
         with _building(path):
+            try:  # another process may have rebuilt it while this one waited
+                return _read(path)
+            except _TORN:
+                pass
+            # a torn entry (written before entries were written whole): build it again, once
+            print(f"cache: rebuilding {path} ({type(e).__name__}: {e})", file=sys.stderr)
             save_atomic(path, build(), compressed)
         return _read(path)
 
