@@ -303,6 +303,30 @@ def test_time_points_add_the_prior_build_where_it_is_recorded(tmp_path):
     assert charts.pareto_front([110.0, 90.0], [0.03, 0.01]) == [1]
 
 
+def test_timing_load_counts_the_runs_that_waited_for_a_core(report):
+    from types import SimpleNamespace as Rec
+
+    from ablations.report.timing import timing_load
+
+    def rec(status, start, end, cores=2):
+        env = {"loadavg_start": [start, 0, 0], "loadavg_end": [end, 0, 0], "cpu_count": cores}
+        return Rec(status=status, env=env)
+
+    recs = [rec("ok", 0.5, 1.9), rec("ok", 1.2, 2.4), rec("ok", 3.1, 1.0), rec("ok", 2.0, 2.0)]
+    recs += [rec("failed", 9.0, 9.0), Rec(status="ok", env={})]  # neither counts
+    load = timing_load(recs)
+    assert (load.runs, load.low, load.high, load.cores, load.crowded) == (4, 0.5, 3.1, (2,), 2)
+    assert load.provenance() == (
+        "1-minute load average 0.50–3.10 at the 4 ok runs' starts and ends, on 2 cores; "
+        "2 of them above the core count"
+    )
+    assert load.note().startswith("Timings: 2 of 4 runs saw a load average above the core count")
+    assert timing_load(recs[3:4]).note() is None  # a load at the core count waits for nothing
+    assert timing_load([Rec(status="ok", env={})]) is None
+    root, _ = report  # the stub store's runs recorded their loads: the provenance says them
+    assert "timing conditions: 1-minute load average " in (root / "out" / "index.md").read_text()
+
+
 def test_a_picture_shows_the_median_seed():
     from types import SimpleNamespace as R
 

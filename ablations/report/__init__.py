@@ -36,6 +36,7 @@ from ablations.report.tables import (
     to_latex,
     to_markdown,
 )
+from ablations.report.timing import timing_load
 from ablations.store import RunRecord, Store
 from ablations.trainer import RunSpec
 from eval.metadata import metric_info
@@ -186,6 +187,7 @@ def _provenance(plan: Plan, records: dict[str, RunRecord], store: Store) -> tupl
     warnings = saturation_warnings(plan, records)  # metrics at their bound: they show nothing
     revs = [f"{rev} ({n} run{'s' * (n != 1)})" for rev, n in sorted(_revisions(recs).items())]
     machines = sorted({f"{r.env.get('hostname', '?')} ({r.env.get('device', '?')})" for r in recs})
+    load = timing_load(recs)
     return (
         ("matrix", f"{m.name} ({m.path.name}, sha256 {m.hash})"),
         ("runs", _run_counts(plan, recs)),
@@ -196,6 +198,7 @@ def _provenance(plan: Plan, records: dict[str, RunRecord], store: Store) -> tupl
         ),
         ("machines", ", ".join(machines) or "none"),
         ("total wall time", f"{store.total_wall_s(m.name):.1f} s over all sessions"),
+        ("timing conditions", load.provenance() if load else "no load averages recorded"),
         (
             "overrides for every variant (--set)",
             ", ".join(f"{k}={v}" for k, v in plan.sets.items()) or "none",
@@ -232,6 +235,9 @@ def _first_screen(plan: Plan, records: dict[str, RunRecord]) -> tuple[str, ...]:
         lines.append(
             "Overrides for every variant: " + ", ".join(f"{k}={v}" for k, v in plan.sets.items())
         )
+    load = timing_load(recs)
+    if load is not None and load.note():
+        lines.append(load.note())
     masks = _mask_note(plan, records)
     return tuple(lines) + ((masks,) if masks else ())
 
