@@ -8,4 +8,4 @@ cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 .venv/bin/ruff format --check .
 .venv/bin/ruff check .
-.venv/bin/python -m pytest -q -n auto --dist loadfile "$@"
+.venv/bin/python -m pytest -q -n auto --dist loadfile --durations=15 "$@"
