@@ -5,8 +5,9 @@ and the folder is renamed to runs/<id> when the run ends, so runs/<id> is always
 that was killed leaves its partial folder; the next attempt starts in it (recon resumes from its
 checkpoint there). Per-run timeouts kill the worker: a fresh process replaces it (local), or
 Ray's force-cancel kills the task's worker (ray). A local run's clock starts when its worker
-takes it up, so a replacement worker's start (spawn, imports) is not the run's time; a worker
-that has not started its run WORKER_START_S after the hand-over is killed and the run failed.
+takes it up, so a replacement worker's start (a fork of the fork server, or a spawn and its
+imports) is not the run's time; a worker that has not started its run WORKER_START_S after the
+hand-over is killed and the run failed.
 A worker runs a run at the torch thread count of its spec (`spec.context["threads"]`, part of
 the run id) and measures the run's own peak memory (`PeakMemory`): a reused worker's ru_maxrss
 would be an earlier run's peak.
@@ -14,7 +15,6 @@ would be an earlier run's peak.
 
 from __future__ import annotations
 
-import ctypes
 import json
 import multiprocessing as mp
 import os
@@ -272,15 +272,35 @@ def _timeout_outcome(spec: RunSpec, started: float, env: dict[str, Any]) -> RunO
     )
 
 
-def _die_with_parent(parent_pid: int) -> None:
-    """Linux: get SIGKILL when the parent dies, so orphans never write into a resumed matrix."""
-    if sys.platform.startswith("linux"):
+def _die_with_parent(alive: Connection) -> None:
+    """SIGKILL this worker the moment `ablate` dies, so that an orphan never finishes a run
+    (renaming its folder) while a resumed matrix works on it. `alive` is the read end of a pipe
+    whose only write end `ablate` holds and never writes: its EOF is the parent's death, however
+    it died, and also before this call. (PR_SET_PDEATHSIG would not do: a worker forked by the
+    fork server is the server's child, and the server lives as long as any of its children.)"""
+
+    def watch() -> None:
         try:
-            ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # 1 = PR_SET_PDEATHSIG
-        except (OSError, AttributeError):
+            alive.recv()
+        except (EOFError, OSError):
             pass
-    if os.getppid() != parent_pid:
-        os._exit(1)
+        os.kill(os.getpid(), signal.SIGKILL)
+
+    threading.Thread(target=watch, name="ablate-parent-watch", daemon=True).start()
+
+
+def _worker_context(trainer: Trainer) -> Any:
+    """Where the platform has it, a fork server that has imported torch and the trainer's module
+    once: a worker is then a fork of it, ready in milliseconds, where a spawned one imports them
+    again (seconds each, measured: `import torch` 4.5 s on a loaded 2-core machine). The server
+    itself is single-threaded and never runs torch, so what it forks is clean. Elsewhere: spawn.
+    Either way a worker starts with the parent's environment and working folder of the moment
+    (`_worker_main`), not the server's of when it started."""
+    if "forkserver" not in mp.get_all_start_methods():
+        return mp.get_context("spawn")
+    ctx = mp.get_context("forkserver")
+    ctx.set_forkserver_preload(["torch", type(trainer).__module__])  # only read at its start
+    return ctx
 
 
 def threads_per_worker(workers: int, cpus: int | None = None) -> int:
@@ -326,9 +346,13 @@ class _Task:
 
 
 def _worker_main(
-    conn: Connection, trainer: Trainer, env: dict, parent_pid: int, threads: int
-) -> None:
-    _die_with_parent(parent_pid)
+    conn: Connection, alive: Connection, trainer: Trainer, env: dict, threads: int,
+    environ: dict[str, str], cwd: str,
+) -> None:  # fmt: skip
+    _die_with_parent(alive)
+    os.environ.clear()  # the parent's of now: a fork server started earlier had older ones
+    os.environ.update(environ)
+    os.chdir(cwd)
     while True:
         try:
             msg = conn.recv()
@@ -353,13 +377,15 @@ def _worker_main(
 class _Worker:
     def __init__(self, ctx: Any, trainer: Trainer, env: dict, threads: int):
         self.conn, child = ctx.Pipe(duplex=True)
+        alive, self.alive = ctx.Pipe(duplex=False)  # never written: closed when we die
         self.proc = ctx.Process(
             target=_worker_main,
-            args=(child, trainer, env, os.getpid(), threads),
+            args=(child, alive, trainer, env, threads, dict(os.environ), os.getcwd()),
             name="ablate-worker",
         )
         self.proc.start()
         child.close()  # so that the worker's death reads as EOF here
+        alive.close()  # so that ours is the only write end
         self.task: _Task | None = None
         self.slot = 0  # which progress line shows its run
 
@@ -374,10 +400,11 @@ class _Worker:
             self.proc.kill()
             self.proc.join(timeout=5)
         self.conn.close()
+        self.alive.close()
 
 
 class LocalExecutor:
-    """Long-lived spawned worker processes (one run at a time each), killed on timeout."""
+    """Long-lived worker processes (one run at a time each), killed on timeout."""
 
     def __init__(self, trainer: Trainer, workers: int = 1, threads: int | None = None):
         if workers < 1:
@@ -392,7 +419,7 @@ class LocalExecutor:
         """Run `specs`, yielding each (spec, outcome) as it ends; `on_start(slot, spec)` is
         called as a run is handed to a worker (slot 0..workers-1; a replacement worker takes
         the slot of the one it replaces)."""
-        ctx = mp.get_context("spawn")
+        ctx = _worker_context(self.trainer)
         threads = self.threads or threads_per_worker(self.workers)
         pending = deque(specs)
         idle: list[_Worker] = []

@@ -19,6 +19,8 @@ reference: NG+P
 scenes: [sphere]
 seeds: [0, 1]
 metrics: [chamfer, f1, train_s]
+charts: {plots: []}  # the CLI builds a report each time: the lightest one (not what is tested)
+pictures: {size: 32}
 """
 
 

@@ -36,7 +36,7 @@ metrics: [chamfer]
 
 @pytest.fixture()
 def calls(tmp_path, monkeypatch):
-    """The stub logs "start/done <id>" here (spawned workers inherit the environment)."""
+    """The stub logs "start/done <id>" here (a worker starts with the parent's environment)."""
     path = tmp_path / "calls.log"
     monkeypatch.setenv("SURFBENCH_STUB_CALLS", str(path))
 
@@ -114,6 +114,18 @@ def test_a_worker_that_never_starts_its_run_is_killed(tmp_path, calls, monkeypat
     with Store(tmp_path / "out" / "results.sqlite") as store:
         reasons = {r.reason for r in store.runs().values()}
     assert reasons == {"the worker did not start the run within 0.5 s"}
+
+
+def test_a_worker_takes_the_parents_environment_and_folder_of_the_moment(tmp_path, monkeypatch):
+    """Workers are forked by a fork server made with the first one; each still starts with the
+    parent's environment variables and working folder as they are when it is made."""
+    for k in (0, 1):
+        here = tmp_path / f"cwd{k}"
+        here.mkdir()
+        monkeypatch.chdir(here)
+        monkeypatch.setenv("SURFBENCH_STUB_CALLS", f"calls{k}.log")  # relative: the worker's cwd
+        assert run(tmp_path / f"m{k}", only=["NG+P"]).counts == {"ok": 2}
+        assert (here / f"calls{k}.log").read_text().count("start") == 2
 
 
 def test_rerun_skips_finished_retries_failed_and_force_reruns_all(tmp_path, calls):
