@@ -48,8 +48,8 @@ def test_smoke_matrix_end_to_end_holds_its_bars(tmp_path, capsys):
 
 
 def test_a_core_that_got_worse_fails_the_bars(tmp_path, capsys):
-    # test_ablations_check.NegatedEikonalTrainer flips L_eik's sign inside the worker (a spawned
-    # worker gets this process's sys.path, so it imports the test module too)
+    # test_ablations_check.NegatedEikonalTrainer flips L_eik's sign inside the worker (a worker
+    # gets this process's sys.path, so it imports the test module too)
     out = tmp_path / "out"
     crippled = "test_ablations_check:NegatedEikonalTrainer"
     argv = ["--matrix", "smoke", "--out", str(out), "--no-progress", "--only", "NG+P",
