@@ -601,9 +601,37 @@ def test_time_to_reach_by_hand(tmp_path):
 def test_default_targets_are_the_references_final_quantiles(tmp_path):
     plan, store, _ = _hand_store(tmp_path)
     res = _results(plan, store)
-    # NG+P's final chamfers 0.015, 0.016, 0.020: quantiles 1, 0.5, 0 = 0.020, 0.016, 0.015
+    # NG+P's curves stop short of the final step, so they end at the final chamfers 0.015,
+    # 0.016, 0.020: quantiles 1, 0.5, 0 = 0.020, 0.016, 0.015
     assert targets(plan.matrix, "sphere", "sphere", res) == [0.02, 0.016, 0.015]
     store.close()
+
+
+def test_default_targets_are_in_the_curves_definition(tmp_path):
+    from ablations.report.curves import curve_end
+
+    (tmp_path / "m.yaml").write_text(CURVES_MATRIX)
+    m = parse_matrix(tmp_path / "m.yaml")
+    # two curves that reach the final step (100) above the final figure, as recon's do (a coarser
+    # mesh, a GT subsample); one that stops short, whose end is its final figure
+    runs = [
+        Result("NG+P", "sphere", 0, "ok", {"chamfer": 0.020, "curve": _curve((10, 0.03))
+               + [{"step": 100, "train_s": 50.0, "chamfer": 0.0214}]}, {"train_s": 50.0,
+               "steps": 100}),
+        Result("NG+P", "sphere", 1, "ok", {"chamfer": 0.030, "curve": [{"step": 100,
+               "train_s": 60.0, "chamfer": 0.0321}]}, {"train_s": 60.0, "steps": 100}),
+        Result("NG+P", "sphere", 2, "ok", {"chamfer": 0.025, "curve": _curve((10, 0.04))},
+               {"train_s": 70.0, "steps": 100}),
+    ]  # fmt: skip
+    assert [curve_end(r) for r in runs] == [0.0214, 0.0321, 0.025]
+    assert targets(m, "sphere", "sphere", runs) == [0.0321, 0.025, 0.0214]
+    # each seed reaches its own end (by hand: the first point at or below the target)
+    # 0.0321: seed 0 at 10 s (0.03), seed 1 at 60 s, seed 2 at 70 s: median 60
+    # 0.025: seed 0 at 50 s, seed 2 at 70 s (its final 0.025), seed 1 never: median 70
+    # 0.0214: seed 0 alone, at 50 s: the median seed does not
+    cells = [reach_cell(runs, x) for x in (0.0321, 0.025, 0.0214)]
+    assert cells == ["60 s [10–70]", "70 s [50–70] (2/3 seeds)",
+                     "— not reached in 70 s; 1/3 seeds did"]  # fmt: skip
 
 
 def test_band_is_the_median_and_range_entry_by_entry(tmp_path):

@@ -61,8 +61,10 @@ TIME_TO_NOTE = (
     "recorded point at or below it): the median over seeds, with unreached seeds counted as "
     "never, [fastest–slowest seed that reached it], and how many seeds reached it when not all. "
     "— names why the median seed did not: diverged, failed, or not reached within its training. "
-    f"Targets: the matrix's `time_to`, else the reference's final chamfer over its seeds at "
-    f"quantiles {', '.join(f'{q:g}' for q in DEFAULT_QUANTILES)} (worst, median, best seed)."
+    f"Targets: the matrix's `time_to`, else the reference's chamfer at the end of its curve "
+    f"over its seeds at quantiles {', '.join(f'{q:g}' for q in DEFAULT_QUANTILES)} (worst, "
+    "median, best seed): the curve's own definition (a coarser mesh and a GT subsample), which "
+    "sits above the final chamfer of the tables."
 )
 
 

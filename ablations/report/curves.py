@@ -51,8 +51,9 @@ __all__ = [
 ]
 
 CURVE_METRIC = "chamfer"  # the metric of the time-to-reach targets (matrix `time_to`)
-# Default targets: the reference's final chamfer over its seeds at these quantiles (its worst,
-# median and best seed): "how long until a variant is as good as the reference gets".
+# Default targets: the reference's chamfer at the end of its curve over its seeds at these
+# quantiles (its worst, median and best seed): "how long until a variant is as good as the
+# reference gets", in the curve's own definition (`targets`).
 DEFAULT_QUANTILES = (1.0, 0.5, 0.0)
 
 
@@ -192,20 +193,31 @@ def _why_not(reaches: Sequence[Reach]) -> str:
     return f"not reached in {max(longest):.0f} s"
 
 
+def curve_end(r: Result, metric: str = CURVE_METRIC) -> float | None:
+    """The last value of the run's curve: a curve point's figure where the curve reaches the
+    final step, else the final figure (`run_curve`); None without one."""
+    values = [p.value for p in run_curve(r, metric) if p.value is not None]
+    return values[-1] if values else None
+
+
 def targets(m: Matrix, scene_name: str, scene_key: str, results: Sequence[Result]) -> list[float]:
     """The chamfer targets of one scene: the matrix's `time_to` list for the scene's name, else
-    the reference's final chamfer over its ok seeds at DEFAULT_QUANTILES (duplicates dropped)."""
+    the reference's chamfer at the end of its curve over its ok seeds at DEFAULT_QUANTILES
+    (duplicates dropped). Not the final figure: a curve point extracts a coarser mesh and scores
+    a GT subsample (recon/curve.py), so its chamfer sits above the final one (paper matrix: by
+    0.6–13 % at the last step), and a curve would not reach a target of the other definition,
+    not even the reference's own."""
     if scene_name in m.time_to:
         return list(m.time_to[scene_name])
-    finals = [
-        metric_value(r, CURVE_METRIC)
+    ends = [
+        curve_end(r)
         for r in results
         if r.variant == m.reference and r.scene_key == scene_key and r.status == "ok"
     ]
-    finals = [v for v in finals if v is not None]
-    if not finals:
+    ends = [v for v in ends if v is not None]
+    if not ends:
         return []
-    qs = [float(np.quantile(finals, q)) for q in DEFAULT_QUANTILES]
+    qs = [float(np.quantile(ends, q)) for q in DEFAULT_QUANTILES]
     return list(dict.fromkeys(qs))
 
 
@@ -231,7 +243,11 @@ def time_to_blocks(results: Sequence[Result], m: Matrix) -> list[Block]:
             fails = sum(r.status != "ok" for r in recorded)
             rows.append(Row(v.id, v.label, stats, (), fails, len(recorded), v.id == m.reference))
         best = tuple(_best(rows, k, info) for k, info in enumerate(infos))
-        source = "the matrix's time_to" if s.name in m.time_to else f"{m.reference}'s final chamfer"
+        source = (
+            "the matrix's time_to"
+            if s.name in m.time_to
+            else f"{m.reference}'s curve's last chamfer"
+        )
         title = f"{s.label}: seconds of training to reach a chamfer (targets: {source})"
         blocks.append(Block(title, s.key, infos, (), tuple(rows), best))
     return blocks
