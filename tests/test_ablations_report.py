@@ -12,6 +12,7 @@ import os
 import re
 import shutil
 import subprocess
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -632,6 +633,21 @@ def test_default_targets_are_in_the_curves_definition(tmp_path):
     cells = [reach_cell(runs, x) for x in (0.0321, 0.025, 0.0214)]
     assert cells == ["60 s [10–70]", "70 s [50–70] (2/3 seeds)",
                      "— not reached in 70 s; 1/3 seeds did"]  # fmt: skip
+
+
+def test_the_geometry_chart_goes_logarithmic_where_the_curves_span_decades(tmp_path):
+    from ablations.report import charts
+
+    plan, store, _ = _hand_store(tmp_path)
+    res = _results(plan, store)  # chamfer 0.06 at the start of NG+P's curves, 0.01 at AG's end
+    scene = plan.matrix.scenes[0]
+    fig = charts._geometry(res, plan.matrix, scene, None)
+    assert fig.axes[0].get_yscale() == "log" and fig.axes[0].get_xscale() == "log"
+    flat = [replace(r, metrics={**r.metrics, "curve": []}) for r in res]  # final points only
+    fig = charts._geometry(flat, plan.matrix, scene, None)  # 0.01-0.02: stays linear
+    assert fig.axes[0].get_yscale() == "linear"
+    assert charts._spans_decades([0.3, 0.02]) and not charts._spans_decades([0.05, 0.02, 0.0])
+    store.close()
 
 
 def test_band_is_the_median_and_range_entry_by_entry(tmp_path):

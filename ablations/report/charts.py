@@ -252,6 +252,12 @@ def _tradeoff_axis(
     ax.grid(alpha=0.3)
 
 
+def _spans_decades(ys: Sequence[float], ratio: float = 5.0) -> bool:
+    """Whether positive values span more than `ratio`: then an axis of them is logarithmic."""
+    pos = [y for y in ys if y > 0 and math.isfinite(y)]
+    return bool(pos) and max(pos) / min(pos) > ratio
+
+
 def _geometry(results: Sequence[Result], m: Matrix, scene: SceneEntry, px: float | None) -> Any:
     """Chamfer against training time: median line, min–max band, Pareto front."""
     style = _style(m)
@@ -278,6 +284,9 @@ def _geometry(results: Sequence[Result], m: Matrix, scene: SceneEntry, px: float
     ts = [p[0] for p in pts]
     if min(ts) > 0 and max(ts) / min(ts) > 5:
         ax.set_xscale("log")
+    if _spans_decades([y for b in bands for y in (*b.lo, *b.hi)]):
+        ax.set_yscale("log")  # the first points are 10x the last: on a linear axis the end,
+        # where the variants differ, would be a strip along the bottom
     info = metric_info(CURVE_METRIC)
     ax.set(
         title=scene.label, xlabel="training time (s)", ylabel=f"{column_title(info)} (scene units)"
