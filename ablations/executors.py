@@ -1,45 +1,33 @@
 """Executors map RunSpec -> RunOutcome; everything else (store, resume, report) is shared.
 
-Both executors call the same `execute_run` inside the worker: a run works in runs/.partial-<id>
-and the folder is renamed to runs/<id> when the run ends, so runs/<id> is always complete. A run
-that was killed leaves its partial folder; the next attempt starts in it (recon resumes from its
-checkpoint there). Per-run timeouts kill the worker: a fresh process replaces it (local), or
-Ray's force-cancel kills the task's worker (ray). A local run's clock starts when its worker
-takes it up, so a replacement worker's start (a fork of the fork server, or a spawn and its
-imports) is not the run's time; a worker that has not started its run WORKER_START_S after the
-hand-over is killed and the run failed.
-A worker runs a run at the torch thread count of its spec (`spec.context["threads"]`, part of
-the run id) and measures the run's own peak memory (`PeakMemory`): a reused worker's ru_maxrss
-would be an earlier run's peak.
+Both call the same `execute_run` inside the worker (ablations/run_folder.py: the run's folder,
+its provenance and its peak memory). A run past its timeout has its worker killed: a fresh
+process replaces it (local), or Ray's force-cancel kills the task's worker (ray). A local run's
+clock starts when its worker takes it up, so a replacement worker's start (a fork of the fork
+server, or a spawn and its imports) is not the run's time; a worker that has not started its run
+WORKER_START_S after the hand-over is killed and the run failed. A worker runs a run at the
+torch thread count of its spec (`spec.context["threads"]`, part of the run id).
 """
 
 from __future__ import annotations
 
-import json
 import multiprocessing as mp
 import os
-import shutil
 import signal
-import sys
 import threading
 import time
-import traceback
 from collections import deque
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass
 from multiprocessing.connection import Connection, wait
 from pathlib import Path
 from typing import Any
 
-from ablations.env import environment
 from ablations.errors import UsageError
+from ablations.run_folder import execute_run, last_line
 from ablations.trainer import RunOutcome, RunSpec, Trainer
 
 __all__ = [
-    "execute_run",
-    "partial_dir",
-    "remove_stale",
-    "PeakMemory",
     "threads_per_worker",
     "usable_cpus",
     "LocalExecutor",
@@ -53,215 +41,6 @@ OnStart = Callable[[int, RunSpec], None]  # (worker slot from 0, the run it star
 
 def _ignore(_slot: int, _spec: RunSpec) -> None:
     pass
-
-
-def _last_line(tb: str) -> str:
-    lines = [ln for ln in tb.strip().splitlines() if ln.strip()]
-    return lines[-1].strip() if lines else "unknown error"
-
-
-def _relative(path: str | Path | None, root: Path) -> str | None:
-    if path is None:
-        return None
-    p = Path(path)
-    return str(p.relative_to(root)) if p.is_absolute() and p.is_relative_to(root) else p.name
-
-
-def _old_dir(final: Path) -> Path:
-    """Where `_commit_folder` moves an older runs/<id> aside: .old-<id>-<pid>-<ns>."""
-    return final.with_name(f".old-{final.name}-{os.getpid()}-{time.time_ns()}")
-
-
-def _commit_folder(tmp: Path, final: Path) -> None:
-    """Move `tmp` to `final`; an older `final` is moved aside first, then deleted.
-
-    Between the two renames the older copy, the one the store's row describes, lives only in
-    .old-*: `remove_stale` renames it back when runs/<id> is missing after a kill there."""
-    old = None
-    if final.exists():
-        old = _old_dir(final)
-        os.rename(final, old)
-    os.rename(tmp, final)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
-
-
-def _status_kib(field: str) -> float | None:
-    """A `VmXXX:` figure of /proc/self/status in KiB (Linux), else None."""
-    try:
-        with open("/proc/self/status") as f:
-            for line in f:
-                if line.startswith(f"{field}:"):
-                    return float(line.split()[1])
-    except OSError:
-        return None
-    return None
-
-
-def _statm_rss_kib() -> float | None:
-    try:
-        with open("/proc/self/statm") as f:
-            return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1024.0
-    except (OSError, ValueError, IndexError):
-        return None
-
-
-class PeakMemory:
-    """The peak resident memory of this process from `start()` to `stop()`, in MB.
-
-    A worker runs many runs, and ru_maxrss is the process's peak since it started (in a
-    spawned process it even starts at the parent's peak, inherited across exec), so it is not
-    one run's figure. Linux can reset the peak: writing 5 to /proc/self/clear_refs sets VmHWM
-    to the current RSS, and VmHWM is then exact (kept by the kernel, no sampling gap). Where
-    the reset is refused, a thread samples /proc/self/statm every `interval_s` (it misses
-    peaks shorter than that); without /proc the figure is None. `source` says which held.
-    On CUDA the trainer's own figure (torch.cuda.max_memory_allocated) is the one to keep; its
-    counter is reset here too.
-    """
-
-    def __init__(self, interval_s: float = 0.01):
-        self.interval_s = interval_s
-        self.source: str | None = None
-        self._peak_kib = 0.0
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
-
-    def start(self) -> PeakMemory:
-        _reset_cuda_peak()
-        if _reset_high_water_mark() and _status_kib("VmHWM") is not None:
-            self.source = "VmHWM"
-        elif _statm_rss_kib() is not None:
-            self.source = "sampled"
-            self._thread = threading.Thread(target=self._sample, daemon=True)
-            self._thread.start()
-        return self
-
-    def _sample(self) -> None:
-        while True:
-            self._peak_kib = max(self._peak_kib, _statm_rss_kib() or 0.0)
-            if self._stop.wait(self.interval_s):
-                return
-
-    def stop(self) -> float | None:
-        if self.source == "VmHWM":
-            kib = _status_kib("VmHWM")
-            return None if kib is None else kib / 1024.0
-        if self._thread is not None:
-            self._stop.set()
-            self._thread.join()
-            return max(self._peak_kib, _statm_rss_kib() or 0.0) / 1024.0
-        return None
-
-
-def _reset_high_water_mark() -> bool:
-    try:
-        with open("/proc/self/clear_refs", "w") as f:
-            f.write("5")
-    except OSError:  # not Linux, or the kernel refuses it here
-        return False
-    return True
-
-
-def _reset_cuda_peak() -> None:
-    torch = sys.modules.get("torch")  # a run that uses CUDA has imported torch by now
-    if torch is not None and torch.cuda.is_available():
-        torch.cuda.reset_peak_memory_stats()
-
-
-def _with_peak_memory(outcome: RunOutcome, peak_mb: float | None, source: str | None) -> RunOutcome:
-    """The cost figures with the run's own host peak: as peak_mem_mb on the CPU, beside the
-    trainer's (CUDA) figure as host_peak_mem_mb on a GPU."""
-    cost = outcome.metrics.get("cost")
-    if not cost or peak_mb is None:
-        return outcome
-    gpu = str(cost.get("device", "")).startswith("cuda")
-    cost = {**cost, "host_peak_mem_mb" if gpu else "peak_mem_mb": peak_mb}
-    cost["peak_mem_source"] = f"host {source}" if gpu else source
-    return replace(outcome, metrics={**outcome.metrics, "cost": cost})
-
-
-def execute_run(trainer: Trainer, spec: RunSpec, run_root: Path, env: dict[str, Any]) -> RunOutcome:
-    """Run one spec in this process: never raises for a trainer error (-> status failed)."""
-    run_root = Path(run_root)
-    final = run_root / spec.run_id
-    tmp = partial_dir(run_root, spec.run_id)
-    tmp.mkdir(parents=True, exist_ok=True)
-    started = time.time()
-    load_start = os.getloadavg()  # timings drift with the machine's load: record it beside them
-    memory = PeakMemory().start()
-    try:
-        outcome = trainer.run(spec, tmp)
-        if outcome.status not in ("ok", "failed", "diverged"):
-            outcome = RunOutcome("failed", f"trainer returned status {outcome.status!r}")
-    except Exception:  # a broken run is a result, never the end of the matrix
-        tb = traceback.format_exc()
-        (tmp / "traceback.txt").write_text(tb)
-        outcome = RunOutcome("failed", _last_line(tb))
-    finished = time.time()
-    outcome = _with_peak_memory(outcome, memory.stop(), memory.source)
-    device = (outcome.metrics.get("cost") or {}).get("device")
-    outcome = replace(
-        outcome,
-        mesh=_relative(outcome.mesh, tmp),
-        log=_relative(outcome.log, tmp),
-        env={
-            **environment(device),
-            **env,
-            **spec.context,
-            "loadavg_start": [round(x, 2) for x in load_start],
-            "loadavg_end": [round(x, 2) for x in os.getloadavg()],
-        },
-        started=started,
-        finished=finished,
-        wall_s=finished - started,
-        run_dir=f"{run_root.name}/{spec.run_id}",
-    )
-    _write_run_json(tmp / "run.json", spec, outcome)
-    _commit_folder(tmp, final)
-    return outcome
-
-
-def partial_dir(run_root: Path, run_id: str) -> Path:
-    """Where a run works before its folder is renamed to runs/<id>."""
-    return Path(run_root) / f".partial-{run_id}"
-
-
-def _write_run_json(path: Path, spec: RunSpec, outcome: RunOutcome) -> None:
-    """The run's own provenance next to its files (the store holds the same)."""
-    info = {"spec": asdict(spec), "outcome": asdict(outcome)}
-    path.write_text(json.dumps(info, indent=1, sort_keys=True, default=str))
-
-
-def _old_dirs(root: Path) -> list[tuple[Path, str | None, int]]:
-    """[(.old-<id>-<pid>-<ns> folder, id, ns)]; id None (and ns 0) for a name not of that form."""
-    out = []
-    for p in root.glob(".old-*"):
-        parts = p.name[len(".old-") :].rsplit("-", 2)
-        ok = len(parts) == 3 and bool(parts[0]) and parts[1].isdigit() and parts[2].isdigit()
-        out.append((p, parts[0], int(parts[2])) if ok else (p, None, 0))
-    return out
-
-
-def remove_stale(run_root: Path, run_ids: Sequence[str] = (), finished: Sequence[str] = ()) -> None:
-    """Tidy the run folders a killed session left, before the next one runs anything.
-
-    - `.old-<id>-*` (`_commit_folder` killed between its renames): where runs/<id> is missing
-      it is the only complete copy of the run the store describes, and is renamed back (the
-      newest one, if a run has several); every other .old-* is deleted.
-    - partial folders are deleted for `run_ids` (they start afresh: --force), for `finished`
-      (finished runs that will not run now: a killed --force rerun left them), and where they
-      are empty (nothing to resume from)."""
-    root = Path(run_root)
-    for old, run_id, _ns in sorted(_old_dirs(root), key=lambda x: x[2], reverse=True):
-        final = root / run_id if run_id else None
-        if final is not None and not final.exists():
-            os.rename(old, final)
-        else:
-            shutil.rmtree(old, ignore_errors=True)
-    stale = {partial_dir(root, r) for r in (*run_ids, *finished)}
-    stale |= {p for p in root.glob(".partial-*") if p.is_dir() and not any(p.iterdir())}
-    for p in stale:
-        shutil.rmtree(p, ignore_errors=True)
 
 
 def _timeout_outcome(spec: RunSpec, started: float, env: dict[str, Any]) -> RunOutcome:
@@ -573,7 +352,7 @@ class RayExecutor:
         try:
             return spec, self.ray.get(ref)
         except Exception as e:  # the worker died (OOM, segfault): a failed run, not a crash
-            reason = f"ray task failed: {_last_line(str(e)) or type(e).__name__}"
+            reason = f"ray task failed: {last_line(str(e)) or type(e).__name__}"
             return spec, RunOutcome("failed", reason, started=started, finished=time.time())
 
 

@@ -33,9 +33,10 @@ from ablations.baseline import (
 from ablations.check import BarResult, check_bars, format_check, load_thresholds, stale_reason
 from ablations.env import environment, git_state
 from ablations.errors import UsageError
-from ablations.executors import make_executor, remove_stale, threads_per_worker
+from ablations.executors import make_executor, threads_per_worker
 from ablations.plan import NO_DATA_ID, Plan, build_plan
 from ablations.progress import Progress
+from ablations.run_folder import remove_stale
 from ablations.store import STORE_NAME, Store
 from ablations.trainer import RunSpec, Trainer
 

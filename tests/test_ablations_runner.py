@@ -14,8 +14,9 @@ from test_ablations_stub import StubTrainer
 
 from ablations import LockedError, run_matrix
 from ablations.cli import main
-from ablations.executors import execute_run, partial_dir, threads_per_worker
+from ablations.executors import threads_per_worker
 from ablations.plan import build_plan
+from ablations.run_folder import execute_run, partial_dir
 from ablations.runner import _locked
 from ablations.store import Store
 from ablations.trainer import RunOutcome
@@ -384,14 +385,14 @@ def test_peak_memory_is_the_runs_own_in_a_reused_worker(tmp_path, calls):
 
 @pytest.mark.skipif(not Path("/proc/self/statm").exists(), reason="Linux /proc only")
 def test_peak_memory_falls_back_to_sampling_where_the_reset_is_refused(monkeypatch):
-    from ablations import executors
+    from ablations import peak_memory
 
-    monkeypatch.setattr(executors, "_reset_high_water_mark", lambda: False)
-    meter = executors.PeakMemory(interval_s=0.001).start()
+    monkeypatch.setattr(peak_memory, "_reset_high_water_mark", lambda: False)
+    meter = peak_memory.PeakMemory(interval_s=0.001).start()
     block = bytearray(200 * 2**20)
     block[::4096] = b"x" * len(block[::4096])
     time.sleep(0.05)  # the sampler's period is 1 ms
-    rss_mb = executors._statm_rss_kib() / 1024
+    rss_mb = peak_memory.statm_rss_kib() / 1024
     del block
     peak = meter.stop()
     assert meter.source == "sampled" and peak >= rss_mb > 200
