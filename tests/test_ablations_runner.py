@@ -229,7 +229,7 @@ def test_the_record_and_run_json_carry_the_provenance_outside_the_id(tmp_path, c
 
 
 def test_a_row_made_at_another_thread_count_is_rerun_not_reused(tmp_path, calls):
-    from ablations.runner import _estimates
+    from ablations.estimate import estimates as plan_estimates
 
     run(tmp_path, only=["NG+P"], seeds=[0])
     plan = build_plan(tmp_path / "m.yaml", StubTrainer(), only=["NG+P"], seeds=[0])
@@ -238,7 +238,7 @@ def test_a_row_made_at_another_thread_count_is_rerun_not_reused(tmp_path, calls)
         # a row from before the thread count joined the id: 1-thread id, 2-thread run
         rec = store.get(spec.run_id)
         store.record_run(spec, RunOutcome("ok", "", {"cost": rec.cost}, env={"threads": 2}), "r")
-        (row,) = _estimates(plan, store, force=False)
+        (row,) = plan_estimates(plan, store, force=False)
     assert row.will_run and row.stale == "recorded at 2 torch threads, planned at 1"
     s = run(tmp_path, only=["NG+P"], seeds=[0])
     assert s.ran == 1
@@ -338,7 +338,7 @@ def test_cli_prints_where_the_report_is(tmp_path, capsys, calls):
 def test_run_seconds_prefers_the_cost_figures_to_the_wall_time():
     from types import SimpleNamespace as R
 
-    from ablations.runner import run_seconds
+    from ablations.estimate import run_seconds
 
     # resumed run: wall_s counts only the last invocation, train_s adds up over resumes
     costs = {"train_s": 800.0, "extract_s": 30.0, "geometry_s": 15.0, "eval_s": 100.0}
@@ -349,12 +349,12 @@ def test_run_seconds_prefers_the_cost_figures_to_the_wall_time():
 
 
 def test_dry_run_estimates_from_the_stub_costs(tmp_path, calls):
-    from ablations.runner import _estimates
+    from ablations.estimate import estimates as plan_estimates
 
     run(tmp_path, only=["NG+P"])
     plan = build_plan(tmp_path / "m.yaml", StubTrainer())
     with Store(tmp_path / "out" / "results.sqlite", readonly=True) as store:
-        rows = {(r.spec.variant, r.spec.seed): r.est_s for r in _estimates(plan, store, False)}
+        rows = {(r.spec.variant, r.spec.seed): r.est_s for r in plan_estimates(plan, store, False)}
     # finished NG+P runs: their own train 1.0 + extraction 0.1 (the stub records no eval_s)
     assert rows[("NG+P", 0)] == pytest.approx(1.1)
     # AG never ran: seconds per step of the finished runs times its steps (the same schedule)
@@ -399,7 +399,7 @@ def test_peak_memory_falls_back_to_sampling_where_the_reset_is_refused(monkeypat
 
 
 def test_dry_run_scales_the_estimate_by_the_steps(tmp_path, calls, capsys):
-    from ablations.runner import _estimates
+    from ablations.estimate import estimates as plan_estimates
 
     run(tmp_path, only=["NG+P"])  # the stub: 100 steps, train 1.0 s, extraction 0.1 s
     m = tmp_path / "m.yaml"
@@ -407,7 +407,7 @@ def test_dry_run_scales_the_estimate_by_the_steps(tmp_path, calls, capsys):
     def estimates(*sets):
         plan = build_plan(m, StubTrainer(), sets=list(sets), only=["NG+P", "AG"], seeds=[0])
         with Store(tmp_path / "out" / "results.sqlite", readonly=True) as store:
-            return {r.spec.variant: r for r in _estimates(plan, store, False)}
+            return {r.spec.variant: r for r in plan_estimates(plan, store, False)}
 
     rows = estimates("train.steps=1000")
     # NG+P's own runs at 100 steps, scaled: 1.0 s × 1000 / 100 + 0.1 s (extraction does not grow)
