@@ -28,6 +28,8 @@ from ablations.run_folder import execute_run, last_line
 from ablations.trainer import RunOutcome, RunSpec, Trainer
 
 __all__ = [
+    "WORKER_START_ENV",
+    "worker_start_method",
     "threads_per_worker",
     "usable_cpus",
     "LocalExecutor",
@@ -68,17 +70,38 @@ def _die_with_parent(alive: Connection) -> None:
     threading.Thread(target=watch, name="ablate-parent-watch", daemon=True).start()
 
 
-def _worker_context(trainer: Trainer) -> Any:
-    """Where the platform has it, a fork server that has imported torch and the trainer's module
-    once: a worker is then a fork of it, ready in milliseconds, where a spawned one imports them
-    again (seconds each, measured: `import torch` 4.5 s on a loaded 2-core machine). The server
-    itself is single-threaded and never runs torch, so what it forks is clean. Elsewhere: spawn.
-    Either way a worker starts with the parent's environment and working folder of the moment
-    (`_worker_main`), not the server's of when it started."""
-    if "forkserver" not in mp.get_all_start_methods():
-        return mp.get_context("spawn")
-    ctx = mp.get_context("forkserver")
-    ctx.set_forkserver_preload(["torch", type(trainer).__module__])  # only read at its start
+WORKER_START_ENV = "SURFBENCH_WORKER_START"  # spawn (default) or forkserver
+START_METHODS = ("spawn", "forkserver")
+
+
+def worker_start_method() -> str:
+    """How local workers start: `spawn` unless $SURFBENCH_WORKER_START says `forkserver`.
+
+    Spawn is the default because it trains faster: two forked workers side by side trained
+    11–48 % slower than two spawned ones (the quick matrix at 2 workers, one invocation each,
+    2-core machine, 2026-12-17: train_s 19.4–30.4 s against 14.9–20.7 s per run), while one
+    forked run alone trained as fast as a spawned one (20.1 s against 19.9 s); why, we do not
+    know (docs/ablations.md, "Executors").
+    A forked worker is ready in milliseconds where a spawned one imports torch and the trainer
+    again (seconds each: `import torch` took 4.5 s on the loaded machine), so the fork server
+    is for runs that barely train: the test suite's stub runs (tests/conftest.py sets it)."""
+    method = os.environ.get(WORKER_START_ENV, "spawn")
+    if method not in START_METHODS or method not in mp.get_all_start_methods():
+        raise UsageError(
+            f"${WORKER_START_ENV}={method!r}: expected one of "
+            f"{', '.join(m for m in START_METHODS if m in mp.get_all_start_methods())}"
+        )
+    return method
+
+
+def _worker_context(trainer: Trainer, method: str) -> Any:
+    """The multiprocessing context of `method`. The fork server imports torch and the
+    trainer's module once, and never runs torch itself, so what it forks has no thread pool to
+    inherit. Either way a worker starts with the parent's environment and working folder of the
+    moment (`_worker_main`), not those of when the server started."""
+    ctx = mp.get_context(method)
+    if method == "forkserver":
+        ctx.set_forkserver_preload(["torch", type(trainer).__module__])  # read at its start only
     return ctx
 
 
@@ -198,7 +221,9 @@ class LocalExecutor:
         """Run `specs`, yielding each (spec, outcome) as it ends; `on_start(slot, spec)` is
         called as a run is handed to a worker (slot 0..workers-1; a replacement worker takes
         the slot of the one it replaces)."""
-        ctx = _worker_context(self.trainer)
+        method = worker_start_method()
+        ctx = _worker_context(self.trainer, method)
+        env = {**env, "worker_start": method}  # forked workers train slower: part of the record
         threads = self.threads or threads_per_worker(self.workers)
         pending = deque(specs)
         idle: list[_Worker] = []

@@ -20,6 +20,13 @@ def _scans_found() -> bool:
 
 
 def pytest_configure(config):
+    # Local workers start from a fork server here (ablations.executors.worker_start_method): the
+    # suite's runs barely train, and a spawned worker's imports were most of their time. The
+    # spawn default is tested by tests/test_ablations_runner.py, which unsets it.
+    import multiprocessing as mp
+
+    if "forkserver" in mp.get_all_start_methods():
+        os.environ.setdefault("SURFBENCH_WORKER_START", "forkserver")
     # Under pytest-xdist (scripts/test.sh runs `-n auto`) each worker process gets its share of
     # the cores for torch's intra-op pool, so that the workers' pools do not oversubscribe them.
     workers = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))

@@ -129,6 +129,21 @@ def test_a_worker_takes_the_parents_environment_and_folder_of_the_moment(tmp_pat
         assert (here / f"calls{k}.log").read_text().count("start") == 2
 
 
+def test_workers_spawn_unless_told_to_fork_and_the_record_says_which(tmp_path, calls, monkeypatch):
+    from ablations.errors import UsageError
+    from ablations.executors import WORKER_START_ENV, worker_start_method
+
+    monkeypatch.delenv(WORKER_START_ENV, raising=False)
+    assert worker_start_method() == "spawn"  # the default: it trains faster (the docstring)
+    s = run(tmp_path / "spawned", only=["NG+P"])
+    with Store(tmp_path / "spawned" / "out" / "results.sqlite") as store:
+        assert {r.env["worker_start"] for r in store.runs().values()} == {"spawn"}
+    assert s.counts == {"ok": 2}
+    monkeypatch.setenv(WORKER_START_ENV, "fork")
+    with pytest.raises(UsageError, match=r"SURFBENCH_WORKER_START='fork': expected one of spawn"):
+        worker_start_method()
+
+
 def test_rerun_skips_finished_retries_failed_and_force_reruns_all(tmp_path, calls):
     run(tmp_path)
     assert sum(calls().values()) == 8
