@@ -77,11 +77,10 @@ START_METHODS = ("spawn", "forkserver")
 def worker_start_method() -> str:
     """How local workers start: `spawn` unless $SURFBENCH_WORKER_START says `forkserver`.
 
-    Spawn is the default because it trains faster: two forked workers side by side trained
-    11–48 % slower than two spawned ones (the quick matrix at 2 workers, one invocation each,
-    2-core machine, 2026-12-17: train_s 19.4–30.4 s against 14.9–20.7 s per run), while one
-    forked run alone trained as fast as a spawned one (20.1 s against 19.9 s); why, we do not
-    know (docs/ablations.md, "Executors").
+    Spawn is the default, the long-tested path: in one comparison two forked workers side by
+    side trained 11–48 % slower than two spawned ones (the quick matrix at 2 workers, one
+    invocation each, 2026-12-17), while one forked run alone trained as fast; the machine
+    drifted as much within the hour, so it is not settled (docs/ablations.md, "Executors").
     A forked worker is ready in milliseconds where a spawned one imports torch and the trainer
     again (seconds each: `import torch` took 4.5 s on the loaded machine), so the fork server
     is for runs that barely train: the test suite's stub runs (tests/conftest.py sets it)."""
