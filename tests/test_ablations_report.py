@@ -313,16 +313,17 @@ def test_timing_load_counts_the_runs_that_waited_for_a_core(report):
         env = {"loadavg_start": [start, 0, 0], "loadavg_end": [end, 0, 0], "cpu_count": cores}
         return Rec(status=status, env=env)
 
-    recs = [rec("ok", 0.5, 1.9), rec("ok", 1.2, 2.4), rec("ok", 3.1, 1.0), rec("ok", 2.0, 2.0)]
+    # means 1.2, 2.25, 3.3 and 3.0 against 1.5 × 2 cores = 3: one crowded (the last is at it)
+    recs = [rec("ok", 0.5, 1.9), rec("ok", 4.0, 0.5), rec("ok", 3.5, 3.1), rec("ok", 2.0, 4.0)]
     recs += [rec("failed", 9.0, 9.0), Rec(status="ok", env={})]  # neither counts
     load = timing_load(recs)
-    assert (load.runs, load.low, load.high, load.cores, load.crowded) == (4, 0.5, 3.1, (2,), 2)
+    assert (load.runs, load.low, load.high, load.cores, load.crowded) == (4, 0.5, 4.0, (2,), 1)
     assert load.provenance() == (
-        "1-minute load average 0.50–3.10 at the 4 ok runs' starts and ends, on 2 cores; "
-        "2 of them above the core count"
+        "1-minute load average 0.50–4.00 at the 4 ok runs' starts and ends, on 2 cores; "
+        "1 of them crowded (the mean of the two above 1.5× the cores)"
     )
-    assert load.note().startswith("Timings: 2 of 4 runs saw a load average above the core count")
-    assert timing_load(recs[3:4]).note() is None  # a load at the core count waits for nothing
+    assert load.note().startswith("Timings: 1 of 4 runs ran crowded (a load average above 1.5×")
+    assert timing_load(recs[3:4]).note() is None  # two workers on two cores are not crowding
     assert timing_load([Rec(status="ok", env={})]) is None
     root, _ = report  # the stub store's runs recorded their loads: the provenance says them
     assert "timing conditions: 1-minute load average " in (root / "out" / "index.md").read_text()

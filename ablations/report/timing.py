@@ -3,8 +3,11 @@
 Each run records the machine's 1-minute load average when it started and when it ended, and the
 machine's core count (its env). A load above the core count means more runnable threads than
 cores: a run's train_s then includes time spent waiting for a core, so its timings (and the
-time-to-quality figures built on them) are slower than the same run alone would be. The report
-says how many runs that concerns instead of leaving a reader to assume a quiet machine.
+time-to-quality figures built on them) are slower than the same run alone would be. A run counts
+as crowded when the mean of its two loads exceeds CROWDED × its cores: at 1.5, half again as
+much runnable work as cores, a run got at most two thirds of a core (a matrix's own workers,
+one per core, keep the load near the core count: that is not crowding). The report says how many
+runs that concerns instead of leaving a reader to assume a quiet machine.
 """
 
 from __future__ import annotations
@@ -13,7 +16,9 @@ from dataclasses import dataclass
 
 from ablations.store import RunRecord
 
-__all__ = ["TimingLoad", "timing_load"]
+__all__ = ["CROWDED", "TimingLoad", "timing_load"]
+
+CROWDED = 1.5  # a run's mean load over its machine's cores beyond which it waited for a core
 
 
 @dataclass(frozen=True)
@@ -22,13 +27,14 @@ class TimingLoad:
     low: float  # the least 1-minute load average seen at a run's start or end
     high: float  # the largest
     cores: tuple[int, ...]  # the machines' core counts
-    crowded: int  # runs whose start or end load exceeded their machine's core count
+    crowded: int  # runs whose mean of start and end load exceeded CROWDED × their cores
 
     def provenance(self) -> str:
         cores = "/".join(str(c) for c in self.cores)
         return (
             f"1-minute load average {self.low:.2f}–{self.high:.2f} at the {self.runs} ok runs' "
-            f"starts and ends, on {cores} cores; {self.crowded} of them above the core count"
+            f"starts and ends, on {cores} cores; {self.crowded} of them crowded (the mean of the "
+            f"two above {CROWDED:g}× the cores)"
         )
 
     def note(self) -> str | None:
@@ -36,10 +42,10 @@ class TimingLoad:
         if not self.crowded:
             return None
         return (
-            f"Timings: {self.crowded} of {self.runs} runs saw a load average above the core count "
-            "at their start or end (other work shared the cores), so their training seconds "
-            "include waiting for a core; compare times within a store, and take a timing a claim "
-            "rests on alone (see Provenance)."
+            f"Timings: {self.crowded} of {self.runs} runs ran crowded (a load average above "
+            f"{CROWDED:g}× the core count, the mean of their start and end: other work shared the "
+            "cores), so their training seconds include waiting for a core; compare times within "
+            "a store, and take a timing a claim rests on alone (see Provenance)."
         )
 
 
@@ -55,7 +61,7 @@ def timing_load(recs: list[RunRecord]) -> TimingLoad | None:
         seen = (float(start[0]), float(end[0]))
         loads += seen
         cores.add(int(n))
-        crowded += max(seen) > n
+        crowded += sum(seen) / 2 > CROWDED * n
     if not runs:
         return None
     return TimingLoad(runs, min(loads), max(loads), tuple(sorted(cores)), crowded)
