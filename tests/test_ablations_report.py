@@ -648,6 +648,8 @@ def test_the_geometry_chart_goes_logarithmic_where_the_curves_span_decades(tmp_p
     fig = charts._geometry(flat, plan.matrix, scene, None)  # 0.01-0.02: stays linear
     assert fig.axes[0].get_yscale() == "linear"
     assert charts._spans_decades([0.3, 0.02]) and not charts._spans_decades([0.05, 0.02, 0.0])
+    labels = [charts._log_minor_label(v) for v in (0.02, 0.03, 0.04, 0.05, 0.07, 0.2, 3.0)]
+    assert labels == ["0.02", "0.03", "", "0.05", "", "0.2", "3"]
     store.close()
 
 

@@ -30,6 +30,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.ticker import FuncFormatter  # noqa: E402
 
 from ablations.matrix import Matrix, SceneEntry  # noqa: E402
 from ablations.report.curves import CURVE_METRIC, band, has_curves  # noqa: E402
@@ -252,6 +253,17 @@ def _tradeoff_axis(
     ax.grid(alpha=0.3)
 
 
+def _log_minor_label(v: float, _pos: int | None = None) -> str:
+    """A log axis's minor tick as a plain number (0.03), at 2, 3 and 5 × a power of ten only:
+    all eight per decade collide."""
+    if v <= 0:
+        return ""
+    mantissa = v / 10 ** math.floor(math.log10(v))
+    return (
+        f"{v:g}" if round(mantissa) in (2, 3, 5) and abs(mantissa - round(mantissa)) < 1e-6 else ""
+    )
+
+
 def _spans_decades(ys: Sequence[float], ratio: float = 5.0) -> bool:
     """Whether positive values span more than `ratio`: then an axis of them is logarithmic."""
     pos = [y for y in ys if y > 0 and math.isfinite(y)]
@@ -287,6 +299,10 @@ def _geometry(results: Sequence[Result], m: Matrix, scene: SceneEntry, px: float
     if _spans_decades([y for b in bands for y in (*b.lo, *b.hi)]):
         ax.set_yscale("log")  # the first points are 10x the last: on a linear axis the end,
         # where the variants differ, would be a strip along the bottom
+    for axis, scale in ((ax.xaxis, ax.get_xscale()), (ax.yaxis, ax.get_yscale())):
+        if scale == "log":
+            axis.set_major_formatter(FuncFormatter(lambda v, _pos: f"{v:g}"))  # 0.1, not 10^-1
+            axis.set_minor_formatter(FuncFormatter(_log_minor_label))
     info = metric_info(CURVE_METRIC)
     ax.set(
         title=scene.label, xlabel="training time (s)", ylabel=f"{column_title(info)} (scene units)"
