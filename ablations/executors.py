@@ -222,7 +222,7 @@ class LocalExecutor:
         the slot of the one it replaces)."""
         method = worker_start_method()
         ctx = _worker_context(self.trainer, method)
-        env = {**env, "worker_start": method}  # forked workers train slower: part of the record
+        env = {**env, "worker_start": method}  # it may move the timings: part of the record
         threads = self.threads or threads_per_worker(self.workers)
         pending = deque(specs)
         idle: list[_Worker] = []

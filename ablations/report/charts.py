@@ -294,7 +294,7 @@ def _geometry(results: Sequence[Result], m: Matrix, scene: SceneEntry, px: float
     )  # fmt: skip
     _pixel_line(ax, px, CURVE_METRIC)
     ts = [p[0] for p in pts]
-    if min(ts) > 0 and max(ts) / min(ts) > 5:
+    if min(ts) > 0 and _spans_decades(ts):
         ax.set_xscale("log")
     if _spans_decades([y for b in bands for y in (*b.lo, *b.hi)]):
         ax.set_yscale("log")  # the first points are 10x the last: on a linear axis the end,
