@@ -2,8 +2,9 @@
 the store (docs/ablations.md, the paragraph on `--dry-run`).
 
 A recorded run costs what it cost (`run_seconds`); a run never recorded is estimated from the
-finished runs of its variant and scene, scaled to its steps, else from every finished run's
-seconds per step, and the listing marks how each estimate was found.
+finished runs of its variant and scene, scaled to its steps, else from its variant's seconds per
+step on other scenes, else from every finished run's, and the listing marks how each estimate was
+found.
 """
 
 from __future__ import annotations
@@ -86,11 +87,27 @@ def _differs(a: Mapping[str, Any], b: Mapping[str, Any]) -> set[str]:
     return {k for k in keys if fa[k] != fb[k]}
 
 
-def _estimate(spec: RunSpec, same: list, everyone: list) -> tuple[float | None, str, tuple]:
-    """A run never recorded: from the finished runs of its variant and scene, each scaled to
-    this run's steps (train seconds × steps / their steps, plus their extraction and
-    evaluation seconds); else from every finished run's seconds per training step. Returns
-    (seconds, basis, config keys that also differ and that the scaling cannot account for)."""
+def _per_step(runs: list, steps: int, fixed_from: list) -> float | None:
+    """Seconds of a `steps`-step run at `runs`' mean training seconds per step, plus the mean
+    extraction and evaluation seconds of `fixed_from` (of `runs` where it has none)."""
+    rates = [p for p in map(_cost_parts, runs) if p is not None]
+    if not rates:
+        return None
+    fixed = [p[1] for p in map(_cost_parts, fixed_from) if p is not None]
+    fixed = fixed or [f for _, f, _ in rates]
+    return sum(t / n for t, _, n in rates) / len(rates) * steps + sum(fixed) / len(fixed)
+
+
+def _estimate(
+    spec: RunSpec, same: list, kin: list, scene: list, everyone: list
+) -> tuple[float | None, str, tuple]:
+    """A run never recorded: from the finished runs of its variant and scene (`same`), each
+    scaled to this run's steps (train seconds × steps / their steps, plus their extraction and
+    evaluation seconds); else from its variant's seconds per training step on other scenes
+    (`kin`: a model's size sets its step time more than the scene does), with the extraction
+    and evaluation seconds of the scene's finished runs (`scene`: the image size sets those);
+    else from every finished run's seconds per step. Returns (seconds, basis, config keys that
+    also differ and that the scaling cannot account for)."""
     steps = _steps(spec)
     parts = [(r, _cost_parts(r)) for r in same]
     parts = [(r, p) for r, p in parts if p is not None]
@@ -105,11 +122,13 @@ def _estimate(spec: RunSpec, same: list, everyone: list) -> tuple[float | None, 
         secs = [x for x in secs if x]
         if secs:
             return sum(secs) / len(secs), "same variant and scene, unscaled", ()
-    rates = [p for p in map(_cost_parts, everyone) if p is not None]
-    if rates and steps:
-        per_step = sum(t / n for t, _, n in rates) / len(rates)
-        fixed = sum(f for _, f, _ in rates) / len(rates)
-        return per_step * steps + fixed, "other variants", ("the variant",)
+    if steps:
+        est = _per_step(kin, steps, scene)
+        if est is not None:
+            return est, "other scenes", ("the scene",)
+        est = _per_step(everyone, steps, scene)
+        if est is not None:
+            return est, "other variants", ("the variant",)
     return None, "", ()
 
 
@@ -126,8 +145,10 @@ def estimates(plan: Plan, store: Store | None, force: bool) -> list[PlanRow]:
             (run_seconds(rec), "recorded", ()) if rec and not stale else (None, "", ())
         )
         if est is None:
-            same = [r for r in ok if r.variant == spec.variant and r.scene_key == spec.scene_key]
-            est, basis, differs = _estimate(spec, same, ok)
+            kin = [r for r in ok if r.variant == spec.variant]
+            scene = [r for r in ok if r.scene_key == spec.scene_key]
+            same = [r for r in kin if r.scene_key == spec.scene_key]
+            est, basis, differs = _estimate(spec, same, kin, scene, ok)
         will = force or rec is None or not rec.finished_ok or bool(stale)
         status = rec.status if rec else None
         rows.append(PlanRow(spec, status, will, est, _steps(spec), basis, differs, stale))
@@ -142,7 +163,12 @@ def fmt_s(s: float | None) -> str:
     return f"{s / 60:.1f} min" if s < 7200 else f"{s / 3600:.1f} h"
 
 
-_MARK = {"scaled by steps": "~", "other variants": "≈", "same variant and scene, unscaled": "?"}
+_MARK = {
+    "scaled by steps": "~",
+    "other scenes": "≈",
+    "other variants": "≈",
+    "same variant and scene, unscaled": "?",
+}
 
 
 def est_text(r: PlanRow) -> str:
@@ -164,6 +190,11 @@ def est_notes(todo: list[PlanRow]) -> list[str]:
         notes.append(
             f"≈ scaled by steps only: {shown} also differ from those runs, and the estimate "
             "cannot say what that does to the cost"
+        )
+    if any(r.basis == "other scenes" for r in todo):
+        notes.append(
+            "≈ no finished run of the variant on the scene: its seconds per step on other "
+            "scenes, the scene's extraction and evaluation seconds"
         )
     if any(r.basis == "other variants" for r in todo):
         notes.append("≈ no finished run of the variant: other variants' seconds per step")

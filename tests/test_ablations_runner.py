@@ -376,6 +376,30 @@ def test_dry_run_estimates_from_the_stub_costs(tmp_path, calls):
     assert rows[("AG", 1)] == pytest.approx(1.1)
 
 
+def test_an_unseen_pair_takes_its_variants_step_time_and_its_scenes_fixed_costs():
+    """A capacity rung that ran on one scene: its seconds per step come from there, the new
+    scene's extraction and evaluation seconds from the runs on that scene (hand-computed)."""
+    from types import SimpleNamespace as R
+
+    from ablations.estimate import _estimate
+
+    def rec(train_s, steps, fixed):
+        return R(cost={"train_s": train_s, "extract_s": fixed}, config={"train": {"steps": steps}},
+                 wall_s=None)  # fmt: skip
+
+    spec = R(config={"train": {"steps": 1000}})
+    xl_bowl = [rec(900.0, 1500, 20.0), rec(600.0, 500, 40.0)]  # 0.6 and 1.2 s per step
+    city = [rec(300.0, 1500, 200.0)]  # another rung on the new scene: fixed 200 s
+    est, basis, differs = _estimate(spec, [], xl_bowl, city, [*xl_bowl, *city])
+    assert est == pytest.approx(0.9 * 1000 + 200.0) and basis == "other scenes"
+    assert differs == ("the scene",)
+    # nothing on the scene yet: the variant's own fixed seconds
+    assert _estimate(spec, [], xl_bowl, [], xl_bowl)[0] == pytest.approx(900.0 + 30.0)
+    # the variant never ran: every finished run's seconds per step (0.6, 1.2, 0.2)
+    est, basis, _ = _estimate(spec, [], [], city, [*xl_bowl, *city])
+    assert est == pytest.approx(2.0 / 3 * 1000 + 200.0) and basis == "other variants"
+
+
 MEMORY = """\
 name: mem
 variants:
