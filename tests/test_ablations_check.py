@@ -311,3 +311,17 @@ def test_the_quick_bars_name_the_quick_matrix():
 
     tf = load_thresholds(THRESHOLDS / "quick.yaml", build_plan("quick", ReconTrainer()))
     assert {b.variant for b in tf.bars} == {"NG+P", "NG", "AG+P", "NG+P-curv"}
+
+
+def test_the_capacity_bars_are_autos_targets_on_the_object_scenes():
+    """tests/thresholds/capacity.yaml holds model.size=auto to its targets (docs/capacity.md)
+    on the five object scenes, as ratios to the default model."""
+    from ablations.recon_trainer import ReconTrainer
+
+    tf = load_thresholds(THRESHOLDS / "capacity.yaml", build_plan("capacity", ReconTrainer()))
+    assert not tf.bars and {r.ratio for r in tf.ratios} == {"auto / default"}
+    assert [r.scene for r in tf.ratios] == [
+        "csg-object", "thin-rods", "bowl", "textureless-planes", "bunny",
+    ]  # fmt: skip
+    want = {"params": 0.30, "chamfer": 1.05, "train_s": 1.0}
+    assert all({m: lim.max for m, lim in r.limits.items()} == want for r in tf.ratios)
