@@ -27,7 +27,9 @@ __all__ = ["propose_bars", "saturation_warnings", "spread_floor", "REL_FLOOR", "
 
 # Metrics whose worst value is a bound: there a bar has nothing left to detect.
 _WORST_AT_ZERO = ("precision", "recall", "f1", "normal_consistency")
-_CLAMPED = ("acc", "comp", "chamfer")
+# Means of min(d, clamp_dist): bounded above by the clamp. The unclamped acc, comp and chamfer
+# have no bound (docs/metrics.md).
+_CLAMPED = ("acc_clamped", "comp_clamped", "chamfer_clamped")
 REL_FLOOR = 0.02  # the smallest σ a bar assumes, relative to |mean|
 COST_REL_FLOOR = 0.5  # timings move with the machine and its load far more than seeds do
 
@@ -67,8 +69,8 @@ def _ok_runs(plan: Plan, records: Mapping[str, RunRecord], scene_key: str, varia
 
 def saturation_warnings(plan: Plan, records: Mapping[str, RunRecord]) -> list[str]:
     """Per scene and metric of the matrix, when every ok run sits at the metric's worst bound
-    (F1, precision, recall or normal consistency 0; acc, comp or chamfer equal to the
-    protocol's distance clamp): no bar and no comparison can see a change there."""
+    (F1, precision, recall or normal consistency 0; a clamped acc, comp or chamfer equal to
+    the protocol's distance clamp): no bar and no comparison can see a change there."""
     out = []
     for s in plan.matrix.scenes:
         oks = _ok_runs(plan, records, s.key, None)

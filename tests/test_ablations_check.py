@@ -262,7 +262,11 @@ def test_a_single_seed_bar_is_never_the_runs_exact_figure():
 
 
 def test_metrics_at_their_bound_are_warned_about_and_get_no_bar(tmp_path):
-    (tmp_path / "m.yaml").write_text(MATRIX.replace("{stub.fail: true}", "{stub.no_surface: true}"))
+    text = MATRIX.replace("{stub.fail: true}", "{stub.no_surface: true}")
+    text = text.replace(
+        "metrics: [chamfer, f1, train_s]", "metrics: [chamfer, chamfer_clamped, f1, train_s]"
+    )
+    (tmp_path / "m.yaml").write_text(text)
     s = run_matrix(tmp_path / "m.yaml", tmp_path / "out", trainer=StubTrainer(), progress=False,
                    report=False, only=["FAIL", "NG+P"], scenes=["sphere"],
                    propose=tmp_path / "p.yaml")  # fmt: skip
@@ -270,15 +274,17 @@ def test_metrics_at_their_bound_are_warned_about_and_get_no_bar(tmp_path):
     s = run_matrix(tmp_path / "m.yaml", tmp_path / "o2", trainer=StubTrainer(), progress=False,
                    report=False, only=["FAIL"], scenes=["sphere"],
                    propose=tmp_path / "p.yaml")  # fmt: skip
+    # the clamped chamfer is bounded by the clamp, the unclamped one is not
     assert s.warnings == [
-        "sphere: chamfer equals the protocol's distance clamp 0.1 in every ok run (2): every "
-        "distance is beyond the clamp, so it cannot show a change (give the matrix a budget at "
-        "which a surface forms)",
+        "sphere: chamfer_clamped equals the protocol's distance clamp 0.1 in every ok run (2): "
+        "every distance is beyond the clamp, so it cannot show a change (give the matrix a "
+        "budget at which a surface forms)",
         "sphere: f1 is 0 in every ok run (2): it sits at its bound, so it cannot show a change "
         "(give the matrix a budget at which a surface forms)",
     ]
     text = (tmp_path / "p.yaml").read_text()
-    assert "chamfer: no bar, chamfer equals the protocol's distance clamp" in text
+    assert "chamfer_clamped: no bar, chamfer_clamped equals the protocol's distance clamp" in text
+    assert "chamfer: {max: 0.53}" in text  # 0.5 + 3 × 2 % of it: above the clamp, and a bar
     assert "f1: {min" not in text and "train_s: {max: 2.5}" in text
 
 
@@ -289,18 +295,15 @@ def test_the_committed_paper_store_holds_its_bars(tmp_path):
     """`ablate --matrix paper --report-only --check tests/thresholds/paper.yaml` on a copy of the
     committed store, without rebuilding the report (report=False): seconds, not minutes."""
     shutil.copy(PAPER_STORE, tmp_path / "results.sqlite")
-    # the store's runs were made with the sampling of before empty-space skipping
-    old = {"sampling.occupancy": False, "sampling.uniform_samples": 8,
-           "sampling.importance_samples": 24}  # fmt: skip
     s = run_matrix("paper", tmp_path, report_only=True, report=False, progress=False,
-                   check=THRESHOLDS / "paper.yaml", sets=old)  # fmt: skip
+                   check=THRESHOLDS / "paper.yaml")  # fmt: skip
     assert s.bars and s.failed_bars == 0 and s.exit_code == 0, [
         (b.subject, b.scene_key, b.metric, b.reason) for b in s.bars if b.verdict == "fail"
     ]
-    # the 1-thread runs kept their ids; MegaSurf's now hold the prior's version
-    done = {r.spec.variant for r in s.plan if not r.will_run}
-    assert done == {"NG+P", "NG", "AG+P", "AG", "NG+P-curv", "NG+P-warmup"}
-    assert s.left == 36 and {b.subject for b in s.bars} == done
+    # every run of today's plan is in the store (a change to the run ids shows here), and
+    # every variant has bars
+    assert s.left == 0
+    assert {r.spec.variant for r in s.plan} == {b.subject for b in s.bars}
 
 
 def test_the_quick_bars_name_the_quick_matrix():

@@ -636,6 +636,14 @@ def test_default_targets_are_in_the_curves_definition(tmp_path):
                      "— not reached in 70 s; 1/3 seeds did"]  # fmt: skip
 
 
+def test_target_columns_never_read_alike():
+    from ablations.report.curves import target_labels
+
+    # two seeds' curves ending 2e-6 apart (the paper matrix's NG+P on csg-object)
+    assert target_labels([0.032324, 0.032322, 0.03046]) == ["0.032324", "0.032322", "0.03046"]
+    assert target_labels([0.0321, 0.025]) == ["0.0321", "0.025"]
+
+
 def test_the_geometry_chart_goes_logarithmic_where_the_curves_span_decades(tmp_path):
     from ablations.report import charts
 

@@ -102,7 +102,7 @@ class BehaviourCfg(StrictModel):
     sleep_s: float = Field(0.0, description="sleep inside run()")
     alloc_mb: int = Field(0, description="hold this many MB (touched) during run()")
     no_surface: bool = Field(
-        False, description="metrics of a run that formed no surface (F1 0, the clamp)"
+        False, description="metrics of a run that formed no surface (F1 0, at the clamp)"
     )
 
 
@@ -221,8 +221,9 @@ def _metrics(cfg: StubConfig, chamfer: float) -> dict[str, Any]:
         "peak_mem_mb": 100.0 + 50.0 * analytic,
     }  # fmt: skip
     if cfg.stub.no_surface:  # every distance beyond the synthetic protocol's clamp
-        return {"acc": 0.1, "comp": 0.1, "chamfer": 0.1, "f1": 0.0, "normal_consistency": 0.0,
-                "psnr": 12.0, "protocol": "synthetic", "protocol_params": {"clamp_dist": 0.1},
+        return {"acc": 0.4, "comp": 0.6, "chamfer": 0.5, "acc_clamped": 0.1, "comp_clamped": 0.1,
+                "chamfer_clamped": 0.1, "f1": 0.0, "normal_consistency": 0.0, "psnr": 12.0,
+                "protocol": "synthetic", "protocol_params": {"clamp_dist": 0.1},
                 "status": "ok", "reason": "", "cost": cost}  # fmt: skip
     return {
         "acc": chamfer * 0.9, "comp": chamfer * 1.1, "chamfer": chamfer, "f1": 1.0 - 10 * chamfer,

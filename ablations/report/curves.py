@@ -221,6 +221,16 @@ def targets(m: Matrix, scene_name: str, scene_key: str, results: Sequence[Result
     return list(dict.fromkeys(qs))
 
 
+def target_labels(xs: Sequence[float]) -> list[str]:
+    """The targets as column labels: 4 significant digits, more where two targets would read
+    alike (two seeds' curves can end 1e-6 apart)."""
+    for digits in range(4, 18):
+        labels = [f"{x:.{digits}g}" for x in xs]
+        if len(set(labels)) == len(labels):
+            return labels
+    return [repr(x) for x in xs]
+
+
 def time_to_blocks(results: Sequence[Result], m: Matrix) -> list[Block]:
     """One block per scene with targets: rows = variants, columns = targets ("≤ X"), cells =
     `reach_cell`; the fastest median per column in bold."""
@@ -231,7 +241,8 @@ def time_to_blocks(results: Sequence[Result], m: Matrix) -> list[Block]:
         if not xs:
             continue
         infos = tuple(
-            MetricInfo(f"chamfer<={x!r}", False, f"Chamfer ≤ {x:.4g}", "s", ".0f") for x in xs
+            MetricInfo(f"chamfer<={x!r}", False, f"Chamfer ≤ {label}", "s", ".0f")
+            for x, label in zip(xs, target_labels(xs))
         )
         rows = []
         for v in m.variants:

@@ -1,429 +1,632 @@
-# PROVISIONAL bars for the paper matrix, proposed by `ablate --matrix paper --out DIR
-# --report-only --propose-bars tests/thresholds/paper.yaml` on 2026-12-17 from a copy of the
-# committed store reports/paper/results.sqlite (matrix paper, sha256 d55bdcd144455b6c; 72 ok runs
-# of the current plan, made 2026-12-14 to 2026-12-15 by the git revisions 0d58f25, 18ae772,
-# 5cf66db, 6f9dc60, 8e15b25, 9138b6f, b84b79d, dd7fa69, e7511b2, ebd7e9f, f0d8091, f136e1b; some
-# of them dirty). They hold that store to itself, so that tests/test_ablations_check.py exercises
-# `--check` on a real matrix; the lead replaces them with bars proposed from runs of the current
-# recon defaults. MS, MS-frozen and MS-nocc have no bars: their 36 rows were made with the MVS
-# prior's version 1, and the run ids of MegaSurf runs now hold the version (2 today), so they are
-# not runs of the current plan.
-# Rule: per (variant, scene, metric), over the seeds that ran ok, a bar sits 3 seed standard
-# deviations beyond the mean in the metric's bad direction (max = mean + 3σ where lower is better,
-# min = mean − 3σ where higher is better), rounded outward to 4 significant digits. σ is the
-# sample std (ddof 1), floored at 2 % of |mean| (cost figures: 50 %) and at half a unit of the
-# metric's last table digit, so that a zero spread or a single seed never puts a bar on a run's
-# exact figure. A metric at its worst bound (F1 0, a distance at the clamp) gets no bar. Review
-# before committing: a bar is a promise that the method does at least this well.
+# Bars proposed by `ablate --matrix paper --propose-bars` on 2026-12-17 from the store
+# reports/paper/results.sqlite (matrix paper, sha256 b9958c99778ebf1f; 108 ok runs; git revisions
+# of the runs: 5aaa147a5302 (8), d8515c5e9b41 (6), ed96e73d6089 (94)). Rule: per (variant, scene,
+# metric), over the seeds that ran ok, a bar sits 3 seed standard deviations beyond the mean in
+# the metric's bad direction (max = mean + 3σ where lower is better, min = mean − 3σ where higher
+# is better), rounded outward to 4 significant digits. σ is the sample std (ddof 1), floored at 2
+# % of |mean| (cost figures: 50 %) and at half a unit of the metric's last table digit, so that a
+# zero spread or a single seed never puts a bar on a run's exact figure. A metric at its worst
+# bound (F1 0, a distance at the clamp) gets no bar. Review before committing: a bar is a promise
+# that the method does at least this well.
+# Reviewed and committed 2026-12-17; check the committed store with
+#   ablate --matrix paper --report-only --check tests/thresholds/paper.yaml
+# (tests/test_ablations_check.py does, without rebuilding the report). The runs' three revisions
+# give bit-identical metrics (reports/paper/NOTES.md). The MegaSurf variants' chamfer bars on
+# thin-rods and bowl are loose because their seeds are (one seed of three keeps the bowl capped,
+# the rods' prior overgrows into the sky on some seeds): docs/findings.md, "The paper matrix".
 matrix: "paper"
 aggregate: mean
-provisional: true
+provisional: false
 bars:
   # NG+P on csg-object, seeds 0,1,2:
-  #   chamfer mean 0.018489, std 0.0002521, σ used 0.00037 (floored) -> max 0.0196
-  #   acc mean 0.010494, std 0.0004311, σ used 0.000431 -> max 0.01179
-  #   comp mean 0.026483, std 0.0007737, σ used 0.000774 -> max 0.02881
-  #   f1 mean 0.71357, std 0.007026, σ used 0.0143 (floored) -> min 0.6707
-  #   normal_consistency mean 0.81881, std 0.007353, σ used 0.0164 (floored) -> min 0.7696
-  #   psnr mean 22.654, std 0.09678, σ used 0.453 (floored) -> min 21.29
-  #   ssim mean 0.86173, std 0.00113, σ used 0.0172 (floored) -> min 0.81
+  #   chamfer mean 0.029676, std 0.001023, σ used 0.00102 -> max 0.03275
+  #   acc mean 0.010519, std 0.0005671, σ used 0.000567 -> max 0.01223
+  #   comp mean 0.048832, std 0.001669, σ used 0.00167 -> max 0.05384
+  #   f1 mean 0.72824, std 0.02522, σ used 0.0252 -> min 0.6525
+  #   normal_consistency mean 0.86833, std 0.0005486, σ used 0.0174 (floored) -> min 0.8162
+  #   psnr mean 23.122, std 0.01848, σ used 0.462 (floored) -> min 21.73
+  #   ssim mean 0.87817, std 0.0003834, σ used 0.0176 (floored) -> min 0.8254
   - variant: "NG+P"
     scene: "csg-object"
-    chamfer: {max: 0.0196}
-    acc: {max: 0.01179}
-    comp: {max: 0.02881}
-    f1: {min: 0.6707}
-    normal_consistency: {min: 0.7696}
-    psnr: {min: 21.29}
-    ssim: {min: 0.81}
+    chamfer: {max: 0.03275}
+    acc: {max: 0.01223}
+    comp: {max: 0.05384}
+    f1: {min: 0.6525}
+    normal_consistency: {min: 0.8162}
+    psnr: {min: 21.73}
+    ssim: {min: 0.8254}
   # NG on csg-object, seeds 0,1,2:
-  #   chamfer mean 0.018809, std 0.0003869, σ used 0.000387 -> max 0.01997
-  #   acc mean 0.010782, std 0.0003211, σ used 0.000321 -> max 0.01175
-  #   comp mean 0.026835, std 0.0006967, σ used 0.000697 -> max 0.02893
-  #   f1 mean 0.70096, std 0.01762, σ used 0.0176 -> min 0.6481
-  #   normal_consistency mean 0.81877, std 0.004426, σ used 0.0164 (floored) -> min 0.7696
-  #   psnr mean 22.579, std 0.1033, σ used 0.452 (floored) -> min 21.22
-  #   ssim mean 0.85903, std 0.001833, σ used 0.0172 (floored) -> min 0.8074
+  #   chamfer mean 0.031237, std 0.001424, σ used 0.00142 -> max 0.03551
+  #   acc mean 0.010314, std 3.93e-05, σ used 0.000206 (floored) -> max 0.01094
+  #   comp mean 0.052159, std 0.00287, σ used 0.00287 -> max 0.06077
+  #   f1 mean 0.73513, std 0.004331, σ used 0.0147 (floored) -> min 0.691
+  #   normal_consistency mean 0.86545, std 0.001181, σ used 0.0173 (floored) -> min 0.8135
+  #   psnr mean 23.013, std 0.06424, σ used 0.46 (floored) -> min 21.63
+  #   ssim mean 0.87761, std 0.000725, σ used 0.0176 (floored) -> min 0.8249
   - variant: "NG"
     scene: "csg-object"
-    chamfer: {max: 0.01997}
-    acc: {max: 0.01175}
-    comp: {max: 0.02893}
-    f1: {min: 0.6481}
-    normal_consistency: {min: 0.7696}
-    psnr: {min: 21.22}
-    ssim: {min: 0.8074}
+    chamfer: {max: 0.03551}
+    acc: {max: 0.01094}
+    comp: {max: 0.06077}
+    f1: {min: 0.691}
+    normal_consistency: {min: 0.8135}
+    psnr: {min: 21.63}
+    ssim: {min: 0.8249}
   # AG+P on csg-object, seeds 0,1,2:
-  #   chamfer mean 0.01841, std 0.0004518, σ used 0.000452 -> max 0.01977
-  #   acc mean 0.01134, std 0.0002492, σ used 0.000249 -> max 0.01209
-  #   comp mean 0.02548, std 0.001114, σ used 0.00111 -> max 0.02883
-  #   f1 mean 0.69471, std 0.01637, σ used 0.0164 -> min 0.6456
-  #   normal_consistency mean 0.82619, std 0.00494, σ used 0.0165 (floored) -> min 0.7766
-  #   psnr mean 22.597, std 0.07957, σ used 0.452 (floored) -> min 21.24
-  #   ssim mean 0.85791, std 0.000738, σ used 0.0172 (floored) -> min 0.8064
+  #   chamfer mean 0.022349, std 0.00123, σ used 0.00123 -> max 0.02605
+  #   acc mean 0.010241, std 0.0005819, σ used 0.000582 -> max 0.01199
+  #   comp mean 0.034457, std 0.001908, σ used 0.00191 -> max 0.04019
+  #   f1 mean 0.7638, std 0.01906, σ used 0.0191 -> min 0.7066
+  #   normal_consistency mean 0.88652, std 0.0005151, σ used 0.0177 (floored) -> min 0.8333
+  #   psnr mean 23.828, std 0.2667, σ used 0.477 (floored) -> min 22.39
+  #   ssim mean 0.88853, std 0.003939, σ used 0.0178 (floored) -> min 0.8352
   - variant: "AG+P"
     scene: "csg-object"
-    chamfer: {max: 0.01977}
-    acc: {max: 0.01209}
-    comp: {max: 0.02883}
-    f1: {min: 0.6456}
-    normal_consistency: {min: 0.7766}
-    psnr: {min: 21.24}
-    ssim: {min: 0.8064}
+    chamfer: {max: 0.02605}
+    acc: {max: 0.01199}
+    comp: {max: 0.04019}
+    f1: {min: 0.7066}
+    normal_consistency: {min: 0.8333}
+    psnr: {min: 22.39}
+    ssim: {min: 0.8352}
   # AG on csg-object, seeds 0,1,2:
-  #   chamfer mean 0.017768, std 0.0004999, σ used 0.0005 -> max 0.01927
-  #   acc mean 0.011107, std 0.0001839, σ used 0.000222 (floored) -> max 0.01178
-  #   comp mean 0.024429, std 0.001181, σ used 0.00118 -> max 0.02798
-  #   f1 mean 0.70583, std 0.005698, σ used 0.0141 (floored) -> min 0.6634
-  #   normal_consistency mean 0.83285, std 0.008869, σ used 0.0167 (floored) -> min 0.7828
-  #   psnr mean 22.597, std 0.06138, σ used 0.452 (floored) -> min 21.24
-  #   ssim mean 0.85764, std 0.0006003, σ used 0.0172 (floored) -> min 0.8061
+  #   chamfer mean 0.023313, std 0.001694, σ used 0.00169 -> max 0.0284
+  #   acc mean 0.010339, std 0.000297, σ used 0.000297 -> max 0.01123
+  #   comp mean 0.036287, std 0.003328, σ used 0.00333 -> max 0.04628
+  #   f1 mean 0.7433, std 0.01327, σ used 0.0149 (floored) -> min 0.6987
+  #   normal_consistency mean 0.88653, std 0.001495, σ used 0.0177 (floored) -> min 0.8333
+  #   psnr mean 23.726, std 0.3006, σ used 0.475 (floored) -> min 22.3
+  #   ssim mean 0.88642, std 0.004897, σ used 0.0177 (floored) -> min 0.8332
   - variant: "AG"
     scene: "csg-object"
-    chamfer: {max: 0.01927}
-    acc: {max: 0.01178}
-    comp: {max: 0.02798}
-    f1: {min: 0.6634}
-    normal_consistency: {min: 0.7828}
-    psnr: {min: 21.24}
-    ssim: {min: 0.8061}
+    chamfer: {max: 0.0284}
+    acc: {max: 0.01123}
+    comp: {max: 0.04628}
+    f1: {min: 0.6987}
+    normal_consistency: {min: 0.8333}
+    psnr: {min: 22.3}
+    ssim: {min: 0.8332}
   # NG+P-curv on csg-object, seeds 0,1,2:
-  #   chamfer mean 0.017845, std 0.0004598, σ used 0.00046 -> max 0.01923
-  #   acc mean 0.011314, std 0.0006195, σ used 0.000619 -> max 0.01318
-  #   comp mean 0.024375, std 0.0006813, σ used 0.000681 -> max 0.02642
-  #   f1 mean 0.71194, std 0.01499, σ used 0.015 -> min 0.6669
-  #   normal_consistency mean 0.83808, std 0.007298, σ used 0.0168 (floored) -> min 0.7877
-  #   psnr mean 22.762, std 0.08181, σ used 0.455 (floored) -> min 21.39
-  #   ssim mean 0.86131, std 0.001194, σ used 0.0172 (floored) -> min 0.8096
+  #   chamfer mean 0.022272, std 0.002025, σ used 0.00202 -> max 0.02835
+  #   acc mean 0.010154, std 0.000512, σ used 0.000512 -> max 0.0117
+  #   comp mean 0.03439, std 0.004544, σ used 0.00454 -> max 0.04803
+  #   f1 mean 0.76681, std 0.007625, σ used 0.0153 (floored) -> min 0.7208
+  #   normal_consistency mean 0.88903, std 0.002004, σ used 0.0178 (floored) -> min 0.8356
+  #   psnr mean 24.183, std 0.2688, σ used 0.484 (floored) -> min 22.73
+  #   ssim mean 0.89478, std 0.001956, σ used 0.0179 (floored) -> min 0.841
   - variant: "NG+P-curv"
     scene: "csg-object"
-    chamfer: {max: 0.01923}
-    acc: {max: 0.01318}
-    comp: {max: 0.02642}
-    f1: {min: 0.6669}
-    normal_consistency: {min: 0.7877}
-    psnr: {min: 21.39}
-    ssim: {min: 0.8096}
+    chamfer: {max: 0.02835}
+    acc: {max: 0.0117}
+    comp: {max: 0.04803}
+    f1: {min: 0.7208}
+    normal_consistency: {min: 0.8356}
+    psnr: {min: 22.73}
+    ssim: {min: 0.841}
   # NG+P-warmup on csg-object, seeds 0,1,2:
-  #   chamfer mean 0.01877, std 0.0001671, σ used 0.000375 (floored) -> max 0.0199
-  #   acc mean 0.0108, std 0.0003352, σ used 0.000335 -> max 0.01181
-  #   comp mean 0.026741, std 0.000429, σ used 0.000535 (floored) -> max 0.02835
-  #   f1 mean 0.70121, std 0.008452, σ used 0.014 (floored) -> min 0.6591
-  #   normal_consistency mean 0.81881, std 0.0009273, σ used 0.0164 (floored) -> min 0.7696
-  #   psnr mean 22.568, std 0.08065, σ used 0.451 (floored) -> min 21.21
-  #   ssim mean 0.8603, std 0.001804, σ used 0.0172 (floored) -> min 0.8086
+  #   chamfer mean 0.031688, std 0.001187, σ used 0.00119 -> max 0.03525
+  #   acc mean 0.010585, std 0.0003786, σ used 0.000379 -> max 0.01173
+  #   comp mean 0.052792, std 0.002002, σ used 0.002 -> max 0.0588
+  #   f1 mean 0.72735, std 0.01902, σ used 0.019 -> min 0.6702
+  #   normal_consistency mean 0.86543, std 0.004037, σ used 0.0173 (floored) -> min 0.8135
+  #   psnr mean 22.994, std 0.1125, σ used 0.46 (floored) -> min 21.61
+  #   ssim mean 0.87686, std 0.002966, σ used 0.0175 (floored) -> min 0.8242
   - variant: "NG+P-warmup"
+    scene: "csg-object"
+    chamfer: {max: 0.03525}
+    acc: {max: 0.01173}
+    comp: {max: 0.0588}
+    f1: {min: 0.6702}
+    normal_consistency: {min: 0.8135}
+    psnr: {min: 21.61}
+    ssim: {min: 0.8242}
+  # MS on csg-object, seeds 0,1,2:
+  #   chamfer mean 0.015604, std 0.001429, σ used 0.00143 -> max 0.0199
+  #   acc mean 0.0089703, std 0.0003736, σ used 0.000374 -> max 0.0101
+  #   comp mean 0.022238, std 0.002498, σ used 0.0025 -> max 0.02974
+  #   f1 mean 0.73945, std 0.01037, σ used 0.0148 (floored) -> min 0.695
+  #   normal_consistency mean 0.91118, std 0.004141, σ used 0.0182 (floored) -> min 0.8565
+  #   psnr mean 23.435, std 0.2945, σ used 0.469 (floored) -> min 22.02
+  #   ssim mean 0.87823, std 0.004171, σ used 0.0176 (floored) -> min 0.8255
+  - variant: "MS"
     scene: "csg-object"
     chamfer: {max: 0.0199}
-    acc: {max: 0.01181}
-    comp: {max: 0.02835}
-    f1: {min: 0.6591}
-    normal_consistency: {min: 0.7696}
-    psnr: {min: 21.21}
-    ssim: {min: 0.8086}
+    acc: {max: 0.0101}
+    comp: {max: 0.02974}
+    f1: {min: 0.695}
+    normal_consistency: {min: 0.8565}
+    psnr: {min: 22.02}
+    ssim: {min: 0.8255}
+  # MS-frozen on csg-object, seeds 0,1,2:
+  #   chamfer mean 0.015309, std 0.0005051, σ used 0.000505 -> max 0.01683
+  #   acc mean 0.009411, std 0.0003628, σ used 0.000363 -> max 0.0105
+  #   comp mean 0.021208, std 0.0006535, σ used 0.000654 -> max 0.02317
+  #   f1 mean 0.72137, std 0.014, σ used 0.0144 (floored) -> min 0.678
+  #   normal_consistency mean 0.91226, std 0.0009856, σ used 0.0182 (floored) -> min 0.8575
+  #   psnr mean 23.368, std 0.217, σ used 0.467 (floored) -> min 21.96
+  #   ssim mean 0.86952, std 0.002158, σ used 0.0174 (floored) -> min 0.8173
+  - variant: "MS-frozen"
+    scene: "csg-object"
+    chamfer: {max: 0.01683}
+    acc: {max: 0.0105}
+    comp: {max: 0.02317}
+    f1: {min: 0.678}
+    normal_consistency: {min: 0.8575}
+    psnr: {min: 21.96}
+    ssim: {min: 0.8173}
+  # MS-nocc on csg-object, seeds 0,1,2:
+  #   chamfer mean 0.016171, std 0.002508, σ used 0.00251 -> max 0.0237
+  #   acc mean 0.0096943, std 0.001396, σ used 0.0014 -> max 0.01389
+  #   comp mean 0.022648, std 0.003648, σ used 0.00365 -> max 0.0336
+  #   f1 mean 0.74476, std 0.02159, σ used 0.0216 -> min 0.6799
+  #   normal_consistency mean 0.90791, std 0.01546, σ used 0.0182 (floored) -> min 0.8534
+  #   psnr mean 24.831, std 0.6448, σ used 0.645 -> min 22.89
+  #   ssim mean 0.89795, std 0.008967, σ used 0.018 (floored) -> min 0.844
+  - variant: "MS-nocc"
+    scene: "csg-object"
+    chamfer: {max: 0.0237}
+    acc: {max: 0.01389}
+    comp: {max: 0.0336}
+    f1: {min: 0.6799}
+    normal_consistency: {min: 0.8534}
+    psnr: {min: 22.89}
+    ssim: {min: 0.844}
   # NG+P on thin-rods, seeds 0,1,2:
-  #   chamfer mean 0.031637, std 0.0016, σ used 0.0016 -> max 0.03644
-  #   acc mean 0.028043, std 0.001859, σ used 0.00186 -> max 0.03362
-  #   comp mean 0.03523, std 0.001441, σ used 0.00144 -> max 0.03956
-  #   f1 mean 0.4714, std 0.02359, σ used 0.0236 -> min 0.4006
-  #   normal_consistency mean 0.71369, std 0.02117, σ used 0.0212 -> min 0.6501
-  #   psnr mean 17.732, std 0.1507, σ used 0.355 (floored) -> min 16.66
-  #   ssim mean 0.63931, std 0.008616, σ used 0.0128 (floored) -> min 0.6009
+  #   chamfer mean 0.069032, std 0.005602, σ used 0.0056 -> max 0.08584
+  #   acc mean 0.029465, std 0.01436, σ used 0.0144 -> max 0.07254
+  #   comp mean 0.1086, std 0.02312, σ used 0.0231 -> max 0.178
+  #   f1 mean 0.61319, std 0.09543, σ used 0.0954 -> min 0.3268
+  #   normal_consistency mean 0.83603, std 0.04009, σ used 0.0401 -> min 0.7157
+  #   psnr mean 18.071, std 0.1783, σ used 0.361 (floored) -> min 16.98
+  #   ssim mean 0.66437, std 0.01117, σ used 0.0133 (floored) -> min 0.6245
   - variant: "NG+P"
     scene: "thin-rods"
-    chamfer: {max: 0.03644}
-    acc: {max: 0.03362}
-    comp: {max: 0.03956}
-    f1: {min: 0.4006}
-    normal_consistency: {min: 0.6501}
-    psnr: {min: 16.66}
-    ssim: {min: 0.6009}
-  # NG on thin-rods, seeds 0,1,2:
-  #   chamfer mean 0.032055, std 0.001763, σ used 0.00176 -> max 0.03735
-  #   acc mean 0.027807, std 0.002607, σ used 0.00261 -> max 0.03563
-  #   comp mean 0.036302, std 0.0009582, σ used 0.000958 -> max 0.03918
-  #   f1 mean 0.464, std 0.03914, σ used 0.0391 -> min 0.3465
-  #   normal_consistency mean 0.71074, std 0.03621, σ used 0.0362 -> min 0.602
-  #   psnr mean 17.655, std 0.1357, σ used 0.353 (floored) -> min 16.59
-  #   ssim mean 0.63445, std 0.007856, σ used 0.0127 (floored) -> min 0.5963
-  - variant: "NG"
-    scene: "thin-rods"
-    chamfer: {max: 0.03735}
-    acc: {max: 0.03563}
-    comp: {max: 0.03918}
-    f1: {min: 0.3465}
-    normal_consistency: {min: 0.602}
-    psnr: {min: 16.59}
-    ssim: {min: 0.5963}
-  # AG+P on thin-rods, seeds 0,1,2:
-  #   chamfer mean 0.028797, std 0.002884, σ used 0.00288 -> max 0.03745
-  #   acc mean 0.026162, std 0.003777, σ used 0.00378 -> max 0.0375
-  #   comp mean 0.031432, std 0.001997, σ used 0.002 -> max 0.03743
-  #   f1 mean 0.4648, std 0.01873, σ used 0.0187 -> min 0.4086
-  #   normal_consistency mean 0.74703, std 0.03202, σ used 0.032 -> min 0.6509
-  #   psnr mean 17.961, std 0.1376, σ used 0.359 (floored) -> min 16.88
-  #   ssim mean 0.64973, std 0.007813, σ used 0.013 (floored) -> min 0.6107
-  - variant: "AG+P"
-    scene: "thin-rods"
-    chamfer: {max: 0.03745}
-    acc: {max: 0.0375}
-    comp: {max: 0.03743}
-    f1: {min: 0.4086}
-    normal_consistency: {min: 0.6509}
-    psnr: {min: 16.88}
-    ssim: {min: 0.6107}
-  # AG on thin-rods, seeds 0,1,2:
-  #   chamfer mean 0.028571, std 0.002713, σ used 0.00271 -> max 0.03672
-  #   acc mean 0.025424, std 0.004674, σ used 0.00467 -> max 0.03945
-  #   comp mean 0.031717, std 0.0007637, σ used 0.000764 -> max 0.03401
-  #   f1 mean 0.44708, std 0.003035, σ used 0.00894 (floored) -> min 0.4202
-  #   normal_consistency mean 0.76181, std 0.03129, σ used 0.0313 -> min 0.6679
-  #   psnr mean 18.068, std 0.2517, σ used 0.361 (floored) -> min 16.98
-  #   ssim mean 0.65391, std 0.01183, σ used 0.0131 (floored) -> min 0.6146
-  - variant: "AG"
-    scene: "thin-rods"
-    chamfer: {max: 0.03672}
-    acc: {max: 0.03945}
-    comp: {max: 0.03401}
-    f1: {min: 0.4202}
-    normal_consistency: {min: 0.6679}
+    chamfer: {max: 0.08584}
+    acc: {max: 0.07254}
+    comp: {max: 0.178}
+    f1: {min: 0.3268}
+    normal_consistency: {min: 0.7157}
     psnr: {min: 16.98}
-    ssim: {min: 0.6146}
+    ssim: {min: 0.6245}
+  # NG on thin-rods, seeds 0,1,2:
+  #   chamfer mean 0.073369, std 0.006892, σ used 0.00689 -> max 0.09405
+  #   acc mean 0.032769, std 0.01436, σ used 0.0144 -> max 0.07586
+  #   comp mean 0.11397, std 0.02559, σ used 0.0256 -> max 0.1908
+  #   f1 mean 0.54694, std 0.0227, σ used 0.0227 -> min 0.4788
+  #   normal_consistency mean 0.83153, std 0.04467, σ used 0.0447 -> min 0.6975
+  #   psnr mean 17.972, std 0.2795, σ used 0.359 (floored) -> min 16.89
+  #   ssim mean 0.65691, std 0.01531, σ used 0.0153 -> min 0.6109
+  - variant: "NG"
+    scene: "thin-rods"
+    chamfer: {max: 0.09405}
+    acc: {max: 0.07586}
+    comp: {max: 0.1908}
+    f1: {min: 0.4788}
+    normal_consistency: {min: 0.6975}
+    psnr: {min: 16.89}
+    ssim: {min: 0.6109}
+  # AG+P on thin-rods, seeds 0,1,2:
+  #   chamfer mean 0.06061, std 0.005362, σ used 0.00536 -> max 0.0767
+  #   acc mean 0.034494, std 0.01137, σ used 0.0114 -> max 0.0686
+  #   comp mean 0.086725, std 0.005231, σ used 0.00523 -> max 0.1025
+  #   f1 mean 0.51718, std 0.03021, σ used 0.0302 -> min 0.4265
+  #   normal_consistency mean 0.81845, std 0.02167, σ used 0.0217 -> min 0.7534
+  #   psnr mean 18.271, std 0.3174, σ used 0.365 (floored) -> min 17.17
+  #   ssim mean 0.67258, std 0.01536, σ used 0.0154 -> min 0.6264
+  - variant: "AG+P"
+    scene: "thin-rods"
+    chamfer: {max: 0.0767}
+    acc: {max: 0.0686}
+    comp: {max: 0.1025}
+    f1: {min: 0.4265}
+    normal_consistency: {min: 0.7534}
+    psnr: {min: 17.17}
+    ssim: {min: 0.6264}
+  # AG on thin-rods, seeds 0,1,2:
+  #   chamfer mean 0.058837, std 0.003505, σ used 0.00351 -> max 0.06936
+  #   acc mean 0.031326, std 0.01479, σ used 0.0148 -> max 0.07569
+  #   comp mean 0.086347, std 0.007793, σ used 0.00779 -> max 0.1098
+  #   f1 mean 0.51272, std 0.04284, σ used 0.0428 -> min 0.3841
+  #   normal_consistency mean 0.82305, std 0.0246, σ used 0.0246 -> min 0.7492
+  #   psnr mean 18.365, std 0.317, σ used 0.367 (floored) -> min 17.26
+  #   ssim mean 0.67711, std 0.0158, σ used 0.0158 -> min 0.6297
+  - variant: "AG"
+    scene: "thin-rods"
+    chamfer: {max: 0.06936}
+    acc: {max: 0.07569}
+    comp: {max: 0.1098}
+    f1: {min: 0.3841}
+    normal_consistency: {min: 0.7492}
+    psnr: {min: 17.26}
+    ssim: {min: 0.6297}
   # NG+P-curv on thin-rods, seeds 0,1,2:
-  #   chamfer mean 0.029037, std 0.001756, σ used 0.00176 -> max 0.03431
-  #   acc mean 0.026487, std 0.001976, σ used 0.00198 -> max 0.03242
-  #   comp mean 0.031586, std 0.001542, σ used 0.00154 -> max 0.03622
-  #   f1 mean 0.45664, std 0.0364, σ used 0.0364 -> min 0.3474
-  #   normal_consistency mean 0.74744, std 0.01739, σ used 0.0174 -> min 0.6952
-  #   psnr mean 18.025, std 0.1517, σ used 0.36 (floored) -> min 16.94
-  #   ssim mean 0.65252, std 0.007865, σ used 0.0131 (floored) -> min 0.6133
+  #   chamfer mean 0.06047, std 0.001076, σ used 0.00121 (floored) -> max 0.0641
+  #   acc mean 0.030638, std 0.01253, σ used 0.0125 -> max 0.06823
+  #   comp mean 0.090303, std 0.01405, σ used 0.014 -> max 0.1325
+  #   f1 mean 0.57836, std 0.08151, σ used 0.0815 -> min 0.3338
+  #   normal_consistency mean 0.83251, std 0.0367, σ used 0.0367 -> min 0.7224
+  #   psnr mean 18.398, std 0.1204, σ used 0.368 (floored) -> min 17.29
+  #   ssim mean 0.67957, std 0.007026, σ used 0.0136 (floored) -> min 0.6387
   - variant: "NG+P-curv"
     scene: "thin-rods"
-    chamfer: {max: 0.03431}
-    acc: {max: 0.03242}
-    comp: {max: 0.03622}
-    f1: {min: 0.3474}
-    normal_consistency: {min: 0.6952}
-    psnr: {min: 16.94}
-    ssim: {min: 0.6133}
+    chamfer: {max: 0.0641}
+    acc: {max: 0.06823}
+    comp: {max: 0.1325}
+    f1: {min: 0.3338}
+    normal_consistency: {min: 0.7224}
+    psnr: {min: 17.29}
+    ssim: {min: 0.6387}
   # NG+P-warmup on thin-rods, seeds 0,1,2:
-  #   chamfer mean 0.028964, std 0.006353, σ used 0.00635 -> max 0.04803
-  #   acc mean 0.023362, std 0.009169, σ used 0.00917 -> max 0.05087
-  #   comp mean 0.034566, std 0.00362, σ used 0.00362 -> max 0.04543
-  #   f1 mean 0.54466, std 0.06683, σ used 0.0668 -> min 0.3441
-  #   normal_consistency mean 0.73766, std 0.07675, σ used 0.0768 -> min 0.5073
-  #   psnr mean 17.736, std 0.2588, σ used 0.355 (floored) -> min 16.67
-  #   ssim mean 0.64108, std 0.01815, σ used 0.0182 -> min 0.5866
+  #   chamfer mean 0.081682, std 0.02395, σ used 0.024 -> max 0.1536
+  #   acc mean 0.028383, std 0.01844, σ used 0.0184 -> max 0.08371
+  #   comp mean 0.13498, std 0.06635, σ used 0.0663 -> max 0.3341
+  #   f1 mean 0.62038, std 0.04881, σ used 0.0488 -> min 0.4739
+  #   normal_consistency mean 0.83538, std 0.04511, σ used 0.0451 -> min 0.7
+  #   psnr mean 17.872, std 0.07091, σ used 0.357 (floored) -> min 16.79
+  #   ssim mean 0.65701, std 0.01035, σ used 0.0131 (floored) -> min 0.6175
   - variant: "NG+P-warmup"
     scene: "thin-rods"
-    chamfer: {max: 0.04803}
-    acc: {max: 0.05087}
-    comp: {max: 0.04543}
-    f1: {min: 0.3441}
-    normal_consistency: {min: 0.5073}
-    psnr: {min: 16.67}
-    ssim: {min: 0.5866}
+    chamfer: {max: 0.1536}
+    acc: {max: 0.08371}
+    comp: {max: 0.3341}
+    f1: {min: 0.4739}
+    normal_consistency: {min: 0.7}
+    psnr: {min: 16.79}
+    ssim: {min: 0.6175}
+  # MS on thin-rods, seeds 0,1,2:
+  #   chamfer mean 0.083542, std 0.02412, σ used 0.0241 -> max 0.156
+  #   acc mean 0.020924, std 0.002586, σ used 0.00259 -> max 0.02869
+  #   comp mean 0.14616, std 0.04566, σ used 0.0457 -> max 0.2832
+  #   f1 mean 0.4543, std 0.05599, σ used 0.056 -> min 0.2863
+  #   normal_consistency mean 0.90442, std 0.01516, σ used 0.0181 (floored) -> min 0.8501
+  #   psnr mean 18.195, std 0.5669, σ used 0.567 -> min 16.49
+  #   ssim mean 0.66601, std 0.02662, σ used 0.0266 -> min 0.5861
+  - variant: "MS"
+    scene: "thin-rods"
+    chamfer: {max: 0.156}
+    acc: {max: 0.02869}
+    comp: {max: 0.2832}
+    f1: {min: 0.2863}
+    normal_consistency: {min: 0.8501}
+    psnr: {min: 16.49}
+    ssim: {min: 0.5861}
+  # MS-frozen on thin-rods, seeds 0,1,2:
+  #   chamfer mean 0.090177, std 0.009821, σ used 0.00982 -> max 0.1197
+  #   acc mean 0.02377, std 0.002199, σ used 0.0022 -> max 0.03037
+  #   comp mean 0.15658, std 0.01767, σ used 0.0177 -> max 0.2096
+  #   f1 mean 0.46854, std 0.04273, σ used 0.0427 -> min 0.3403
+  #   normal_consistency mean 0.89793, std 0.009349, σ used 0.018 (floored) -> min 0.844
+  #   psnr mean 18.041, std 0.4247, σ used 0.425 -> min 16.76
+  #   ssim mean 0.65433, std 0.02117, σ used 0.0212 -> min 0.5908
+  - variant: "MS-frozen"
+    scene: "thin-rods"
+    chamfer: {max: 0.1197}
+    acc: {max: 0.03037}
+    comp: {max: 0.2096}
+    f1: {min: 0.3403}
+    normal_consistency: {min: 0.844}
+    psnr: {min: 16.76}
+    ssim: {min: 0.5908}
+  # MS-nocc on thin-rods, seeds 0,1,2:
+  #   chamfer mean 0.030706, std 0.002586, σ used 0.00259 -> max 0.03847
+  #   acc mean 0.025105, std 0.007185, σ used 0.00718 -> max 0.04666
+  #   comp mean 0.036307, std 0.002038, σ used 0.00204 -> max 0.04242
+  #   f1 mean 0.55646, std 0.04259, σ used 0.0426 -> min 0.4287
+  #   normal_consistency mean 0.90769, std 0.0324, σ used 0.0324 -> min 0.8104
+  #   psnr mean 20.41, std 0.3044, σ used 0.408 (floored) -> min 19.18
+  #   ssim mean 0.75, std 0.0111, σ used 0.015 (floored) -> min 0.7049
+  - variant: "MS-nocc"
+    scene: "thin-rods"
+    chamfer: {max: 0.03847}
+    acc: {max: 0.04666}
+    comp: {max: 0.04242}
+    f1: {min: 0.4287}
+    normal_consistency: {min: 0.8104}
+    psnr: {min: 19.18}
+    ssim: {min: 0.7049}
   # NG+P on bowl, seeds 0,1,2:
-  #   chamfer mean 0.030797, std 3.542e-05, σ used 0.000616 (floored) -> max 0.03265
-  #   acc mean 0.023623, std 0.0001244, σ used 0.000472 (floored) -> max 0.02504
-  #   comp mean 0.037971, std 6.2e-05, σ used 0.000759 (floored) -> max 0.04025
-  #   f1 mean 0.62839, std 0.0009551, σ used 0.0126 (floored) -> min 0.5906
-  #   normal_consistency mean 0.8361, std 0.000926, σ used 0.0167 (floored) -> min 0.7859
-  #   psnr mean 25.033, std 0.07794, σ used 0.501 (floored) -> min 23.53
-  #   ssim mean 0.85627, std 0.0009626, σ used 0.0171 (floored) -> min 0.8048
+  #   chamfer mean 0.053323, std 0.000235, σ used 0.00107 (floored) -> max 0.05653
+  #   acc mean 0.0599, std 0.0002001, σ used 0.0012 (floored) -> max 0.0635
+  #   comp mean 0.046747, std 0.0005859, σ used 0.000935 (floored) -> max 0.04956
+  #   f1 mean 0.63019, std 0.0007504, σ used 0.0126 (floored) -> min 0.5923
+  #   normal_consistency mean 0.87756, std 0.003054, σ used 0.0176 (floored) -> min 0.8249
+  #   psnr mean 25.032, std 0.1296, σ used 0.501 (floored) -> min 23.53
+  #   ssim mean 0.86149, std 0.001632, σ used 0.0172 (floored) -> min 0.8098
   - variant: "NG+P"
     scene: "bowl"
-    chamfer: {max: 0.03265}
-    acc: {max: 0.02504}
-    comp: {max: 0.04025}
-    f1: {min: 0.5906}
-    normal_consistency: {min: 0.7859}
+    chamfer: {max: 0.05653}
+    acc: {max: 0.0635}
+    comp: {max: 0.04956}
+    f1: {min: 0.5923}
+    normal_consistency: {min: 0.8249}
     psnr: {min: 23.53}
-    ssim: {min: 0.8048}
+    ssim: {min: 0.8098}
   # NG on bowl, seeds 0,1,2:
-  #   chamfer mean 0.030883, std 0.0002926, σ used 0.000618 (floored) -> max 0.03274
-  #   acc mean 0.024102, std 0.0004881, σ used 0.000488 -> max 0.02557
-  #   comp mean 0.037664, std 0.000104, σ used 0.000753 (floored) -> max 0.03993
-  #   f1 mean 0.62741, std 0.002703, σ used 0.0125 (floored) -> min 0.5897
-  #   normal_consistency mean 0.83507, std 0.001258, σ used 0.0167 (floored) -> min 0.7849
-  #   psnr mean 24.72, std 0.04276, σ used 0.494 (floored) -> min 23.23
-  #   ssim mean 0.85263, std 0.001338, σ used 0.0171 (floored) -> min 0.8014
+  #   chamfer mean 0.053366, std 0.0001454, σ used 0.00107 (floored) -> max 0.05657
+  #   acc mean 0.059657, std 0.0001174, σ used 0.00119 (floored) -> max 0.06324
+  #   comp mean 0.047076, std 0.0003902, σ used 0.000942 (floored) -> max 0.04991
+  #   f1 mean 0.62925, std 0.001923, σ used 0.0126 (floored) -> min 0.5914
+  #   normal_consistency mean 0.88054, std 0.002639, σ used 0.0176 (floored) -> min 0.8277
+  #   psnr mean 25.116, std 0.08321, σ used 0.502 (floored) -> min 23.6
+  #   ssim mean 0.86136, std 0.0004703, σ used 0.0172 (floored) -> min 0.8096
   - variant: "NG"
     scene: "bowl"
-    chamfer: {max: 0.03274}
-    acc: {max: 0.02557}
-    comp: {max: 0.03993}
-    f1: {min: 0.5897}
-    normal_consistency: {min: 0.7849}
-    psnr: {min: 23.23}
-    ssim: {min: 0.8014}
+    chamfer: {max: 0.05657}
+    acc: {max: 0.06324}
+    comp: {max: 0.04991}
+    f1: {min: 0.5914}
+    normal_consistency: {min: 0.8277}
+    psnr: {min: 23.6}
+    ssim: {min: 0.8096}
   # AG+P on bowl, seeds 0,1,2:
-  #   chamfer mean 0.031393, std 0.0002762, σ used 0.000628 (floored) -> max 0.03328
-  #   acc mean 0.025303, std 0.0003988, σ used 0.000506 (floored) -> max 0.02683
-  #   comp mean 0.037483, std 0.0001862, σ used 0.00075 (floored) -> max 0.03974
-  #   f1 mean 0.61696, std 0.004025, σ used 0.0123 (floored) -> min 0.5799
-  #   normal_consistency mean 0.83364, std 0.001769, σ used 0.0167 (floored) -> min 0.7836
-  #   psnr mean 24.631, std 0.1171, σ used 0.493 (floored) -> min 23.15
-  #   ssim mean 0.84858, std 0.002771, σ used 0.017 (floored) -> min 0.7976
+  #   chamfer mean 0.054161, std 0.0004289, σ used 0.00108 (floored) -> max 0.05742
+  #   acc mean 0.061818, std 0.001241, σ used 0.00124 -> max 0.06555
+  #   comp mean 0.046503, std 0.0004149, σ used 0.00093 (floored) -> max 0.0493
+  #   f1 mean 0.62811, std 0.001266, σ used 0.0126 (floored) -> min 0.5904
+  #   normal_consistency mean 0.87801, std 0.001194, σ used 0.0176 (floored) -> min 0.8253
+  #   psnr mean 24.884, std 0.09958, σ used 0.498 (floored) -> min 23.39
+  #   ssim mean 0.86015, std 0.001963, σ used 0.0172 (floored) -> min 0.8085
   - variant: "AG+P"
     scene: "bowl"
-    chamfer: {max: 0.03328}
-    acc: {max: 0.02683}
-    comp: {max: 0.03974}
-    f1: {min: 0.5799}
-    normal_consistency: {min: 0.7836}
-    psnr: {min: 23.15}
-    ssim: {min: 0.7976}
+    chamfer: {max: 0.05742}
+    acc: {max: 0.06555}
+    comp: {max: 0.0493}
+    f1: {min: 0.5904}
+    normal_consistency: {min: 0.8253}
+    psnr: {min: 23.39}
+    ssim: {min: 0.8085}
   # AG on bowl, seeds 0,1,2:
-  #   chamfer mean 0.031392, std 0.0001199, σ used 0.000628 (floored) -> max 0.03328
-  #   acc mean 0.025049, std 0.0003118, σ used 0.000501 (floored) -> max 0.02656
-  #   comp mean 0.037735, std 0.0002191, σ used 0.000755 (floored) -> max 0.04
-  #   f1 mean 0.61885, std 0.001815, σ used 0.0124 (floored) -> min 0.5817
-  #   normal_consistency mean 0.83579, std 0.001985, σ used 0.0167 (floored) -> min 0.7856
-  #   psnr mean 24.633, std 0.2004, σ used 0.493 (floored) -> min 23.15
-  #   ssim mean 0.84927, std 0.003617, σ used 0.017 (floored) -> min 0.7983
+  #   chamfer mean 0.054335, std 0.0001751, σ used 0.00109 (floored) -> max 0.0576
+  #   acc mean 0.062655, std 0.000496, σ used 0.00125 (floored) -> max 0.06642
+  #   comp mean 0.046016, std 0.0002756, σ used 0.00092 (floored) -> max 0.04878
+  #   f1 mean 0.62754, std 0.001396, σ used 0.0126 (floored) -> min 0.5898
+  #   normal_consistency mean 0.87849, std 0.0004527, σ used 0.0176 (floored) -> min 0.8257
+  #   psnr mean 24.878, std 0.1533, σ used 0.498 (floored) -> min 23.38
+  #   ssim mean 0.85924, std 0.001894, σ used 0.0172 (floored) -> min 0.8076
   - variant: "AG"
     scene: "bowl"
-    chamfer: {max: 0.03328}
-    acc: {max: 0.02656}
-    comp: {max: 0.04}
-    f1: {min: 0.5817}
-    normal_consistency: {min: 0.7856}
-    psnr: {min: 23.15}
-    ssim: {min: 0.7983}
+    chamfer: {max: 0.0576}
+    acc: {max: 0.06642}
+    comp: {max: 0.04878}
+    f1: {min: 0.5898}
+    normal_consistency: {min: 0.8257}
+    psnr: {min: 23.38}
+    ssim: {min: 0.8076}
   # NG+P-curv on bowl, seeds 0,1,2:
-  #   chamfer mean 0.031422, std 0.0002783, σ used 0.000628 (floored) -> max 0.03331
-  #   acc mean 0.025417, std 0.0003621, σ used 0.000508 (floored) -> max 0.02695
-  #   comp mean 0.037427, std 0.0002002, σ used 0.000749 (floored) -> max 0.03968
-  #   f1 mean 0.6133, std 0.007268, σ used 0.0123 (floored) -> min 0.5765
-  #   normal_consistency mean 0.8334, std 0.002841, σ used 0.0167 (floored) -> min 0.7833
-  #   psnr mean 24.655, std 0.1607, σ used 0.493 (floored) -> min 23.17
-  #   ssim mean 0.85, std 0.002682, σ used 0.017 (floored) -> min 0.799
+  #   chamfer mean 0.054441, std 0.000533, σ used 0.00109 (floored) -> max 0.05771
+  #   acc mean 0.062494, std 0.001149, σ used 0.00125 (floored) -> max 0.06625
+  #   comp mean 0.046388, std 0.0002083, σ used 0.000928 (floored) -> max 0.04918
+  #   f1 mean 0.62703, std 0.001693, σ used 0.0125 (floored) -> min 0.5894
+  #   normal_consistency mean 0.87987, std 0.0005677, σ used 0.0176 (floored) -> min 0.827
+  #   psnr mean 24.991, std 0.01382, σ used 0.5 (floored) -> min 23.49
+  #   ssim mean 0.86242, std 0.0004001, σ used 0.0172 (floored) -> min 0.8106
   - variant: "NG+P-curv"
     scene: "bowl"
-    chamfer: {max: 0.03331}
-    acc: {max: 0.02695}
-    comp: {max: 0.03968}
-    f1: {min: 0.5765}
-    normal_consistency: {min: 0.7833}
-    psnr: {min: 23.17}
-    ssim: {min: 0.799}
+    chamfer: {max: 0.05771}
+    acc: {max: 0.06625}
+    comp: {max: 0.04918}
+    f1: {min: 0.5894}
+    normal_consistency: {min: 0.827}
+    psnr: {min: 23.49}
+    ssim: {min: 0.8106}
   # NG+P-warmup on bowl, seeds 0,1,2:
-  #   chamfer mean 0.030841, std 0.0001617, σ used 0.000617 (floored) -> max 0.0327
-  #   acc mean 0.023834, std 8.904e-05, σ used 0.000477 (floored) -> max 0.02527
-  #   comp mean 0.037848, std 0.0003747, σ used 0.000757 (floored) -> max 0.04012
-  #   f1 mean 0.62779, std 0.001176, σ used 0.0126 (floored) -> min 0.5901
-  #   normal_consistency mean 0.83528, std 0.001252, σ used 0.0167 (floored) -> min 0.7851
-  #   psnr mean 24.76, std 0.08209, σ used 0.495 (floored) -> min 23.27
-  #   ssim mean 0.85321, std 0.001662, σ used 0.0171 (floored) -> min 0.802
+  #   chamfer mean 0.053231, std 0.0002962, σ used 0.00106 (floored) -> max 0.05643
+  #   acc mean 0.059593, std 0.0003701, σ used 0.00119 (floored) -> max 0.06317
+  #   comp mean 0.046869, std 0.0004665, σ used 0.000937 (floored) -> max 0.04969
+  #   f1 mean 0.6304, std 0.00106, σ used 0.0126 (floored) -> min 0.5925
+  #   normal_consistency mean 0.8799, std 0.002846, σ used 0.0176 (floored) -> min 0.8271
+  #   psnr mean 25.164, std 0.1215, σ used 0.503 (floored) -> min 23.65
+  #   ssim mean 0.86287, std 0.002249, σ used 0.0173 (floored) -> min 0.811
   - variant: "NG+P-warmup"
     scene: "bowl"
-    chamfer: {max: 0.0327}
-    acc: {max: 0.02527}
-    comp: {max: 0.04012}
-    f1: {min: 0.5901}
-    normal_consistency: {min: 0.7851}
-    psnr: {min: 23.27}
-    ssim: {min: 0.802}
+    chamfer: {max: 0.05643}
+    acc: {max: 0.06317}
+    comp: {max: 0.04969}
+    f1: {min: 0.5925}
+    normal_consistency: {min: 0.8271}
+    psnr: {min: 23.65}
+    ssim: {min: 0.811}
+  # MS on bowl, seeds 0,1,2:
+  #   chamfer mean 0.028576, std 0.01672, σ used 0.0167 -> max 0.07875
+  #   acc mean 0.031783, std 0.02086, σ used 0.0209 -> max 0.09437
+  #   comp mean 0.025369, std 0.01262, σ used 0.0126 -> max 0.06323
+  #   f1 mean 0.61927, std 0.03349, σ used 0.0335 -> min 0.5187
+  #   normal_consistency mean 0.91646, std 0.02122, σ used 0.0212 -> min 0.8527
+  #   psnr mean 24.113, std 0.5392, σ used 0.539 -> min 22.49
+  #   ssim mean 0.87255, std 0.01305, σ used 0.0175 (floored) -> min 0.8201
+  - variant: "MS"
+    scene: "bowl"
+    chamfer: {max: 0.07875}
+    acc: {max: 0.09437}
+    comp: {max: 0.06323}
+    f1: {min: 0.5187}
+    normal_consistency: {min: 0.8527}
+    psnr: {min: 22.49}
+    ssim: {min: 0.8201}
+  # MS-frozen on bowl, seeds 0,1,2:
+  #   chamfer mean 0.03144, std 0.01677, σ used 0.0168 -> max 0.08175
+  #   acc mean 0.037014, std 0.02013, σ used 0.0201 -> max 0.09741
+  #   comp mean 0.025865, std 0.01344, σ used 0.0134 -> max 0.06619
+  #   f1 mean 0.67156, std 0.03839, σ used 0.0384 -> min 0.5563
+  #   normal_consistency mean 0.91139, std 0.01811, σ used 0.0182 (floored) -> min 0.8567
+  #   psnr mean 23.667, std 0.4238, σ used 0.473 (floored) -> min 22.24
+  #   ssim mean 0.86965, std 0.01434, σ used 0.0174 (floored) -> min 0.8174
+  - variant: "MS-frozen"
+    scene: "bowl"
+    chamfer: {max: 0.08175}
+    acc: {max: 0.09741}
+    comp: {max: 0.06619}
+    f1: {min: 0.5563}
+    normal_consistency: {min: 0.8567}
+    psnr: {min: 22.24}
+    ssim: {min: 0.8174}
+  # MS-nocc on bowl, seeds 0,1,2:
+  #   chamfer mean 0.037846, std 0.01532, σ used 0.0153 -> max 0.08382
+  #   acc mean 0.042702, std 0.01898, σ used 0.019 -> max 0.09965
+  #   comp mean 0.03299, std 0.01171, σ used 0.0117 -> max 0.06811
+  #   f1 mean 0.61966, std 0.02029, σ used 0.0203 -> min 0.5587
+  #   normal_consistency mean 0.91726, std 0.02332, σ used 0.0233 -> min 0.8473
+  #   psnr mean 25.363, std 0.2455, σ used 0.507 (floored) -> min 23.84
+  #   ssim mean 0.87867, std 0.01382, σ used 0.0176 (floored) -> min 0.8259
+  - variant: "MS-nocc"
+    scene: "bowl"
+    chamfer: {max: 0.08382}
+    acc: {max: 0.09965}
+    comp: {max: 0.06811}
+    f1: {min: 0.5587}
+    normal_consistency: {min: 0.8473}
+    psnr: {min: 23.84}
+    ssim: {min: 0.8259}
   # NG+P on textureless-planes, seeds 0,1,2:
-  #   chamfer mean 0.050442, std 0.002077, σ used 0.00208 -> max 0.05668
-  #   acc mean 0.051196, std 0.002712, σ used 0.00271 -> max 0.05934
-  #   comp mean 0.049688, std 0.00197, σ used 0.00197 -> max 0.0556
-  #   f1 mean 0.17543, std 0.01396, σ used 0.014 -> min 0.1335
-  #   normal_consistency mean 0.66854, std 0.01378, σ used 0.0138 -> min 0.6271
-  #   psnr mean 29.563, std 0.2768, σ used 0.591 (floored) -> min 27.78
-  #   ssim mean 0.92449, std 0.002579, σ used 0.0185 (floored) -> min 0.869
+  #   chamfer mean 0.063432, std 0.002041, σ used 0.00204 -> max 0.06956
+  #   acc mean 0.067276, std 0.002203, σ used 0.0022 -> max 0.07389
+  #   comp mean 0.059588, std 0.002144, σ used 0.00214 -> max 0.06603
+  #   f1 mean 0.1744, std 0.01657, σ used 0.0166 -> min 0.1246
+  #   normal_consistency mean 0.88703, std 0.009305, σ used 0.0177 (floored) -> min 0.8338
+  #   psnr mean 30.286, std 0.9412, σ used 0.941 -> min 27.46
+  #   ssim mean 0.93563, std 0.009434, σ used 0.0187 (floored) -> min 0.8794
   - variant: "NG+P"
     scene: "textureless-planes"
-    chamfer: {max: 0.05668}
-    acc: {max: 0.05934}
-    comp: {max: 0.0556}
-    f1: {min: 0.1335}
-    normal_consistency: {min: 0.6271}
-    psnr: {min: 27.78}
-    ssim: {min: 0.869}
+    chamfer: {max: 0.06956}
+    acc: {max: 0.07389}
+    comp: {max: 0.06603}
+    f1: {min: 0.1246}
+    normal_consistency: {min: 0.8338}
+    psnr: {min: 27.46}
+    ssim: {min: 0.8794}
   # NG on textureless-planes, seeds 0,1,2:
-  #   chamfer mean 0.050988, std 0.001487, σ used 0.00149 -> max 0.05545
-  #   acc mean 0.051301, std 0.001735, σ used 0.00173 -> max 0.05651
-  #   comp mean 0.050676, std 0.002447, σ used 0.00245 -> max 0.05802
-  #   f1 mean 0.17467, std 0.01798, σ used 0.018 -> min 0.1207
-  #   normal_consistency mean 0.65416, std 0.02496, σ used 0.025 -> min 0.5792
-  #   psnr mean 29.373, std 0.6084, σ used 0.608 -> min 27.54
-  #   ssim mean 0.9224, std 0.0083, σ used 0.0184 (floored) -> min 0.867
+  #   chamfer mean 0.064699, std 0.003316, σ used 0.00332 -> max 0.07465
+  #   acc mean 0.068042, std 0.003549, σ used 0.00355 -> max 0.07869
+  #   comp mean 0.061355, std 0.00316, σ used 0.00316 -> max 0.07084
+  #   f1 mean 0.1793, std 0.02882, σ used 0.0288 -> min 0.09284
+  #   normal_consistency mean 0.88778, std 0.004727, σ used 0.0178 (floored) -> min 0.8345
+  #   psnr mean 30.106, std 0.478, σ used 0.602 (floored) -> min 28.29
+  #   ssim mean 0.93535, std 0.005769, σ used 0.0187 (floored) -> min 0.8792
   - variant: "NG"
     scene: "textureless-planes"
-    chamfer: {max: 0.05545}
-    acc: {max: 0.05651}
-    comp: {max: 0.05802}
-    f1: {min: 0.1207}
-    normal_consistency: {min: 0.5792}
-    psnr: {min: 27.54}
-    ssim: {min: 0.867}
+    chamfer: {max: 0.07465}
+    acc: {max: 0.07869}
+    comp: {max: 0.07084}
+    f1: {min: 0.09284}
+    normal_consistency: {min: 0.8345}
+    psnr: {min: 28.29}
+    ssim: {min: 0.8792}
   # AG+P on textureless-planes, seeds 0,1,2:
-  #   chamfer mean 0.049659, std 0.0004593, σ used 0.000993 (floored) -> max 0.05264
-  #   acc mean 0.051216, std 0.001207, σ used 0.00121 -> max 0.05484
-  #   comp mean 0.048103, std 0.000295, σ used 0.000962 (floored) -> max 0.05099
-  #   f1 mean 0.19679, std 0.004832, σ used 0.00483 -> min 0.1822
-  #   normal_consistency mean 0.6599, std 0.01331, σ used 0.0133 -> min 0.6199
-  #   psnr mean 29.676, std 0.3765, σ used 0.594 (floored) -> min 27.89
-  #   ssim mean 0.92369, std 0.004135, σ used 0.0185 (floored) -> min 0.8682
+  #   chamfer mean 0.0622, std 0.0006711, σ used 0.00124 (floored) -> max 0.06594
+  #   acc mean 0.067389, std 0.001676, σ used 0.00168 -> max 0.07242
+  #   comp mean 0.057011, std 0.0008804, σ used 0.00114 (floored) -> max 0.06044
+  #   f1 mean 0.18415, std 0.01186, σ used 0.0119 -> min 0.1485
+  #   normal_consistency mean 0.85753, std 0.01716, σ used 0.0172 -> min 0.806
+  #   psnr mean 30.51, std 0.595, σ used 0.61 (floored) -> min 28.67
+  #   ssim mean 0.93767, std 0.006889, σ used 0.0188 (floored) -> min 0.8814
   - variant: "AG+P"
     scene: "textureless-planes"
-    chamfer: {max: 0.05264}
-    acc: {max: 0.05484}
-    comp: {max: 0.05099}
-    f1: {min: 0.1822}
-    normal_consistency: {min: 0.6199}
-    psnr: {min: 27.89}
-    ssim: {min: 0.8682}
+    chamfer: {max: 0.06594}
+    acc: {max: 0.07242}
+    comp: {max: 0.06044}
+    f1: {min: 0.1485}
+    normal_consistency: {min: 0.806}
+    psnr: {min: 28.67}
+    ssim: {min: 0.8814}
   # AG on textureless-planes, seeds 0,1,2:
-  #   chamfer mean 0.050076, std 0.0004506, σ used 0.001 (floored) -> max 0.05309
-  #   acc mean 0.051811, std 0.00102, σ used 0.00104 (floored) -> max 0.05493
-  #   comp mean 0.04834, std 0.0004254, σ used 0.000967 (floored) -> max 0.05125
-  #   f1 mean 0.19797, std 0.004722, σ used 0.00472 -> min 0.1838
-  #   normal_consistency mean 0.65552, std 0.003979, σ used 0.0131 (floored) -> min 0.6161
-  #   psnr mean 29.558, std 0.4281, σ used 0.591 (floored) -> min 27.78
-  #   ssim mean 0.92243, std 0.004872, σ used 0.0184 (floored) -> min 0.867
+  #   chamfer mean 0.062296, std 0.001431, σ used 0.00143 -> max 0.06659
+  #   acc mean 0.067916, std 0.002953, σ used 0.00295 -> max 0.07678
+  #   comp mean 0.056675, std 0.001794, σ used 0.00179 -> max 0.06206
+  #   f1 mean 0.18841, std 0.01751, σ used 0.0175 -> min 0.1358
+  #   normal_consistency mean 0.85499, std 0.02812, σ used 0.0281 -> min 0.7706
+  #   psnr mean 30.454, std 0.9397, σ used 0.94 -> min 27.63
+  #   ssim mean 0.93686, std 0.00823, σ used 0.0187 (floored) -> min 0.8806
   - variant: "AG"
     scene: "textureless-planes"
-    chamfer: {max: 0.05309}
-    acc: {max: 0.05493}
-    comp: {max: 0.05125}
-    f1: {min: 0.1838}
-    normal_consistency: {min: 0.6161}
-    psnr: {min: 27.78}
-    ssim: {min: 0.867}
+    chamfer: {max: 0.06659}
+    acc: {max: 0.07678}
+    comp: {max: 0.06206}
+    f1: {min: 0.1358}
+    normal_consistency: {min: 0.7706}
+    psnr: {min: 27.63}
+    ssim: {min: 0.8806}
   # NG+P-curv on textureless-planes, seeds 0,1,2:
-  #   chamfer mean 0.049148, std 0.001464, σ used 0.00146 -> max 0.05355
-  #   acc mean 0.051208, std 0.002056, σ used 0.00206 -> max 0.05738
-  #   comp mean 0.047089, std 0.001068, σ used 0.00107 -> max 0.0503
-  #   f1 mean 0.21035, std 0.01766, σ used 0.0177 -> min 0.1573
-  #   normal_consistency mean 0.65805, std 0.003699, σ used 0.0132 (floored) -> min 0.6185
-  #   psnr mean 30.022, std 0.3085, σ used 0.6 (floored) -> min 28.22
-  #   ssim mean 0.92838, std 0.00245, σ used 0.0186 (floored) -> min 0.8726
+  #   chamfer mean 0.059775, std 0.002011, σ used 0.00201 -> max 0.06581
+  #   acc mean 0.065389, std 0.001745, σ used 0.00175 -> max 0.07063
+  #   comp mean 0.054161, std 0.003412, σ used 0.00341 -> max 0.0644
+  #   f1 mean 0.20033, std 0.03436, σ used 0.0344 -> min 0.09725
+  #   normal_consistency mean 0.85552, std 0.01914, σ used 0.0191 -> min 0.7981
+  #   psnr mean 30.522, std 0.7301, σ used 0.73 -> min 28.33
+  #   ssim mean 0.93855, std 0.007291, σ used 0.0188 (floored) -> min 0.8822
   - variant: "NG+P-curv"
     scene: "textureless-planes"
-    chamfer: {max: 0.05355}
-    acc: {max: 0.05738}
-    comp: {max: 0.0503}
-    f1: {min: 0.1573}
-    normal_consistency: {min: 0.6185}
-    psnr: {min: 28.22}
-    ssim: {min: 0.8726}
+    chamfer: {max: 0.06581}
+    acc: {max: 0.07063}
+    comp: {max: 0.0644}
+    f1: {min: 0.09725}
+    normal_consistency: {min: 0.7981}
+    psnr: {min: 28.33}
+    ssim: {min: 0.8822}
   # NG+P-warmup on textureless-planes, seeds 0,1,2:
-  #   chamfer mean 0.050809, std 0.001542, σ used 0.00154 -> max 0.05544
-  #   acc mean 0.050782, std 0.00202, σ used 0.00202 -> max 0.05685
-  #   comp mean 0.050836, std 0.001849, σ used 0.00185 -> max 0.05639
-  #   f1 mean 0.18491, std 0.019, σ used 0.019 -> min 0.1279
-  #   normal_consistency mean 0.65495, std 0.02209, σ used 0.0221 -> min 0.5886
-  #   psnr mean 29.444, std 0.5066, σ used 0.589 (floored) -> min 27.67
-  #   ssim mean 0.9228, std 0.005993, σ used 0.0185 (floored) -> min 0.8674
+  #   chamfer mean 0.063631, std 0.005905, σ used 0.00591 -> max 0.08135
+  #   acc mean 0.065675, std 0.005909, σ used 0.00591 -> max 0.08341
+  #   comp mean 0.061587, std 0.005918, σ used 0.00592 -> max 0.07935
+  #   f1 mean 0.1432, std 0.01913, σ used 0.0191 -> min 0.08579
+  #   normal_consistency mean 0.89058, std 0.01177, σ used 0.0178 (floored) -> min 0.8371
+  #   psnr mean 30.342, std 0.7393, σ used 0.739 -> min 28.12
+  #   ssim mean 0.93751, std 0.008068, σ used 0.0188 (floored) -> min 0.8812
   - variant: "NG+P-warmup"
     scene: "textureless-planes"
-    chamfer: {max: 0.05544}
-    acc: {max: 0.05685}
-    comp: {max: 0.05639}
-    f1: {min: 0.1279}
-    normal_consistency: {min: 0.5886}
-    psnr: {min: 27.67}
-    ssim: {min: 0.8674}
+    chamfer: {max: 0.08135}
+    acc: {max: 0.08341}
+    comp: {max: 0.07935}
+    f1: {min: 0.08579}
+    normal_consistency: {min: 0.8371}
+    psnr: {min: 28.12}
+    ssim: {min: 0.8812}
+  # MS on textureless-planes, seeds 0,1,2:
+  #   chamfer mean 0.21908, std 0.002193, σ used 0.00438 (floored) -> max 0.2323
+  #   acc mean 0.073452, std 0.007196, σ used 0.0072 -> max 0.09505
+  #   comp mean 0.36472, std 0.006015, σ used 0.00729 (floored) -> max 0.3867
+  #   f1 mean 0.052293, std 0.007494, σ used 0.00749 -> min 0.02981
+  #   normal_consistency mean 0.70129, std 0.02047, σ used 0.0205 -> min 0.6398
+  #   psnr mean 19.778, std 0.2214, σ used 0.396 (floored) -> min 18.59
+  #   ssim mean 0.73929, std 0.01182, σ used 0.0148 (floored) -> min 0.6949
+  - variant: "MS"
+    scene: "textureless-planes"
+    chamfer: {max: 0.2323}
+    acc: {max: 0.09505}
+    comp: {max: 0.3867}
+    f1: {min: 0.02981}
+    normal_consistency: {min: 0.6398}
+    psnr: {min: 18.59}
+    ssim: {min: 0.6949}
+  # MS-frozen on textureless-planes, seeds 0,1,2:
+  #   chamfer mean 0.21099, std 0.008525, σ used 0.00853 -> max 0.2366
+  #   acc mean 0.06583, std 0.004005, σ used 0.004 -> max 0.07785
+  #   comp mean 0.35614, std 0.01806, σ used 0.0181 -> max 0.4104
+  #   f1 mean 0.073078, std 0.001485, σ used 0.00149 -> min 0.06862
+  #   normal_consistency mean 0.68586, std 0.0133, σ used 0.0137 (floored) -> min 0.6447
+  #   psnr mean 19.794, std 0.3096, σ used 0.396 (floored) -> min 18.6
+  #   ssim mean 0.74093, std 0.01254, σ used 0.0148 (floored) -> min 0.6964
+  - variant: "MS-frozen"
+    scene: "textureless-planes"
+    chamfer: {max: 0.2366}
+    acc: {max: 0.07785}
+    comp: {max: 0.4104}
+    f1: {min: 0.06862}
+    normal_consistency: {min: 0.6447}
+    psnr: {min: 18.6}
+    ssim: {min: 0.6964}
+  # MS-nocc on textureless-planes, seeds 0,1,2:
+  #   chamfer mean 0.15911, std 0.03169, σ used 0.0317 -> max 0.2542
+  #   acc mean 0.081028, std 0.01664, σ used 0.0166 -> max 0.131
+  #   comp mean 0.23719, std 0.07389, σ used 0.0739 -> max 0.4589
+  #   f1 mean 0.090464, std 0.005208, σ used 0.00521 -> min 0.07483
+  #   normal_consistency mean 0.66593, std 0.01737, σ used 0.0174 -> min 0.6138
+  #   psnr mean 20.93, std 0.2359, σ used 0.419 (floored) -> min 19.67
+  #   ssim mean 0.77681, std 0.02417, σ used 0.0242 -> min 0.7043
+  - variant: "MS-nocc"
+    scene: "textureless-planes"
+    chamfer: {max: 0.2542}
+    acc: {max: 0.131}
+    comp: {max: 0.4589}
+    f1: {min: 0.07483}
+    normal_consistency: {min: 0.6138}
+    psnr: {min: 19.67}
+    ssim: {min: 0.7043}
