@@ -206,7 +206,9 @@ def _step(cfg: Config, run: _Run, step: int, sync: bool = True) -> StepLoss:
     if sync:
         if not torch.isfinite(loss.total):
             parts = ", ".join(f"{k}={float(v.detach()):.4g}" for k, v in loss.terms.items())
-            raise Diverged(f"non-finite loss at step {step} ({parts}, total={float(loss.total)})")
+            raise Diverged(
+                f"non-finite loss at step {step} ({parts}, total={float(loss.total.detach())})"
+            )
         run.hit_frac = float(run.hit_ema)
     run.opt.zero_grad(set_to_none=True)
     with record_function("backward"):
