@@ -303,7 +303,8 @@ def test_the_committed_paper_store_holds_its_bars(tmp_path):
     # every run of today's plan is in the store (a change to the run ids shows here), and
     # every variant has bars
     assert s.left == 0
-    assert {r.spec.variant for r in s.plan} == {b.subject for b in s.bars}
+    assert {r.spec.variant for r in s.plan} == {b.subject for b in s.bars if "/" not in b.subject}
+    assert {b.subject for b in s.bars if "/" in b.subject} == {"MS / NG+P"}
 
 
 def test_the_quick_bars_name_the_quick_matrix():

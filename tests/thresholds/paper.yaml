@@ -630,3 +630,8 @@ bars:
     normal_consistency: {min: 0.6138}
     psnr: {min: 19.67}
     ssim: {min: 0.7043}
+ratios:
+  # MegaSurf's headline on the scene built for it, set by hand by the same rule: per-seed
+  # MS / NG+P chamfer on csg-object 0.5707, 0.4815, 0.5254 (seeds 0-2), mean 0.5259, std 0.0446
+  # -> mean + 3σ = 0.6595, rounded out to 0.66. The mean of the seed means gives 0.5258.
+  - {ratio: MS / NG+P, scene: csg-object, chamfer: {max: 0.66}}
