@@ -47,6 +47,7 @@ __all__ += ["volume_grid", "volume_counts", "scene_obs", "describe"]
 OBS_VERSION = 1  # bump when the rule changes: old cache entries are then ignored
 OFFSET = 5e-3  # start of the visibility segment, × half the bbox diagonal (scene.scale)
 CHUNK = 1 << 20  # rays traced together
+VOLUME_CHUNK = 1 << 22  # voxel centres counted together (volume_counts)
 
 
 class Observation(NamedTuple):
@@ -132,32 +133,55 @@ def volume_grid(scene: Scene, voxel: float, margin: float) -> tuple[np.ndarray, 
     return shape, np.stack([lo, lo + (shape - 1) * voxel])
 
 
-def volume_counts(scene: Scene, voxel: float, margin: float) -> tuple[np.ndarray, np.ndarray]:
-    """(counts [X, Y, Z] uint16, bb [2, 3]): training cameras observing each voxel centre."""
+def _depth_bounds(scene: Scene, K: np.ndarray, c2w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The smallest and the largest ray depth over each pixel's 3×3 neighbourhood, [H, W] each."""
     from scipy.ndimage import maximum_filter, minimum_filter
 
+    depth = _ray_depth(scene, K, c2w)
+    lo = minimum_filter(depth, size=3, mode="nearest")
+    return lo, maximum_filter(depth, size=3, mode="nearest")
+
+
+def _observing_cameras(scene, centres, K, c2w, bounds, hw, margin) -> np.ndarray:
+    """[N] uint16: how many of the cameras observe each of the voxel centres [N, 3]."""
+    counts = np.zeros(len(centres), dtype=np.uint16)
+    for k, pose, (lo, hi) in zip(K, c2w, bounds):
+        uv, inside = _project(centres, k, pose, hw)
+        idx = np.flatnonzero(inside)
+        pix = uv[idx].astype(np.int64)  # floor: the pixel the centre falls in
+        eye = pose[:3, 3]
+        dist = np.linalg.norm(centres[idx] - eye, axis=-1)
+        sure = dist <= lo[pix[:, 1], pix[:, 0]] + margin
+        open_ = ~sure & (dist <= hi[pix[:, 1], pix[:, 0]] + margin)  # undecided: trace
+        moved = centres[idx[open_]] + margin * (eye - centres[idx[open_]]) / dist[open_, None]
+        traced = _unoccluded(scene, moved, eye, 0.0)
+        counts[idx[sure]] += 1
+        counts[idx[open_][traced]] += 1
+    return counts
+
+
+def volume_counts(
+    scene: Scene, voxel: float, margin: float, chunk: int = VOLUME_CHUNK
+) -> tuple[np.ndarray, np.ndarray]:
+    """(counts [X, Y, Z] uint16, bb [2, 3]): training cameras observing each voxel centre.
+
+    The centres are taken `chunk` at a time, in C order, so memory stays bounded: an airborne
+    box of 16 × 16 × 5.5 at the protocol's voxel of 0.02 has 1.8e8 centres, whose coordinates
+    and per-camera projections alone would take tens of GB. The counts do not depend on `chunk`.
+    """
     shape, bb = volume_grid(scene, voxel, margin)
     axes = [bb[0, i] + np.arange(shape[i]) * voxel for i in range(3)]
-    centres = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-    counts = np.zeros(len(centres), dtype=np.uint16)
     K, c2w = train_cameras(scene)
     hw = (scene.image.height, scene.image.width)
+    counts = np.zeros(int(np.prod(shape)), dtype=np.uint16)
     with torch.no_grad():
-        for k, pose in zip(K, c2w):
-            depth = _ray_depth(scene, k, pose)  # [H, W]
-            lo = minimum_filter(depth, size=3, mode="nearest")
-            hi = maximum_filter(depth, size=3, mode="nearest")
-            uv, inside = _project(centres, k, pose, hw)
-            idx = np.flatnonzero(inside)
-            pix = uv[idx].astype(np.int64)  # floor: the pixel the centre falls in
-            eye = pose[:3, 3]
-            dist = np.linalg.norm(centres[idx] - eye, axis=-1)
-            sure = dist <= lo[pix[:, 1], pix[:, 0]] + margin
-            open_ = ~sure & (dist <= hi[pix[:, 1], pix[:, 0]] + margin)  # undecided: trace
-            moved = centres[idx[open_]] + margin * (eye - centres[idx[open_]]) / dist[open_, None]
-            traced = _unoccluded(scene, moved, eye, 0.0)
-            counts[idx[sure]] += 1
-            counts[idx[open_][traced]] += 1
+        bounds = [_depth_bounds(scene, k, pose) for k, pose in zip(K, c2w)]
+        for start in range(0, counts.size, chunk):
+            ix, iy, iz = np.unravel_index(np.arange(start, min(start + chunk, counts.size)), shape)
+            centres = np.stack([axes[0][ix], axes[1][iy], axes[2][iz]], axis=-1)
+            counts[start : start + len(centres)] = _observing_cameras(
+                scene, centres, K, c2w, bounds, hw, margin
+            )
     return counts.reshape(*shape), bb
 
 

@@ -111,6 +111,16 @@ def test_observed_volume_in_front_of_and_just_behind_the_first_surface():
     assert at([0.0, 0.0, -0.3]) == 0  # under the slab: the cameras above see only its top
 
 
+def test_volume_counts_do_not_depend_on_the_chunk_of_centres():
+    # chunked (bounded memory) against every centre at once, the plain form; 997 does not divide
+    # the grid's centre count, so the last chunk is a partial one
+    above = scene([SLAB], views=3, elevation=45.0)
+    whole, bb = volume_counts(above, voxel=0.05, margin=0.05, chunk=1 << 30)
+    chunked, bb2 = volume_counts(above, voxel=0.05, margin=0.05, chunk=997)
+    assert whole.size % 997 != 0 and whole.max() > 0 and (whole == 0).any()
+    assert np.array_equal(whole, chunked) and np.array_equal(bb, bb2)
+
+
 def test_synthetic_obs_drops_unobserved_predictions_from_accuracy_and_unseen_gt():
     above = scene([SLAB], views=4, elevation=45.0)
     gt = np.array([[0.0, 0.0, 0.1], [0.2, 0.0, 0.1], [0.0, 0.0, -0.1]])  # last: the underside
