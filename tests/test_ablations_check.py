@@ -329,3 +329,23 @@ def test_the_capacity_bars_are_autos_targets_on_the_object_scenes():
     ]  # fmt: skip
     want = {"params": 0.30, "chamfer": 1.05, "train_s": 1.0}
     assert all({m: lim.max for m, lim in r.limits.items()} == want for r in tf.ratios)
+
+
+CAPACITY_STORE = Path(__file__).parent.parent / "reports" / "capacity" / "results.sqlite"
+
+
+def test_the_committed_capacity_store_fails_the_bars_docs_explain(tmp_path):
+    """`--check tests/thresholds/capacity.yaml` on a copy of the committed capacity store: every
+    run of the five object scenes is in it, and the bars that fail are the four that
+    docs/capacity.md explains ("What the ladder shows"): a change of them must change the docs."""
+    shutil.copy(CAPACITY_STORE, tmp_path / "results.sqlite")
+    s = run_matrix("capacity", tmp_path, report_only=True, report=False, progress=False,
+                   check=THRESHOLDS / "capacity.yaml")  # fmt: skip
+    missing = {r.spec.scene_key for r in s.plan if r.will_run}
+    assert missing <= {"city-block"}, missing
+    failed = {(b.scene_key, b.metric) for b in s.bars if b.verdict == "fail"}
+    assert failed == {
+        ("csg-object", "chamfer"), ("csg-object", "train_s"), ("thin-rods", "chamfer"),
+        ("textureless-planes", "params"),
+    }  # fmt: skip
+    assert len(s.bars) == 15 and s.exit_code == 1
