@@ -31,7 +31,7 @@ from ablations.baseline import (
     unmatched_runs,
 )
 from ablations.check import BarResult, check_bars, format_check, load_thresholds
-from ablations.env import environment, git_state
+from ablations.env import REPO_ROOT, environment, git_state
 from ablations.errors import UsageError
 from ablations.estimate import PlanRow, est_notes, est_text, estimates, fmt_s
 from ablations.executors import make_executor, threads_per_worker
@@ -140,6 +140,15 @@ def _session_clock(path: Path, session: int, runs_done: Callable[[], int]) -> It
         thread.join()
 
 
+def matrix_path_label(path: Path) -> str:
+    """How the store names a matrix file: relative to the repository when it lies inside it (a
+    committed store must not carry the folder of the clone that wrote it), else as given."""
+    resolved = Path(path).resolve()
+    if resolved.is_relative_to(REPO_ROOT):
+        return resolved.relative_to(REPO_ROOT).as_posix()
+    return str(path)
+
+
 def _execute(
     plan: Plan,
     todo: list[RunSpec],
@@ -153,7 +162,7 @@ def _execute(
     m = plan.matrix
     run_root = out_dir / RUNS_DIR
     run_root.mkdir(exist_ok=True)
-    store.record_matrix(m.name, str(m.path), m.text, m.hash)
+    store.record_matrix(m.name, matrix_path_label(m.path), m.text, m.hash)
     git = git_state()
     session = store.start_session(m.name, m.hash, environment(), started=started)
     done: Counter = Counter()

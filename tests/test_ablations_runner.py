@@ -14,10 +14,12 @@ from test_ablations_stub import StubTrainer
 
 from ablations import LockedError, run_matrix
 from ablations.cli import main
+from ablations.env import REPO_ROOT
 from ablations.executors import threads_per_worker
+from ablations.matrix import resolve_matrix_path
 from ablations.plan import build_plan
 from ablations.run_folder import execute_run, partial_dir
-from ablations.runner import _locked
+from ablations.runner import _locked, matrix_path_label
 from ablations.store import Store
 from ablations.trainer import RunOutcome
 
@@ -510,3 +512,10 @@ def test_a_closed_output_pipe_exits_2_with_one_line(tmp_path):
     assert err.splitlines() == [
         "ablate: error: the output was closed before ablate finished writing it (broken pipe)"
     ]
+
+
+def test_a_matrix_file_is_named_by_its_place_in_the_repository_else_as_given(tmp_path):
+    assert matrix_path_label(resolve_matrix_path("quick")) == "ablations/matrices/quick.yaml"
+    assert matrix_path_label(REPO_ROOT / "ablations" / ".." / "README.md") == "README.md"
+    outside = tmp_path / "m.yaml"
+    assert matrix_path_label(outside) == str(outside)
