@@ -6,6 +6,7 @@ failing them when the core gets worse (a test-only trainer that flips the eikona
 from __future__ import annotations
 
 import shutil
+import sqlite3
 from pathlib import Path
 from typing import Any
 from unittest import mock
@@ -336,16 +337,26 @@ CAPACITY_STORE = Path(__file__).parent.parent / "reports" / "capacity" / "result
 
 def test_the_committed_capacity_store_fails_the_bars_docs_explain(tmp_path):
     """`--check tests/thresholds/capacity.yaml` on a copy of the committed capacity store: every
-    run of the five object scenes is in it, and the bars that fail are the four that
-    docs/capacity.md explains ("What the ladder shows"): a change of them must change the docs."""
+    run of the matrix is in it, and the bars that fail are the four that docs/capacity.md
+    explains ("What the ladder shows"): a change of them must change the docs."""
     shutil.copy(CAPACITY_STORE, tmp_path / "results.sqlite")
     s = run_matrix("capacity", tmp_path, report_only=True, report=False, progress=False,
                    check=THRESHOLDS / "capacity.yaml")  # fmt: skip
-    missing = {r.spec.scene_key for r in s.plan if r.will_run}
-    assert missing <= {"city-block"}, missing
+    missing = [(r.spec.variant, r.spec.scene_key, r.spec.seed) for r in s.plan if r.will_run]
+    assert missing == [] and len(s.plan) == 72, missing
     failed = {(b.scene_key, b.metric) for b in s.bars if b.verdict == "fail"}
     assert failed == {
         ("csg-object", "chamfer"), ("csg-object", "train_s"), ("thin-rods", "chamfer"),
         ("textureless-planes", "params"),
     }  # fmt: skip
     assert len(s.bars) == 15 and s.exit_code == 1
+
+
+@pytest.mark.parametrize("store", [PAPER_STORE, CAPACITY_STORE], ids=["paper", "capacity"])
+def test_a_committed_store_names_no_folder_of_the_clone_that_wrote_it(store):
+    """Run folders, meshes, logs and matrix files are named relative to the store or the
+    repository, so that a committed store reads the same in every clone."""
+    with sqlite3.connect(store) as db:
+        paths = [p for (p,) in db.execute("SELECT path FROM matrices")]
+        paths += [p for row in db.execute("SELECT run_dir, mesh, log FROM runs") for p in row if p]
+    assert paths and not [p for p in paths if Path(p).is_absolute()]
