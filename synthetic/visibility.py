@@ -142,7 +142,15 @@ def _depth_bounds(scene: Scene, K: np.ndarray, c2w: np.ndarray) -> tuple[np.ndar
     return lo, maximum_filter(depth, size=3, mode="nearest")
 
 
-def _observing_cameras(scene, centres, K, c2w, bounds, hw, margin) -> np.ndarray:
+def _observing_cameras(
+    scene: Scene,
+    centres: np.ndarray,
+    K: np.ndarray,
+    c2w: np.ndarray,
+    bounds: list[tuple[np.ndarray, np.ndarray]],
+    hw: tuple[int, int],
+    margin: float,
+) -> np.ndarray:
     """[N] uint16: how many of the cameras observe each of the voxel centres [N, 3]."""
     counts = np.zeros(len(centres), dtype=np.uint16)
     for k, pose, (lo, hi) in zip(K, c2w, bounds):
