@@ -68,8 +68,11 @@ class EncodingConfig(StrictModel):
     finest_resolution: Count = Field(
         256, description="grid resolution of the finest level (cells per unit)"
     )
-    impl: Literal["auto", "fast", "reference"] = Field(
-        "auto", description="hash-grid implementation"
+    impl: Literal["auto", "compiled", "fast", "reference"] = Field(
+        "auto",
+        description="hash-grid implementation (SDF and appearance grids): the compiled CPU "
+        "kernel where it builds, else the batched PyTorch path (auto); one of them forced; or "
+        "the per-level reference twin",
     )
 
     @model_validator(mode="after")
@@ -299,6 +302,11 @@ class OptimConfig(StrictModel):
     )
     grad_clip: Positive | None = Field(
         None, description="clip the gradient norm (None = no clipping)"
+    )
+    fused: Annotated[bool, Neutral(False)] = Field(
+        True,
+        description="AdamW as one fused kernel over all parameters (false: torch's foreach "
+        "AdamW, the same update summed in another order)",
     )
 
 

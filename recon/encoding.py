@@ -17,7 +17,11 @@ implementations share that table:
 - "fast": all active levels at once in one batched op and a custom autograd Function whose
   backward is one index_add_ per feature (recon/_encoding_fast.py); when x requires grad it runs
   the same batched op through autograd instead, so analytic gradients and double backward work.
-- "auto": the fast path (both cases above are covered by it).
+- "compiled": a C++ kernel (recon/kernels/hashgrid.cpp via recon/_encoding_compiled.py) for x
+  without grad and for the jets, forward and backward to the table; calls with x requiring grad
+  (double backward) take the fast path.
+- "auto": the compiled kernel where it is built and covers the call (CPU, float32/64), else the
+  fast path; a machine that cannot build it says so once on stderr.
 
 Inputs are expected in [0, 1]^3 (the caller normalises its bounding box); points outside are
 clamped to the unit cube, so they get the features of the nearest boundary point and zero
@@ -31,12 +35,33 @@ from typing import Literal
 import torch
 from torch import Tensor
 
+from recon import _encoding_compiled as compiled
 from recon._encoding_fast import encode_jet, fast_encode
 from recon.levels import HASH_PRIMES, LevelSpec, grid_resolutions, level_specs
 
-__all__ = ["HashGrid", "corner_offsets", "dense_index", "hash_index", "reference_encode"]
+__all__ = [
+    "HashGrid",
+    "corner_offsets",
+    "dense_index",
+    "encoding_impl",
+    "hash_index",
+    "reference_encode",
+]
 
-Impl = Literal["auto", "fast", "reference"]
+Impl = Literal["auto", "compiled", "fast", "reference"]
+IMPLS = ("auto", "compiled", "fast", "reference")
+
+
+def encoding_impl(impl: str, device: torch.device | str) -> str:
+    """What `impl` (encoding.impl) runs as on `device`: 'compiled', 'fast' or 'reference'.
+
+    auto and compiled are the kernel on the CPU where it builds; on CUDA (and for auto where
+    it does not build) the fast path. A run records this (metrics.json `encoding_impl`)."""
+    if impl in ("fast", "reference"):
+        return impl
+    if torch.device(device).type != "cpu":
+        return "fast"
+    return "compiled" if compiled.available() else "fast"
 
 
 def corner_offsets(device: torch.device | str | None = None) -> Tensor:
@@ -138,8 +163,13 @@ class HashGrid(torch.nn.Module):
         _check_int("log2_table_size", log2_table_size, 1, 30)
         _check_int("base_resolution", base_resolution, 1)
         _check_int("finest_resolution", finest_resolution, base_resolution)
-        if impl not in ("auto", "fast", "reference"):
-            raise ValueError(f"HashGrid: impl must be 'auto', 'fast' or 'reference', got {impl!r}")
+        if impl not in IMPLS:
+            raise ValueError(f"HashGrid: impl must be one of {', '.join(IMPLS)}, got {impl!r}")
+        if impl == "compiled" and not compiled.available():
+            raise ValueError(
+                "HashGrid: impl='compiled' but the compiled kernel cannot be built here "
+                "(see the line above); use 'auto' or 'fast'"
+            )
         self.levels = levels
         self.features = features
         self.log2_table_size = log2_table_size
@@ -167,16 +197,32 @@ class HashGrid(torch.nn.Module):
         s = self.specs[level]
         return self.table[:, s.offset : s.offset + s.size].t()
 
-    def forward(self, x: Tensor, active_levels: int | None = None) -> Tensor:
-        """γ(x) [N, levels · F]; levels >= active_levels are exactly zero and not computed."""
+    def runs_on(self, x: Tensor) -> str:
+        """The implementation a call with these points takes: 'compiled', 'fast' or
+        'reference' (metrics.json records it as `encoding_impl`)."""
+        if self.impl in ("auto", "compiled") and not compiled.supports(x, self.table):
+            return "fast"
+        return encoding_impl(self.impl, x.device)
+
+    def forward(self, x: Tensor, active_levels: int | None = None, groups: int = 1) -> Tensor:
+        """γ(x) [N, levels · F]; levels >= active_levels are exactly zero and not computed.
+
+        `groups` = G says that points n + k·N/G (k < G) lie close together (a sample and its
+        finite-difference taps): the compiled kernel then shares their cell loads. The result
+        is the same whatever G; N must be a multiple of it."""
         n_active = self.levels if active_levels is None else active_levels
         _check_int("active_levels", n_active, 0, self.levels)
         if x.ndim != 2 or x.shape[-1] != 3 or not x.is_floating_point():
             raise ValueError(
                 f"HashGrid: x must be a float tensor [N, 3], got {tuple(x.shape)} {x.dtype}"
             )
+        if groups < 1 or x.shape[0] % groups:
+            raise ValueError(f"HashGrid: N = {x.shape[0]} is not a multiple of groups={groups}")
         specs = self.specs[:n_active]
-        if self.impl == "reference":
+        impl = self.runs_on(x)
+        if impl == "compiled" and not (x.requires_grad and torch.is_grad_enabled()):
+            return compiled.compiled_encode(x, self.table, specs, self.levels, groups)
+        if impl == "reference":
             feats = reference_encode(x, self.table, specs)  # [N, n_active · F]
         else:
             feats = fast_encode(x, self.table, specs)  # [N, n_active · F]
@@ -188,6 +234,8 @@ class HashGrid(torch.nn.Module):
         analytic gradients without double backward; inactive levels are zero in both."""
         n_active = self.levels if active_levels is None else active_levels
         _check_int("active_levels", n_active, 0, self.levels)
+        if self.runs_on(x) == "compiled":
+            return compiled.compiled_jet(x, self.table, self.specs[:n_active], self.levels)
         val, jac = encode_jet(x, self.table, self.specs[:n_active])
         pad = (0, (self.levels - n_active) * self.features)
         return torch.nn.functional.pad(val, pad), torch.nn.functional.pad(jac, pad)

@@ -15,8 +15,10 @@ import numpy as np
 import torch
 from torch import Tensor, nn
 
+from recon.activations import Softplus
 from recon.config import BackgroundConfig, ColorConfig, EncodingConfig, SDFConfig
 from recon.encoding import HashGrid
+from recon.fused_mlp import RELU, SOFTPLUS, fused_mlp, usable
 
 __all__ = ["Frame", "SDFNetwork", "ColorNetwork", "Background", "geometric_init"]
 
@@ -102,12 +104,21 @@ class SDFNetwork(nn.Module):
         )
         dims = [3 + self.encoding.output_dim] + [cfg.hidden] * cfg.layers + [1 + cfg.feature_dim]
         self.layers = nn.ModuleList(nn.Linear(a, b) for a, b in zip(dims[:-1], dims[1:]))
-        self.act = nn.Softplus(beta=cfg.softplus_beta)
+        # the compiled softplus goes with the compiled hash grid (encoding.impl auto|compiled)
+        self.act = Softplus(beta=cfg.softplus_beta, compiled=enc.impl in ("auto", "compiled"))
         geometric_init(list(self.layers), cfg.init_radius)
         self.feature_dim = cfg.feature_dim
 
-    def forward(self, x: Tensor, active_levels: int | None = None) -> Tensor:
-        h = torch.cat([x, self.encoding((x + 1.0) * 0.5, active_levels)], dim=-1)
+    def forward(self, x: Tensor, active_levels: int | None = None, groups: int = 1) -> Tensor:
+        """`groups`: see HashGrid.forward (points n + k·N/G lie together)."""
+        gamma = self.encoding((x + 1.0) * 0.5, active_levels, groups)
+        # the fused kernel has no second derivative: x requiring grad (the autograd twin of
+        # analytic gradients) takes the torch layers
+        x_grad = x.requires_grad and torch.is_grad_enabled()
+        if self.act.compiled and not x_grad and usable([x, gamma], self.layers):
+            beta, threshold = float(self.act.beta), float(self.act.threshold)
+            return fused_mlp([x, gamma], list(self.layers), SOFTPLUS, beta, threshold)
+        h = torch.cat([x, gamma], dim=-1)
         for lin in self.layers[:-1]:
             h = self.act(lin(h))
         return self.layers[-1](h)
@@ -161,17 +172,21 @@ class ColorNetwork(nn.Module):
     d the ray direction; gamma_c an optional appearance hash grid, separate from the SDF's, so
     that texture detail need not pass through (and perturb) the geometry features."""
 
-    def __init__(self, feature_dim: int, cfg: ColorConfig, base_resolution: int = 16) -> None:
+    def __init__(
+        self, feature_dim: int, cfg: ColorConfig, base_resolution: int = 16, impl: str = "auto"
+    ) -> None:
+        """`impl`: the appearance grid's implementation, the SDF encoding's (encoding.impl)."""
         super().__init__()
         self.grid: HashGrid | None = None
         extra = 0
         if cfg.grid_levels > 0:
             self.grid = HashGrid(
                 cfg.grid_levels, cfg.grid_features, cfg.grid_log2_table_size, base_resolution,
-                max(cfg.grid_finest_resolution, base_resolution),
+                max(cfg.grid_finest_resolution, base_resolution), impl,
             )  # fmt: skip
             extra = self.grid.output_dim
         self.view_dependent = cfg.view_dependent
+        self.fused = impl in ("auto", "compiled")  # the fused MLP goes with the compiled grid
         dims = [6 + 3 * cfg.view_dependent + feature_dim + extra] + [cfg.hidden] * cfg.layers + [3]
         layers: list[nn.Module] = []
         for i, (a, b) in enumerate(zip(dims[:-1], dims[1:])):
@@ -196,10 +211,15 @@ class ColorNetwork(nn.Module):
         grid_levels: int | None = None,  # active appearance-grid levels (None: all)
     ) -> Tensor:
         parts = [x, normals, dirs, feature] if self.view_dependent else [x, normals, feature]
+        shape = x.shape[:-1]
         if self.grid is not None:
-            shape = x.shape[:-1]
             enc = self.grid((x.reshape(-1, 3) + 1.0) * 0.5, grid_levels)
             parts.append(enc.reshape(*shape, enc.shape[-1]))  # explicit: shape may hold a 0
+        linears = [m for m in self.mlp if isinstance(m, nn.Linear)]
+        flat = [p.reshape(-1, p.shape[-1]) for p in parts]
+        if self.fused and usable(flat, linears):
+            out = fused_mlp(flat, linears, RELU)
+            return torch.sigmoid(out).reshape(*shape, out.shape[-1])
         return torch.sigmoid(self.mlp(torch.cat(parts, dim=-1)))
 
 

@@ -57,7 +57,9 @@ def _split(out: Tensor) -> tuple[Tensor, Tensor]:
     return out[:, 0], out[:, 1:]
 
 
-def _numerical(fn: SDFFn, x: Tensor, taps: int, eps: float, need_laplacian: bool) -> GradOut:
+def _numerical(
+    fn: SDFFn, x: Tensor, taps: int, eps: float, need_laplacian: bool, grouped: bool
+) -> GradOut:
     n = x.shape[0]
     if taps == 4:
         step = eps / math.sqrt(3.0)
@@ -68,13 +70,16 @@ def _numerical(fn: SDFFn, x: Tensor, taps: int, eps: float, need_laplacian: bool
     else:
         raise ValueError(f"grad.taps must be 4 or 6, got {taps!r}")
     pts = torch.cat([x, (x[None] + step * dirs[:, None]).reshape(-1, 3)])  # [(1+T) N, 3]
-    sdf_all, feat_all = _split(fn(pts))
+    # point n's taps are rows n + k·N: a grouped fn may share work within each group
+    sdf_all, feat_all = _split(fn(pts, groups=1 + len(dirs)) if grouped else fn(pts))
     sdf, tap_sdf = sdf_all[:n], sdf_all[n:].reshape(len(dirs), n)  # [N], [T, N]
+    # grad is made [N, 3] row-major: a transposed [3, N] view made every later op on the
+    # gradients (normals, the eikonal norm, their backward) stride across N, 3-4x slower
     if taps == 4:
-        grad = (dirs.T @ tap_sdf).T / (4.0 * step)  # [N, 3]
+        grad = (tap_sdf.T @ dirs) / (4.0 * step)  # [N, 3]
         lap = (tap_sdf.sum(0) / 2.0 - 2.0 * sdf) / step**2 if need_laplacian else None
     else:
-        grad = (tap_sdf[0::2] - tap_sdf[1::2]).T / (2.0 * step)  # [N, 3]
+        grad = (tap_sdf[0::2] - tap_sdf[1::2]).T.contiguous() / (2.0 * step)  # [N, 3]
         lap = (tap_sdf.sum(0) - 6.0 * sdf) / step**2 if need_laplacian else None
     return GradOut(sdf, grad, lap, feat_all[:n])
 
@@ -106,8 +111,13 @@ def sdf_grad_and_laplacian(
     eps: float = 1e-3,
     need_laplacian: bool = False,
     create_graph: bool = True,
+    grouped: bool = False,
 ) -> GradOut:
     """SDF, gradient, optional Laplacian (and the feature) of `fn` at the points x.
+
+    grouped=True: numerical mode calls fn(points, groups=1 + taps), the points being x and then
+    each tap's copy of x, so that fn can share work within a sample's group (the compiled hash
+    grid does); fn must return what fn(points) would.
 
     `eps` is in the units of x. With mode="analytic", create_graph=True keeps the graph for the
     eikonal / curvature losses (double / triple backward); False returns detached values (for
@@ -119,7 +129,7 @@ def sdf_grad_and_laplacian(
     if mode == "numerical":
         if not eps > 0:
             raise ValueError(f"eps must be > 0, got {eps!r}")
-        return _numerical(fn, x, taps, eps, need_laplacian)
+        return _numerical(fn, x, taps, eps, need_laplacian, grouped)
     if mode == "analytic":
         return _analytic(fn, x, need_laplacian, create_graph)
     raise ValueError(f"grad.mode must be 'numerical' or 'analytic', got {mode!r}")

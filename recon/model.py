@@ -83,7 +83,9 @@ class SurfaceModel(nn.Module):
             color.grid_progressive,
         )
         self.sdf_net = SDFNetwork(encoding, sdf)
-        self.color_net = ColorNetwork(sdf.feature_dim, color, encoding.base_resolution)
+        self.color_net = ColorNetwork(
+            sdf.feature_dim, color, encoding.base_resolution, encoding.impl
+        )
         self.background = Background(background)
         self.log_inv_s = nn.Parameter(torch.tensor(math.log(render.init_inv_s)))
         self.sampler = sampler()
@@ -195,7 +197,9 @@ class SurfaceModel(nn.Module):
         # eps is in encoding units ([0, 1]^3); the MLP frame [-1, 1]^3 is twice as large
         eps = 2.0 * state.eps
 
-        def fn(x: Tensor) -> Tensor:
-            return self.sdf_net(x, state.active_levels)
+        def fn(x: Tensor, groups: int = 1) -> Tensor:
+            return self.sdf_net(x, state.active_levels, groups)
 
-        return sdf_grad_and_laplacian(fn, pts, gc.mode, gc.taps, eps, need_laplacian, create_graph)
+        return sdf_grad_and_laplacian(
+            fn, pts, gc.mode, gc.taps, eps, need_laplacian, create_graph, grouped=True
+        )

@@ -32,6 +32,7 @@ from recon import capacity, heldout
 from recon.checkpoint import load_checkpoint, save_checkpoint
 from recon.config import Config
 from recon.curve import CurveTracker, curve_point, gt_subsample
+from recon.encoding import encoding_impl
 from recon.extract import NoSurface, extract_mesh
 from recon.fields import Frame
 from recon.losses import psnr_from_mse
@@ -76,9 +77,13 @@ CHECKPOINT_FORMAT = 2
 
 
 def run_hash(cfg: Config, dataset: Dataset) -> str:
-    """The hash a checkpoint is tied to: the resolved config, the dataset's identity and the
-    checkpoint layout."""
-    ident = (dataset.name, list(dataset.hw), list(dataset.train_ids))
+    """The hash a checkpoint is tied to: the resolved config, the dataset's identity, the
+    checkpoint layout and the hash grid's implementation where it is not the fast path (a run
+    killed on one is not resumed on another: their float sums differ)."""
+    ident = [dataset.name, list(dataset.hw), list(dataset.train_ids)]
+    impl = encoding_impl(cfg.encoding.impl, resolve_device(cfg.device))
+    if impl != "fast":
+        ident.append(f"encoding-{impl}")
     return config_hash(cfg, *ident, f"checkpoint-format-{CHECKPOINT_FORMAT}")
 
 
@@ -103,7 +108,10 @@ def make_optimizer(model: SurfaceModel, cfg: Config) -> torch.optim.AdamW:
         groups.append({"params": props, "lr": cfg.prior.lr_proposal, "weight_decay": 0.0})
     for g in groups:
         g["base_lr"] = g["lr"]
-    return torch.optim.AdamW(groups, betas=(0.9, 0.99), eps=1e-15)
+    # fused: one kernel over all parameters, 7x faster than foreach on the hash tables' 860k
+    # entries (about 3 ms a step on 2 cores; docs/encoding.md, "The step around the kernel")
+    impl = {"fused": True} if oc.fused else {"foreach": True}
+    return torch.optim.AdamW(groups, betas=(0.9, 0.99), eps=1e-15, **impl)
 
 
 @dataclass
@@ -481,6 +489,7 @@ def _cost(cfg: Config, run: _Run, device: torch.device, secs: dict[str, float]) 
         "peak_mem_mb": _peak_mem_mb(device),
         "device": str(device),
         "threads": torch.get_num_threads(),
+        "encoding_impl": encoding_impl(cfg.encoding.impl, device),
         **({} if run.prior_s is None else {"prior_s": run.prior_s}),
         **({} if run.curve is None else {"curve_s": run.curve.seconds}),
     }

@@ -292,12 +292,25 @@ def test_metrics_at_their_bound_are_warned_about_and_get_no_bar(tmp_path):
 PAPER_STORE = Path(__file__).parent.parent / "reports" / "paper" / "results.sqlite"
 
 
-def test_the_committed_paper_store_holds_its_bars(tmp_path):
+@pytest.fixture
+def as_the_stores_were_made(monkeypatch):
+    """The committed stores were made on the PyTorch paths with torch's foreach AdamW, which
+    their run ids say: they are read with the kernels off and `--set optim.fused=false`
+    (docs/encoding.md, "Run identity")."""
+    from recon import kernels
+
+    monkeypatch.setenv("SURFBENCH_KERNELS", "off")
+    monkeypatch.setattr(kernels, "_loaded", {})
+    monkeypatch.setattr(kernels, "_failed", {})
+    return ["optim.fused=false"]
+
+
+def test_the_committed_paper_store_holds_its_bars(tmp_path, as_the_stores_were_made):
     """`ablate --matrix paper --report-only --check tests/thresholds/paper.yaml` on a copy of the
     committed store, without rebuilding the report (report=False): seconds, not minutes."""
     shutil.copy(PAPER_STORE, tmp_path / "results.sqlite")
     s = run_matrix("paper", tmp_path, report_only=True, report=False, progress=False,
-                   check=THRESHOLDS / "paper.yaml")  # fmt: skip
+                   check=THRESHOLDS / "paper.yaml", sets=as_the_stores_were_made)  # fmt: skip
     assert s.bars and s.failed_bars == 0 and s.exit_code == 0, [
         (b.subject, b.scene_key, b.metric, b.reason) for b in s.bars if b.verdict == "fail"
     ]
@@ -335,13 +348,15 @@ def test_the_capacity_bars_are_autos_targets_on_the_object_scenes():
 CAPACITY_STORE = Path(__file__).parent.parent / "reports" / "capacity" / "results.sqlite"
 
 
-def test_the_committed_capacity_store_fails_the_bars_docs_explain(tmp_path):
+def test_the_committed_capacity_store_fails_the_bars_docs_explain(
+    tmp_path, as_the_stores_were_made
+):
     """`--check tests/thresholds/capacity.yaml` on a copy of the committed capacity store: every
     run of the matrix is in it, and the bars that fail are the four that docs/capacity.md
     explains ("What the ladder shows"): a change of them must change the docs."""
     shutil.copy(CAPACITY_STORE, tmp_path / "results.sqlite")
     s = run_matrix("capacity", tmp_path, report_only=True, report=False, progress=False,
-                   check=THRESHOLDS / "capacity.yaml")  # fmt: skip
+                   check=THRESHOLDS / "capacity.yaml", sets=as_the_stores_were_made)  # fmt: skip
     missing = [(r.spec.variant, r.spec.scene_key, r.spec.seed) for r in s.plan if r.will_run]
     assert missing == [] and len(s.plan) == 72, missing
     failed = {(b.scene_key, b.metric) for b in s.bars if b.verdict == "fail"}

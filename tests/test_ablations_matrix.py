@@ -291,12 +291,17 @@ PINNED_RUN_IDS = {
 }  # fmt: skip
 
 
-def test_recon_run_ids_are_the_ones_stores_hold():
+def test_recon_run_ids_are_the_ones_stores_hold(monkeypatch):
     from ablations.recon_trainer import ReconTrainer
+    from recon import kernels
 
-    # the runs were made with the sampling defaults of before empty-space skipping
+    # the runs were made with the sampling defaults of before empty-space skipping, torch's
+    # foreach AdamW and the PyTorch hash grid (the compiled one joins the run context)
     old = {"sampling.occupancy": False, "sampling.uniform_samples": 8,
-           "sampling.importance_samples": 24}  # fmt: skip
+           "sampling.importance_samples": 24, "optim.fused": False}  # fmt: skip
+    monkeypatch.setenv("SURFBENCH_KERNELS", "off")
+    monkeypatch.setattr(kernels, "_loaded", {})
+    monkeypatch.setattr(kernels, "_failed", {})
     plan = build_plan("paper", ReconTrainer(), seeds=[0], sets=old)
     got = {r.variant: r.run_id for r in plan.runs if r.scene_key == "csg-object" and r.seed == 0}
     assert got == PINNED_RUN_IDS

@@ -280,10 +280,12 @@ def test_auto_runs_carry_the_rule_version_in_their_run_context():
     from ablations.recon_trainer import ReconTrainer
 
     t = ReconTrainer()
+    impl = t.context(t.resolve({"encoding.impl": "auto"}))  # {"encoding_impl": "compiled"} or {}
     assert t.context(t.resolve({"model.size": "auto"})) == {
-        "capacity_rule": cap.CAPACITY_RULE_VERSION
+        "capacity_rule": cap.CAPACITY_RULE_VERSION,
+        **impl,
     }
-    assert t.context(t.resolve({})) == {}
+    assert t.context(t.resolve({"encoding.impl": "fast"})) == {}
     # model.size=manual at its defaults leaves the identity (and the run ids) as they were
     assert "model" not in t.identity(t.resolve({}))
     assert "model" in t.identity(t.resolve({"model.size": "auto"}))

@@ -74,10 +74,10 @@ def test_variants_build():
     assert make_config(VARIANTS["MS-nocc"]).prior.nocc_weight == 0.0
 
 
-# The sampling defaults before empty-space skipping became the default: the runs of the stores
-# pinned below were made with them.
+# The sampling defaults before empty-space skipping became the default, and torch's foreach
+# AdamW before the fused one: the runs of the stores pinned below were made with them.
 OLD_SAMPLING = {"sampling.occupancy": False, "sampling.uniform_samples": 8,
-                "sampling.importance_samples": 24}  # fmt: skip
+                "sampling.importance_samples": 24, "optim.fused": False}  # fmt: skip
 
 # config_hash of these configs (with OLD_SAMPLING) as the dataclass config computed them before
 # the config moved to pydantic: the run ids and checkpoints of existing stores depend on them, so
@@ -111,6 +111,8 @@ def test_the_default_sampling_is_a_new_config():
     from schema import config_hash
 
     assert config_hash(make_config()) != config_hash(make_config(OLD_SAMPLING))
+    # the fused AdamW sums in another order: a new identity; foreach is the neutral value
+    assert config_hash(make_config()) != config_hash(make_config({"optim.fused": False}))
 
 
 @pytest.mark.parametrize(

@@ -297,9 +297,8 @@ def graph_names(t: torch.Tensor) -> set[str]:
     return names
 
 
-@pytest.mark.parametrize("impl", ["auto", "fast"])
-def test_auto_and_fast_use_fused_backward_only_without_x_grad(impl):
-    grid = make_grid(impl)
+def test_fast_uses_fused_backward_only_without_x_grad():
+    grid = make_grid("fast")
     random_table(grid)
     ref = make_grid_from(grid, "reference")
     x = torch.rand(50, 3)
