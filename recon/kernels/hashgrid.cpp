@@ -2,7 +2,8 @@
 //
 // Same maths as recon/encoding.py (the reference twin) and recon/_encoding_fast.py; the layout
 // and the design choices are in docs/encoding.md, "The compiled kernel". In short:
-// - the table is the model's parameter as it is, feature-major [F, R];
+// - the table is read and its gradient summed row-major, [R, F] (a corner's features in one
+//   cache line), converted from and to the parameter's feature-major [F, R] at the op's border;
 // - the forward runs in parallel over points (or groups of points), every active level of a
 //   point at once, so each output row is written once and whole;
 // - the backward runs in parallel over levels: the levels own disjoint rows of the table, so no
@@ -131,7 +132,7 @@ inline void load_clamped(const T* x, T* xc) {
 }
 
 // FT > 0: the feature count as a compile-time constant (unrolled); FT = 0: F at run time.
-template <typename T, int FT, bool RM = false>
+template <typename T, int FT>
 void forward_impl(const T* x, const T* table, T* out, const std::vector<Level>& levels,
                   int64_t rows_total, int64_t n, int64_t groups, int64_t f_rt, int64_t width) {
   const int64_t F = FT > 0 ? FT : f_rt;
@@ -153,13 +154,8 @@ void forward_impl(const T* x, const T* table, T* out, const std::vector<Level>& 
           if (k == 0 || !same_cell(c.i, first.i)) {
             T* dst = k == 0 ? vals : other;
             corner_rows(L, c.i, rows);
-            if (RM) {
-              for (int q = 0; q < 8; ++q)
-                for (int64_t f = 0; f < F; ++f) dst[f * 8 + q] = table[rows[q] * F + f];
-            } else {
-              for (int64_t f = 0; f < F; ++f)
-                for (int q = 0; q < 8; ++q) dst[f * 8 + q] = table[f * rows_total + rows[q]];
-            }
+            for (int q = 0; q < 8; ++q)
+              for (int64_t f = 0; f < F; ++f) dst[f * 8 + q] = table[rows[q] * F + f];
             if (k == 0) first = c;
             v = dst;
           }
@@ -206,13 +202,13 @@ void backward_impl(const T* x, const T* gout, T* grad, const std::vector<Level>&
               for (int q = 0; q < 8; ++q) acc[f * 8 + q] += w[q] * go[f];
           } else {
             corner_rows(L, c.i, rows);
-            for (int64_t f = 0; f < F; ++f)
-              for (int q = 0; q < 8; ++q) grad[f * rows_total + rows[q]] += w[q] * go[f];
+            for (int q = 0; q < 8; ++q)
+              for (int64_t f = 0; f < F; ++f) grad[rows[q] * F + f] += w[q] * go[f];
           }
         }
         corner_rows(L, first.i, rows);
-        for (int64_t f = 0; f < F; ++f)
-          for (int q = 0; q < 8; ++q) grad[f * rows_total + rows[q]] += acc[f * 8 + q];
+        for (int q = 0; q < 8; ++q)
+          for (int64_t f = 0; f < F; ++f) grad[rows[q] * F + f] += acc[f * 8 + q];
       }
     }
   });
@@ -236,8 +232,8 @@ void jet_forward_impl(const T* x, const T* table, T* val, T* jac, const std::vec
         Cell<T> c;
         locate(L, xc, c);
         corner_rows(L, c.i, rows);
-        for (int64_t f = 0; f < F; ++f)
-          for (int q = 0; q < 8; ++q) v[f * 8 + q] = table[f * rows_total + rows[q]];
+        for (int q = 0; q < 8; ++q)
+          for (int64_t f = 0; f < F; ++f) v[f * 8 + q] = table[rows[q] * F + f];
         weights(c, w);
         weight_jacobian(L, c, inside, dw);
         const int64_t col = p * width + static_cast<int64_t>(l) * F;
@@ -287,12 +283,23 @@ void jet_backward_impl(const T* x, const T* gval, const T* gjac, T* grad,
           const T gv = gval[col + f], gx = gjac[col + f], gy = gjac[n * width + col + f],
                   gz = gjac[2 * n * width + col + f];
           for (int q = 0; q < 8; ++q)
-            grad[f * rows_total + rows[q]] +=
-                w[q] * gv + (dw[0][q] * gx + dw[1][q] * gy + dw[2][q] * gz);
+            grad[rows[q] * F + f] += w[q] * gv + (dw[0][q] * gx + dw[1][q] * gy + dw[2][q] * gz);
         }
       }
     }
   });
+}
+
+// The kernels index the table row-major, [R, F]: a corner's F features in one cache line (the
+// parameter is feature-major [F, R], which the PyTorch path needs). These convert at the op's
+// border; with F = 1 both layouts are the same and nothing is copied.
+at::Tensor row_major(const at::Tensor& table) {
+  return table.size(0) == 1 ? table.contiguous() : table.t().contiguous();
+}
+
+at::Tensor feature_major(const at::Tensor& grad_rf) {
+  return grad_rf.size(1) == 1 ? grad_rf.reshape({1, grad_rf.size(0)})
+                              : grad_rf.t().contiguous();
 }
 
 void check_inputs(const at::Tensor& x, const at::Tensor& table) {
@@ -321,28 +328,13 @@ at::Tensor encode_forward(const at::Tensor& x_, const at::Tensor& table_, const 
   TORCH_CHECK(groups >= 1 && n % groups == 0, "hashgrid: N must be a multiple of groups");
   TORCH_CHECK(out_levels >= static_cast<int64_t>(levels.size()), "hashgrid: out_levels");
   auto x = x_.contiguous();
-  auto table = table_.contiguous();
+  auto table = row_major(table_);
   const int64_t width = out_levels * F;
   auto out = levels.size() == static_cast<size_t>(out_levels) ? at::empty({n, width}, x.options())
                                                               : at::zeros({n, width}, x.options());
   if (n == 0 || levels.empty()) return out;
   AT_DISPATCH_FLOATING_TYPES(x.scalar_type(), "hashgrid_forward", [&] {
     HASHGRID_DISPATCH_F(F, forward_impl, x.data_ptr<scalar_t>(), table.data_ptr<scalar_t>(),
-                        out.data_ptr<scalar_t>(), levels, R, n, groups, F, width);
-  });
-  return out;
-}
-
-at::Tensor encode_forward_rm(const at::Tensor& x_, const at::Tensor& table_rf, const at::Tensor& meta,
-                          int64_t out_levels, int64_t groups) {
-  const auto levels = levels_of(meta);
-  const int64_t n = x_.size(0), F = table_rf.size(1), R = table_rf.size(0);
-  auto x = x_.contiguous();
-  auto table = table_rf.contiguous();
-  const int64_t width = out_levels * F;
-  auto out = at::empty({n, width}, x.options());
-  AT_DISPATCH_FLOATING_TYPES(x.scalar_type(), "hashgrid_forward", [&] {
-    if (F == 2) forward_impl<scalar_t, 2, true>(x.data_ptr<scalar_t>(), table.data_ptr<scalar_t>(),
                         out.data_ptr<scalar_t>(), levels, R, n, groups, F, width);
   });
   return out;
@@ -355,15 +347,15 @@ at::Tensor encode_backward(const at::Tensor& x_, const at::Tensor& gout_, const 
   auto x = x_.contiguous();
   auto gout = gout_.contiguous();
   const int64_t n = x.size(0);
-  auto grad = at::zeros({features, rows_total}, gout.options());
-  if (n == 0 || levels.empty()) return grad;
+  auto grad = at::zeros({rows_total, features}, gout.options());  // row-major
+  if (n == 0 || levels.empty()) return feature_major(grad);
   const int64_t width = gout.size(1);
   AT_DISPATCH_FLOATING_TYPES(x.scalar_type(), "hashgrid_backward", [&] {
     HASHGRID_DISPATCH_F(features, backward_impl, x.data_ptr<scalar_t>(),
                         gout.data_ptr<scalar_t>(), grad.data_ptr<scalar_t>(), levels, rows_total,
                         n, groups, features, width);
   });
-  return grad;
+  return feature_major(grad);
 }
 
 // (gamma [N, out_levels * F], d gamma / d x_a [3, N, out_levels * F]).
@@ -372,8 +364,8 @@ std::tuple<at::Tensor, at::Tensor> jet_forward(const at::Tensor& x_, const at::T
   check_inputs(x_, table_);
   const auto levels = levels_of(meta);
   auto x = x_.contiguous();
-  auto table = table_.contiguous();
-  const int64_t n = x.size(0), F = table.size(0), R = table.size(1), width = out_levels * F;
+  const int64_t n = x.size(0), F = table_.size(0), R = table_.size(1), width = out_levels * F;
+  auto table = row_major(table_);
   const bool full = levels.size() == static_cast<size_t>(out_levels);
   auto val = full ? at::empty({n, width}, x.options()) : at::zeros({n, width}, x.options());
   auto jac = full ? at::empty({3, n, width}, x.options()) : at::zeros({3, n, width}, x.options());
@@ -393,15 +385,15 @@ at::Tensor jet_backward(const at::Tensor& x_, const at::Tensor& gval_, const at:
   auto gval = gval_.contiguous();
   auto gjac = gjac_.contiguous();
   const int64_t n = x.size(0);
-  auto grad = at::zeros({features, rows_total}, gval.options());
-  if (n == 0 || levels.empty()) return grad;
+  auto grad = at::zeros({rows_total, features}, gval.options());  // row-major
+  if (n == 0 || levels.empty()) return feature_major(grad);
   const int64_t width = gval.size(1);
   AT_DISPATCH_FLOATING_TYPES(x.scalar_type(), "hashgrid_jet_backward", [&] {
     HASHGRID_DISPATCH_F(features, jet_backward_impl, x.data_ptr<scalar_t>(),
                         gval.data_ptr<scalar_t>(), gjac.data_ptr<scalar_t>(),
                         grad.data_ptr<scalar_t>(), levels, rows_total, n, features, width);
   });
-  return grad;
+  return feature_major(grad);
 }
 
 }  // namespace
@@ -409,7 +401,6 @@ at::Tensor jet_backward(const at::Tensor& x_, const at::Tensor& gval_, const at:
 TORCH_LIBRARY(surfbench_hashgrid, m) {
   m.def("forward", &encode_forward);
   m.def("backward", &encode_backward);
-  m.def("forward_rm", &encode_forward_rm);
   m.def("jet_forward", &jet_forward);
   m.def("jet_backward", &jet_backward);
 }
