@@ -7,7 +7,7 @@ each variant's time is its best round. Figures are ratios (reference time / vari
 Variants, mode "table" (x without grad, loss backward to the table — numerical gradients):
   reference      per-level loop over slices of the flat table, autograd (recon.encoding)
   ref_tables     the same loop over one separate tensor per level (no slicing of the flat table)
-  compiled       the C++ kernel (recon/kernels/hashgrid.cpp), points one by one
+  compiled       the C++ kernel (kernels/hashgrid.cpp), points one by one
   compiled_taps  the kernel on a sample and its 4 finite-difference taps as groups (groups=5):
                  the points of a training step, whose taps share cells at the coarser levels
   fast           recon._encoding_fast as shipped (int32 index arithmetic where safe)
@@ -37,7 +37,7 @@ from torch import Tensor
 
 from recon import _encoding_compiled as compiled
 from recon import _encoding_fast as fe
-from recon import kernels
+import kernels
 from recon.encoding import HashGrid, _reference_level
 from recon.levels import LevelSpec
 

@@ -1,4 +1,4 @@
-"""The compiled path of the hash encoding (recon/kernels/hashgrid.cpp) as autograd Functions.
+"""The compiled path of the hash encoding (kernels/hashgrid.cpp) as autograd Functions.
 
 Same results as `reference_encode` and `encode_jet` (parity tests in
 tests/test_recon_encoding_compiled.py); what it covers and what it leaves to the fast path is in
@@ -20,7 +20,7 @@ import torch
 from torch import Tensor
 from torch.autograd.function import once_differentiable
 
-from recon import kernels
+import kernels
 from recon.levels import LevelSpec
 
 __all__ = ["available", "compiled_encode", "compiled_jet", "supports"]

@@ -1,4 +1,4 @@
-"""The SDF MLP's softplus, on the compiled kernel (recon/kernels/softplus.cpp) where it runs.
+"""The SDF MLP's softplus, on the compiled kernel (kernels/softplus.cpp) where it runs.
 
 torch's CPU softplus took about a fifth of a training step (docs/encoding.md, "The step around
 the kernel"). `Softplus(beta, compiled=True)` computes torch's definition with the kernel for
@@ -13,7 +13,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
-from recon import kernels
+import kernels
 
 __all__ = ["Softplus"]
 

@@ -17,7 +17,7 @@ implementations share that table:
 - "fast": all active levels at once in one batched op and a custom autograd Function whose
   backward is one index_add_ per feature (recon/_encoding_fast.py); when x requires grad it runs
   the same batched op through autograd instead, so analytic gradients and double backward work.
-- "compiled": a C++ kernel (recon/kernels/hashgrid.cpp via recon/_encoding_compiled.py) for x
+- "compiled": a C++ kernel (kernels/hashgrid.cpp via recon/_encoding_compiled.py) for x
   without grad and for the jets, forward and backward to the table; calls with x requiring grad
   (double backward) take the fast path.
 - "auto": the compiled kernel where it is built and covers the call (CPU, float32/64), else the

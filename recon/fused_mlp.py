@@ -1,4 +1,4 @@
-"""The fields' MLPs on the compiled fused kernel (recon/kernels/mlp.cpp) where it runs.
+"""The fields' MLPs on the compiled fused kernel (kernels/mlp.cpp) where it runs.
 
 `fused_mlp(parts, linears, activation, beta, threshold)` equals running `torch.cat(parts, -1)`
 through the nn.Linear layers with the activation between them (softplus(beta, threshold) or
@@ -17,7 +17,7 @@ import torch
 from torch import Tensor, nn
 from torch.autograd.function import once_differentiable
 
-from recon import kernels
+import kernels
 
 __all__ = ["RELU", "SOFTPLUS", "fused_mlp", "usable"]
 

@@ -33,7 +33,7 @@ fi
 # A real import, not a package list: open3d fails here when a system library is missing.
 .venv/bin/python -c "import open3d, pycolmap, torch, trimesh, skimage" \
   || { echo "setup: an import failed (see above)"; exit 1; }
-# The compiled CPU kernels (hash grid, softplus; recon/kernels/), into $SURFBENCH_CACHE/kernels:
+# The compiled CPU kernels (hash grid, softplus; kernels/), into $SURFBENCH_CACHE/kernels:
 # about 20 s the first time, nothing once built. Without a compiler the PyTorch paths run.
-.venv/bin/python -m recon.kernels \
+.venv/bin/python -m kernels \
   || echo "setup: the compiled kernels did not build (see above); the PyTorch paths will run"

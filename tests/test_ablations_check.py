@@ -297,7 +297,7 @@ def as_the_stores_were_made(monkeypatch):
     """The committed stores were made on the PyTorch paths with torch's foreach AdamW, which
     their run ids say: they are read with the kernels off and `--set optim.fused=false`
     (docs/encoding.md, "Run identity")."""
-    from recon import kernels
+    import kernels
 
     monkeypatch.setenv("SURFBENCH_KERNELS", "off")
     monkeypatch.setattr(kernels, "_loaded", {})

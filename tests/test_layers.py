@@ -9,15 +9,16 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-PROJECT = ("schema", "data", "synthetic", "eval", "recon", "ablations", "bench", "tools")
+PROJECT = ("schema", "data", "kernels", "synthetic", "eval", "recon", "ablations", "bench", "tools")
 
 # package -> the project packages its modules may import (besides itself)
 ALLOWED = {
     "schema": set(),
     "data": {"schema"},
-    "synthetic": {"data", "schema"},
-    "eval": {"data", "schema", "synthetic"},
-    "recon": {"data", "schema", "synthetic", "eval"},
+    "kernels": {"data"},  # the compiled CPU kernels; data for the cache folder
+    "synthetic": {"data", "kernels", "schema"},
+    "eval": {"data", "kernels", "schema", "synthetic"},
+    "recon": {"data", "kernels", "schema", "synthetic", "eval"},
     "ablations": {"data", "schema", "synthetic", "eval"},
     "bench": set(PROJECT),
     "tools": set(PROJECT),

@@ -1,4 +1,4 @@
-"""The compiled softplus (recon/kernels/softplus.cpp) against torch's and against float64."""
+"""The compiled softplus (kernels/softplus.cpp) against torch's and against float64."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import pytest
 import torch
 import torch.nn.functional as F
 
-from recon import kernels
+import kernels
 from recon.activations import Softplus
 
 pytestmark = pytest.mark.skipif(

@@ -1,4 +1,4 @@
-"""The compiled hash-grid kernel (recon/kernels/hashgrid.cpp) against its reference twin.
+"""The compiled hash-grid kernel (kernels/hashgrid.cpp) against its reference twin.
 
 docs/encoding.md, "The compiled kernel": forward, table backward and jets equal the reference
 (recon.encoding.reference_encode, autograd) within float32 rounding; the result does not depend
@@ -17,7 +17,7 @@ import pytest
 import torch
 
 from recon import _encoding_compiled as compiled
-from recon import kernels
+import kernels
 from recon.encoding import HashGrid, encoding_impl, reference_encode
 from recon.gradients import sdf_grad_and_laplacian
 

@@ -1,4 +1,4 @@
-"""The fused MLP kernel (recon/kernels/mlp.cpp) against torch's layers, its reference twin."""
+"""The fused MLP kernel (kernels/mlp.cpp) against torch's layers, its reference twin."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from recon import kernels
+import kernels
 from recon.config import make_config
 from recon.fields import ColorNetwork, SDFNetwork
 from recon.fused_mlp import RELU, SOFTPLUS, fused_mlp, usable

@@ -1,4 +1,4 @@
-"""Compiled CPU kernels (`recon/kernels/*.cpp`): one build path, one cache, one fallback.
+"""Compiled CPU kernels (`kernels/*.cpp`): one build path, one cache, one fallback.
 
 Every source here is one op namespace (`TORCH_LIBRARY(surfbench_NAME, ...)` in NAME.cpp), and all
 of them build into one library with torch.utils.cpp_extension (ATen and the op registry only, no
@@ -8,7 +8,7 @@ the compiler flags. `load(NAME)` returns the `torch.ops.surfbench_NAME` namespac
 there loads in milliseconds, parallel processes that find none build it once (the build folder's
 lock). Where it cannot be built (no compiler, no ninja) or `SURFBENCH_KERNELS=off`, `load`
 returns None and prints one line on stderr, once per process, and the callers take their plain
-PyTorch path (docs/encoding.md, "The compiled kernel"). `python -m recon.kernels` builds the
+PyTorch path (docs/encoding.md, "The compiled kernel"). `python -m kernels` builds the
 library (the set-up script runs it).
 """
 
