@@ -35,9 +35,9 @@ from unittest import mock
 import torch
 from torch import Tensor
 
+import kernels
 from recon import _encoding_compiled as compiled
 from recon import _encoding_fast as fe
-import kernels
 from recon.encoding import HashGrid, _reference_level
 from recon.levels import LevelSpec
 

@@ -24,6 +24,7 @@ import numpy as np
 import torch
 
 from data.cache import cache_root, cached_arrays
+from synthetic import csg_program
 from synthetic.scene import Scene
 from synthetic.shapes import MeshShape
 from synthetic.trace import intra_op_threads, sdf_and_grad
@@ -44,7 +45,9 @@ def cache_dir() -> Path:
 def gt_key(scene: Scene) -> str:
     """The cache key of a scene's GT; files derived from the GT (synthetic.visibility) start
     with it, so they sit beside the GT entry they belong to."""
-    return f"{scene.geometry_key()}-v{GT_VERSION}"
+    # a GT built on the compiled CSG kernel differs from the torch shapes' in float rounding
+    impl = "-csg" if csg_program.uses_kernel(scene) else ""
+    return f"{scene.geometry_key()}-v{GT_VERSION}{impl}"
 
 
 def _grid(bbox: np.ndarray, resolution: int) -> tuple[np.ndarray, np.ndarray]:

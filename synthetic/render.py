@@ -15,6 +15,7 @@ import numpy as np
 import torch
 
 from data.dataset import Dataset, pixel_rays
+from synthetic import csg_program
 from synthetic.cameras import intrinsics
 from synthetic.materials import view_lighting
 from synthetic.meshsdf import mesh_ray_caster
@@ -55,6 +56,9 @@ def _intersect(
         hit = t <= t_far
         return Trace(torch.where(hit, t, t_far.clamp(min=0.0)), hit, 1, 0)
     eps = rs.hit_eps * scene.scale
+    compiled = csg_program.trace(scene, o, d, t_near, t_far, eps, rs.max_steps, rs.step_scale)
+    if compiled is not None:  # the same tracing, a ray at a time in C++ (docs/scenes.md)
+        return Trace(*compiled)
     return sphere_trace(scene.sdf, o, d, t_near, t_far, eps, rs.max_steps, rs.step_scale)
 
 

@@ -12,6 +12,7 @@ import hashlib
 import json
 import re
 from collections.abc import Mapping
+from functools import cached_property
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -30,6 +31,7 @@ from schema import (
     parse_override_args,
     parse_value,
 )
+from synthetic import csg_program
 from synthetic.cameras import AnyRig
 from synthetic.materials import AnyBackground, AnyMaterial, Lights, SkyBackground
 from synthetic.schema import SceneError, validate
@@ -159,8 +161,19 @@ class Scene(StrictModel):
         """The YAML document (file plus overrides) it was validated from."""
         return self._data
 
+    @cached_property
+    def csg_program(self) -> csg_program.Program | None:
+        """The objects' trees as a program of the compiled CSG kernel (None: a mesh in one)."""
+        return csg_program.program(self)
+
     def sdf(self, points: torch.Tensor) -> torch.Tensor:
-        """f(p) = min_i f_i(p) over the objects.  points: [P, 3] -> [P]; negative inside."""
+        """f(p) = min_i f_i(p) over the objects.  points: [P, 3] -> [P]; negative inside.
+
+        On the CPU without a gradient to take, the compiled CSG kernel evaluates it (the same
+        formulas; synthetic/csg_program.py), else the torch shapes do."""
+        fast = csg_program.sdf(self, points)
+        if fast is not None:
+            return fast
         out = self.objects[0].shape(points)
         for obj in self.objects[1:]:
             out = torch.minimum(out, obj.shape(points))

@@ -36,6 +36,7 @@ import torch
 
 from data.cache import cached_arrays
 from data.dataset import pixel_rays
+from synthetic import csg_program
 from synthetic.groundtruth import cache_dir, gt_key
 from synthetic.render import _intersect, camera_rig
 from synthetic.scene import Scene
@@ -104,6 +105,9 @@ def point_camera_counts(
     hw = (scene.image.height, scene.image.width)
     off = OFFSET * scene.scale if offset is None else float(offset)
     points = np.asarray(points, dtype=np.float64)
+    fast = csg_program.seen(scene, points, K, c2w, hw, off)
+    if fast is not None:  # the same test, every camera's rays traced in C++ (kernels/csg.cpp)
+        return fast.astype(np.uint16)
     counts = np.zeros(len(points), dtype=np.uint16)
     with torch.no_grad():
         for k, pose in zip(K, c2w):
@@ -222,7 +226,8 @@ def scene_obs(
     synthetic-obs records both and checks they match its own). The volume and the point counts
     are cached apart (`<gt key>-obsvol-<key>.npz`, `<gt key>-obspts-<key>.npz`), so evaluations
     on other points (per-part figures) reuse the volume. `threads`: torch intra-op threads
-    while tracing.
+    while tracing with torch (the compiled tracer, whose counts are the same at any thread
+    count, takes the caller's).
     """
     if not (voxel > 0 and margin >= 0):
         raise ValueError(f"scene_obs: voxel must be > 0 and margin >= 0, got {voxel}, {margin}")
@@ -230,6 +235,8 @@ def scene_obs(
     vol_key = _key(scene, ("volume", voxel, margin))
     pts_key = _key(scene, ("points", offset), gt_points)
     folder = cache_dir()
+    if csg_program.uses_kernel(scene):
+        threads = None  # the kernel's counts do not depend on the thread count: use them all
     with intra_op_threads(threads):
         vol = cached_arrays(
             folder / f"{gt_key(scene)}-obsvol-{vol_key}.npz",

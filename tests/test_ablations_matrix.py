@@ -292,8 +292,8 @@ PINNED_RUN_IDS = {
 
 
 def test_recon_run_ids_are_the_ones_stores_hold(monkeypatch):
-    from ablations.recon_trainer import ReconTrainer
     import kernels
+    from ablations.recon_trainer import ReconTrainer
 
     # the runs were made with the sampling defaults of before empty-space skipping, torch's
     # foreach AdamW and the PyTorch hash grid (the compiled one joins the run context)

@@ -16,8 +16,8 @@ from pathlib import Path
 import pytest
 import torch
 
-from recon import _encoding_compiled as compiled
 import kernels
+from recon import _encoding_compiled as compiled
 from recon.encoding import HashGrid, encoding_impl, reference_encode
 from recon.gradients import sdf_grad_and_laplacian
 
@@ -34,6 +34,7 @@ CONFIGS = {
     "F=3": (4, 3, 10, 4, 64),
     "F=4": (4, 4, 12, 8, 64),
     "F=5": (3, 5, 9, 4, 40),
+    "tiny": (2, 2, 5, 2, 8),  # a dense level of 27 rows and a hashed one of 32: gradcheck's size
 }
 
 
@@ -193,7 +194,8 @@ def test_the_jet_equals_the_autograd_jacobian_of_the_reference(name):
 
 @needs_kernel
 def test_gradcheck_of_forward_and_jet_in_float64():
-    grid = grid_of("mixed", dtype=torch.float64)
+    grid = grid_of("tiny", dtype=torch.float64)
+    assert [s.dense for s in grid.specs] == [True, False]
     x = torch.rand(7, 3, dtype=torch.float64, generator=torch.Generator().manual_seed(6))
     table = grid.table.detach().clone().requires_grad_()
     specs = grid.specs
