@@ -110,13 +110,11 @@ class ReconTrainer:
         """What changes a run's result outside its config: a MegaSurf run's prior comes from
         the prior cache, whose builds differ between versions (recon/prior/cache.py
         PRIOR_VERSION), and a model.size=auto run's sizes come from a rule that reads the data
-        (recon/capacity.py CAPACITY_RULE_VERSION), so those versions join the run id; so does
-        the hash grid's implementation where it is not the fast path that every run before the
-        compiled kernel used (docs/encoding.md, "The compiled kernel")."""
-        out: dict[str, Any] = {}
-        impl = self._encoding_impl(resolved)
-        if impl != "fast":  # the compiled kernel sums in another order than the fast path
-            out["encoding_impl"] = impl
+        (recon/capacity.py CAPACITY_RULE_VERSION), so those versions join the run id; so do the
+        compiled kernels where they run (recon.train.kernel_context)."""
+        from recon.train import kernel_context
+
+        out: dict[str, Any] = dict(kernel_context())
         if (resolved.get("prior") or {}).get("enabled"):
             from recon.prior.cache import PRIOR_VERSION
 
@@ -126,18 +124,6 @@ class ReconTrainer:
 
             out["capacity_rule"] = CAPACITY_RULE_VERSION
         return out
-
-    @staticmethod
-    def _encoding_impl(resolved: dict[str, Any]) -> str:
-        import torch
-
-        from recon.encoding import encoding_impl
-
-        impl = (resolved.get("encoding") or {}).get("impl", "auto")
-        device = resolved.get("device", "auto")
-        if device == "auto":  # as recon.train.resolve_device, which refuses cuda without CUDA
-            device = "cuda" if torch.cuda.is_available() else "cpu"
-        return encoding_impl(impl, device)
 
     def run(self, spec: RunSpec, out_dir: Path) -> RunOutcome:
         from recon.config import make_config

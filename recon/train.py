@@ -22,6 +22,8 @@ from typing import Any, Literal
 import numpy as np
 import torch
 import yaml
+
+import kernels
 from torch import nn
 from torch.profiler import record_function
 from tqdm import tqdm
@@ -45,6 +47,7 @@ from recon.schedule import StepState, step_state
 from schema import config_hash, to_dict
 
 __all__ = ["PriorTransform", "TrainResult", "train", "resolve_device", "make_optimizer", "run_hash"]
+__all__ += ["kernel_context"]
 
 PriorTransform = Callable[[MVSPrior, Dataset], MVSPrior]
 log = logging.getLogger(__name__)
@@ -76,14 +79,20 @@ def resolve_device(name: str) -> torch.device:
 CHECKPOINT_FORMAT = 2
 
 
+def kernel_context() -> dict[str, str]:
+    """{"kernels": "compiled"} where the compiled kernels run, else {}: they render the synthetic
+    scenes and run the hash grid, the softplus and the MLPs, each summing in another order than
+    its PyTorch twin, so a run on them is not the run the PyTorch paths make (docs/encoding.md,
+    "Run identity"); without them, runs keep the identities they had before the kernels."""
+    return {"kernels": "compiled"} if kernels.load("hashgrid") is not None else {}
+
+
 def run_hash(cfg: Config, dataset: Dataset) -> str:
     """The hash a checkpoint is tied to: the resolved config, the dataset's identity, the
-    checkpoint layout and the hash grid's implementation where it is not the fast path (a run
-    killed on one is not resumed on another: their float sums differ)."""
+    checkpoint layout and whether the compiled kernels run (a run killed on them is not resumed
+    without them)."""
     ident = [dataset.name, list(dataset.hw), list(dataset.train_ids)]
-    impl = encoding_impl(cfg.encoding.impl, resolve_device(cfg.device))
-    if impl != "fast":
-        ident.append(f"encoding-{impl}")
+    ident += [f"{k}-{v}" for k, v in kernel_context().items()]
     return config_hash(cfg, *ident, f"checkpoint-format-{CHECKPOINT_FORMAT}")
 
 
@@ -490,6 +499,7 @@ def _cost(cfg: Config, run: _Run, device: torch.device, secs: dict[str, float]) 
         "device": str(device),
         "threads": torch.get_num_threads(),
         "encoding_impl": encoding_impl(cfg.encoding.impl, device),
+        "kernels": kernels.status(),  # "compiled", or why not
         **({} if run.prior_s is None else {"prior_s": run.prior_s}),
         **({} if run.curve is None else {"curve_s": run.curve.seconds}),
     }

@@ -279,13 +279,14 @@ def test_an_auto_run_records_its_choice(tiny_sphere, tmp_path):
 def test_auto_runs_carry_the_rule_version_in_their_run_context():
     from ablations.recon_trainer import ReconTrainer
 
+    from recon.train import kernel_context
+
     t = ReconTrainer()
-    impl = t.context(t.resolve({"encoding.impl": "auto"}))  # {"encoding_impl": "compiled"} or {}
     assert t.context(t.resolve({"model.size": "auto"})) == {
         "capacity_rule": cap.CAPACITY_RULE_VERSION,
-        **impl,
+        **kernel_context(),
     }
-    assert t.context(t.resolve({"encoding.impl": "fast"})) == {}
+    assert t.context(t.resolve({})) == kernel_context()
     # model.size=manual at its defaults leaves the identity (and the run ids) as they were
     assert "model" not in t.identity(t.resolve({}))
     assert "model" in t.identity(t.resolve({"model.size": "auto"}))

@@ -287,19 +287,19 @@ def test_the_build_folder_follows_the_source_flags_and_torch(monkeypatch, tmp_pa
 
 
 @needs_kernel
-def test_the_compiled_path_joins_the_run_id_and_the_checkpoint_key(tiny_sphere, monkeypatch):
-    """Runs on the kernel sum in another order than the fast path: their run ids (the trainer's
-    context) and checkpoint keys say so; fast and reference keep the ids runs had before."""
+def test_the_kernels_join_the_run_id_and_the_checkpoint_key(tiny_sphere, monkeypatch):
+    """Runs on the kernels sum in another order than the PyTorch paths (and see scenes rendered
+    by the compiled tracer): their run ids (the trainer's context) and checkpoint keys say so;
+    without the kernels, runs keep the ids they had before."""
     from ablations.recon_trainer import ReconTrainer
     from recon.config import make_config
     from recon.train import run_hash
 
     t = ReconTrainer()
-    assert t.context(t.resolve({})) == {"encoding_impl": "compiled"}
-    assert t.context(t.resolve({"encoding.impl": "fast"})) == {}
-    assert t.context(t.resolve({"encoding.impl": "auto", "device": "cuda"})) == {}
+    assert t.context(t.resolve({})) == {"kernels": "compiled"}
+    assert t.context(t.resolve({"encoding.impl": "fast"})) == {"kernels": "compiled"}
     on = run_hash(make_config({}), tiny_sphere)
-    monkeypatch.setenv("SURFBENCH_KERNELS", "off")  # the same config where the kernel is absent
+    monkeypatch.setenv("SURFBENCH_KERNELS", "off")  # the same config where the kernels are absent
     monkeypatch.setattr(kernels, "_loaded", {})
     monkeypatch.setattr(kernels, "_failed", {})
     assert run_hash(make_config({}), tiny_sphere) != on
