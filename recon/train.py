@@ -22,12 +22,11 @@ from typing import Any, Literal
 import numpy as np
 import torch
 import yaml
-
-import kernels
 from torch import nn
 from torch.profiler import record_function
 from tqdm import tqdm
 
+import kernels
 from data.dataset import Dataset
 from eval import run_figures
 from recon import capacity, heldout
