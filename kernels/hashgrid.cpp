@@ -6,10 +6,10 @@
 //   cache line), converted from and to the parameter's feature-major [F, R] at the op's border;
 // - the forward runs in parallel over points (or groups of points), every active level of a
 //   point at once, so each output row is written once and whole;
-// - the backward runs in parallel over levels: the levels own disjoint rows of the table, so no
-//   two threads ever add into the same entry, there are no per-thread buffers, and the sum into
-//   each entry runs over the points in their order whatever the thread count (the result is the
-//   same at 1, 2 or 16 threads);
+// - the backward runs in parallel over levels (a free thread takes the next, finest first): the
+//   levels own disjoint rows of the table, so no two threads ever add into the same entry, there
+//   are no per-thread buffers, and the sum into each entry runs over the points in their order
+//   whatever the thread count (the result is the same at 1, 2 or 16 threads);
 // - `groups`: points g, g + N/G, g + 2N/G, ... (a sample and its finite-difference taps) are a
 //   group; at every level where a point of the group lies in the first point's cell, its corner
 //   rows and features are the ones already loaded, and in the backward its corner gradients are
@@ -22,6 +22,7 @@
 #include <ATen/Parallel.h>
 #include <torch/library.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <vector>
@@ -131,6 +132,16 @@ inline void load_clamped(const T* x, T* xc) {
   for (int d = 0; d < 3; ++d) xc[d] = clamp01(x[d]);
 }
 
+// body(l) for every level, each level on one thread, taken in turn from the finest (the dearest:
+// its table is the largest) by whichever thread is free. Levels own disjoint table rows and each
+// sums over the points in order, so the result is the same at any thread count.
+template <typename Body>
+void over_levels(int64_t levels, const Body& body) {
+  const int threads = static_cast<int>(std::min<int64_t>(at::get_num_threads(), levels));
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
+  for (int64_t k = 0; k < levels; ++k) body(levels - 1 - k);
+}
+
 // FT > 0: the feature count as a compile-time constant (unrolled); FT = 0: F at run time.
 template <typename T, int FT>
 void forward_impl(const T* x, const T* table, T* out, const std::vector<Level>& levels,
@@ -178,38 +189,36 @@ void backward_impl(const T* x, const T* gout, T* grad, const std::vector<Level>&
   const int64_t F = FT > 0 ? FT : f_rt;
   const int64_t per = n / groups;
   const int64_t nl = static_cast<int64_t>(levels.size());
-  at::parallel_for(0, nl, 1, [&](int64_t lbegin, int64_t lend) {
+  over_levels(nl, [&](int64_t l) {
     T acc[8 * kMaxFeatures], w[8];
     int64_t rows[8];
-    for (int64_t l = lbegin; l < lend; ++l) {
-      const Level& L = levels[l];
-      for (int64_t g = 0; g < per; ++g) {
-        Cell<T> first;
-        for (int64_t k = 0; k < groups; ++k) {
-          const int64_t p = g + k * per;
-          T xc[3];
-          load_clamped(x + 3 * p, xc);
-          Cell<T> c;
-          locate(L, xc, c);
-          weights(c, w);
-          const T* go = gout + p * width + l * F;
-          if (k == 0) {
-            first = c;
-            for (int64_t f = 0; f < F; ++f)
-              for (int q = 0; q < 8; ++q) acc[f * 8 + q] = w[q] * go[f];
-          } else if (same_cell(c.i, first.i)) {
-            for (int64_t f = 0; f < F; ++f)
-              for (int q = 0; q < 8; ++q) acc[f * 8 + q] += w[q] * go[f];
-          } else {
-            corner_rows(L, c.i, rows);
-            for (int q = 0; q < 8; ++q)
-              for (int64_t f = 0; f < F; ++f) grad[rows[q] * F + f] += w[q] * go[f];
-          }
+    const Level& L = levels[l];
+    for (int64_t g = 0; g < per; ++g) {
+      Cell<T> first;
+      for (int64_t k = 0; k < groups; ++k) {
+        const int64_t p = g + k * per;
+        T xc[3];
+        load_clamped(x + 3 * p, xc);
+        Cell<T> c;
+        locate(L, xc, c);
+        weights(c, w);
+        const T* go = gout + p * width + l * F;
+        if (k == 0) {
+          first = c;
+          for (int64_t f = 0; f < F; ++f)
+            for (int q = 0; q < 8; ++q) acc[f * 8 + q] = w[q] * go[f];
+        } else if (same_cell(c.i, first.i)) {
+          for (int64_t f = 0; f < F; ++f)
+            for (int q = 0; q < 8; ++q) acc[f * 8 + q] += w[q] * go[f];
+        } else {
+          corner_rows(L, c.i, rows);
+          for (int q = 0; q < 8; ++q)
+            for (int64_t f = 0; f < F; ++f) grad[rows[q] * F + f] += w[q] * go[f];
         }
-        corner_rows(L, first.i, rows);
-        for (int q = 0; q < 8; ++q)
-          for (int64_t f = 0; f < F; ++f) grad[rows[q] * F + f] += acc[f * 8 + q];
       }
+      corner_rows(L, first.i, rows);
+      for (int q = 0; q < 8; ++q)
+        for (int64_t f = 0; f < F; ++f) grad[rows[q] * F + f] += acc[f * 8 + q];
     }
   });
 }
@@ -262,29 +271,27 @@ void jet_backward_impl(const T* x, const T* gval, const T* gjac, T* grad,
                        int64_t f_rt, int64_t width) {
   const int64_t F = FT > 0 ? FT : f_rt;
   const int64_t nl = static_cast<int64_t>(levels.size());
-  at::parallel_for(0, nl, 1, [&](int64_t lbegin, int64_t lend) {
+  over_levels(nl, [&](int64_t l) {
     T w[8], dw[3][8];
     int64_t rows[8];
-    for (int64_t l = lbegin; l < lend; ++l) {
-      const Level& L = levels[l];
-      for (int64_t p = 0; p < n; ++p) {
-        T xc[3], inside[3];
-        for (int d = 0; d < 3; ++d) {
-          xc[d] = clamp01(x[3 * p + d]);
-          inside[d] = (x[3 * p + d] >= T(0) && x[3 * p + d] <= T(1)) ? T(1) : T(0);
-        }
-        Cell<T> c;
-        locate(L, xc, c);
-        corner_rows(L, c.i, rows);
-        weights(c, w);
-        weight_jacobian(L, c, inside, dw);
-        const int64_t col = p * width + l * F;
-        for (int64_t f = 0; f < F; ++f) {
-          const T gv = gval[col + f], gx = gjac[col + f], gy = gjac[n * width + col + f],
-                  gz = gjac[2 * n * width + col + f];
-          for (int q = 0; q < 8; ++q)
-            grad[rows[q] * F + f] += w[q] * gv + (dw[0][q] * gx + dw[1][q] * gy + dw[2][q] * gz);
-        }
+    const Level& L = levels[l];
+    for (int64_t p = 0; p < n; ++p) {
+      T xc[3], inside[3];
+      for (int d = 0; d < 3; ++d) {
+        xc[d] = clamp01(x[3 * p + d]);
+        inside[d] = (x[3 * p + d] >= T(0) && x[3 * p + d] <= T(1)) ? T(1) : T(0);
+      }
+      Cell<T> c;
+      locate(L, xc, c);
+      corner_rows(L, c.i, rows);
+      weights(c, w);
+      weight_jacobian(L, c, inside, dw);
+      const int64_t col = p * width + l * F;
+      for (int64_t f = 0; f < F; ++f) {
+        const T gv = gval[col + f], gx = gjac[col + f], gy = gjac[n * width + col + f],
+                gz = gjac[2 * n * width + col + f];
+        for (int q = 0; q < 8; ++q)
+          grad[rows[q] * F + f] += w[q] * gv + (dw[0][q] * gx + dw[1][q] * gy + dw[2][q] * gz);
       }
     }
   });
