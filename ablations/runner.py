@@ -76,6 +76,7 @@ class Summary:
     baseline_report: Path | None = None  # OUT/baseline.md
     baseline_unmatched: int = 0  # selected runs without an ok baseline run to compare with
     threads: int = 1  # torch threads per run (part of the ids)
+    workers: int = 1  # runs in flight at once (the dry run's wall-time estimate)
     warnings: list[str] = field(default_factory=list)  # metrics at their bound (ablations.bars)
     bars: list[BarResult] | None = None  # --check
     check_report: Path | None = None  # OUT/check.md
@@ -234,6 +235,7 @@ def run_matrix(
     out_dir = Path(out_dir)
     summary = Summary(plan.matrix.name, plan.matrix.path, out_dir, [], dry_run=dry_run)
     summary.threads = n_threads
+    summary.workers = workers or 1
     summary.missing = list(plan.missing)
     if dry_run:  # reads the store if there is one, writes nothing
         summary.plan = _dry_plan(plan, out_dir / STORE_NAME, force)
@@ -378,6 +380,16 @@ def _prepare(spec: RunSpec, out_dir: Path, progress: bool) -> RunSpec:
     return replace(spec, gt_path=gt, progress=progress)
 
 
+def makespan(seconds: list[float], workers: int) -> float:
+    """Wall seconds of runs taking `seconds` on `workers` parallel workers, each run going to
+    the first free worker, longest first (the runner hands runs out as workers free up; its
+    order differs, so this is an estimate). Example: [3, 2, 2, 1] on 2 workers gives 4."""
+    loads = [0.0] * max(1, workers)
+    for s in sorted(seconds, reverse=True):
+        loads[loads.index(min(loads))] += s
+    return max(loads)
+
+
 def format_plan(summary: Summary) -> str:
     """The --dry-run listing: one line per selected run, then the totals."""
     head = f"{'id':16}  {'variant':14}  {'scene':24}  {'seed':>4}  {'status':8}  {'estimate':>10}"
@@ -397,6 +409,10 @@ def format_plan(summary: Summary) -> str:
         total = "none, nothing to run"
     else:
         total = f"~{fmt_s(sum(known))}" if known else "unknown (no finished runs yet)"
+    if known and summary.workers > 1:
+        total += (
+            f" of runs, ~{fmt_s(makespan(known, summary.workers))} with {summary.workers} workers"
+        )
     if known and len(known) < len(todo):
         total += f" for {len(known)} of them"
     lines.append(

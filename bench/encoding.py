@@ -21,7 +21,7 @@ on both, backward to the table — analytic gradients in forward mode): fast aga
 
 The points are samples with their 4 tetrahedral taps at one finest cell (a training step's SDF
 evaluations: `step` = N / 5 samples), so every variant sees the same cache behaviour as in
-training. `--setting default` is the default model's encoding at one step's N = 40,960.
+training. `--only default` is the default model's encoding at one step's N = 40,960.
 """
 
 from __future__ import annotations

@@ -8,6 +8,9 @@ Rows, all on the same reference views with the same cost function and sources:
                  sweeps over every pixel, its confident pixels unfiltered
     full_fused   `full` followed by the depth fusion step (the geometric consistency filter,
                  kept where >= --fusion-views other views agree), as ACMH's pipeline has
+    light_twin   with `--before twin`: `light` on the batched torch cost (the compiled kernel's
+                 twin, recon.prior.patchmatch.torch_plane_cost), so that its time and figures
+                 compare with the kernel's in one process (`light_twin/...` ratios)
 Each row reports the PatchMatch seconds (MegaSurf's Table 2 counts these only; the SfM seconds
 that `light` needs beside them and the fusion seconds are separate keys), the per-pixel accuracy
 against the exact depth (recon.prior.prior_stats), the plane hypotheses whose cost was evaluated
@@ -19,6 +22,7 @@ light's.
 
     python -m bench prior_mvs [--scene csg-object] [--view-every 2] [--sweeps 4]
         [--fusion-views 2] [--light-tries N ...] [--points 200000] [--threads N]
+        [--before twin] [--no-full]
 """
 
 from __future__ import annotations
@@ -43,7 +47,25 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--light-tries", type=int, nargs="*", default=[], help="extra light rows")
     p.add_argument("--points", type=int, default=200_000, help="points per cloud (subsampled)")
     p.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's)")
+    p.add_argument(
+        "--before",
+        choices=["twin"],
+        default=None,
+        help="also build light on the torch cost (the kernel's twin)",
+    )
+    p.add_argument("--no-full", action="store_true", help="leave out the heavy baseline's rows")
     return p
+
+
+@contextlib.contextmanager
+def _torch_cost():
+    """plane_cost on its batched torch twin (the compiled kernel off)."""
+    from unittest import mock
+
+    import recon.prior.patchmatch as patchmatch
+
+    with mock.patch.object(patchmatch, "compiled_covers", lambda *a, **k: False):
+        yield
 
 
 @contextlib.contextmanager
@@ -106,6 +128,7 @@ def _row(prior, ds, pm_s: float, n: int, extra: dict[str, Any]) -> dict[str, Any
 def run(argv: list[str]) -> dict[str, Any]:
     import torch
 
+    import kernels
     import synthetic
     from recon.prior import MVSConfig, triangulate
     from recon.prior.mvs import consistency_filter
@@ -139,19 +162,26 @@ def run(argv: list[str]) -> dict[str, Any]:
         name = f"light_tries{tries}"
         rows[name] = _row(prior, ds, prior.info["seconds"], args.points, {"hypotheses_per_view": n})
         show(name)
-    full, n = _build(ds, sparse.xyz[:0], full_cfg, views)
-    rows["full"] = _row(full, ds, full.info["seconds"], args.points, {"hypotheses_per_view": n})
-    show("full")
-    t1 = time.perf_counter()
-    consistency_filter(full, ds, args.fusion_views)
-    fusion_s = time.perf_counter() - t1
-    rows["full_fused"] = _row(
-        full,
-        ds,
-        full.info["seconds"],
-        args.points,
-        {"fusion_s": fusion_s, "hypotheses_per_view": n},
-    )
+    if args.before == "twin":
+        with _torch_cost():
+            twin, n = _build(ds, sparse.xyz, light_cfg, views)
+        extra = {"hypotheses_per_view": n}
+        rows["light_twin"] = _row(twin, ds, twin.info["seconds"], args.points, extra)
+        show("light_twin")
+    if not args.no_full:
+        full, n = _build(ds, sparse.xyz[:0], full_cfg, views)
+        rows["full"] = _row(full, ds, full.info["seconds"], args.points, {"hypotheses_per_view": n})
+        show("full")
+        t1 = time.perf_counter()
+        consistency_filter(full, ds, args.fusion_views)
+        fusion_s = time.perf_counter() - t1
+        rows["full_fused"] = _row(
+            full,
+            ds,
+            full.info["seconds"],
+            args.points,
+            {"fusion_s": fusion_s, "hypotheses_per_view": n},
+        )
     figures: dict[str, Any] = {
         "scene": args.scene,
         "views": len(views),
@@ -163,9 +193,11 @@ def run(argv: list[str]) -> dict[str, Any]:
         "rows": rows,
     }
     ref = rows["light"]
-    figures["full/time_ratio_vs_light_with_sfm"] = rows["full"]["patchmatch_s"] / max(
-        ref["patchmatch_s"] + sfm_s, 1e-9
-    )
+    if "full" in rows:
+        figures["full/time_ratio_vs_light_with_sfm"] = rows["full"]["patchmatch_s"] / max(
+            ref["patchmatch_s"] + sfm_s, 1e-9
+        )
+    figures["kernels"] = kernels.status()
     for name in rows:
         if name == "light":
             continue

@@ -29,7 +29,13 @@ from data.cache import cache_root
 __all__ = ["KERNELS", "build_dir", "load", "status"]
 
 SOURCE_DIR = Path(__file__).resolve().parent
-KERNELS = ("csg", "hashgrid", "mlp", "softplus")  # NAME.cpp, op namespace surfbench_NAME
+KERNELS = (
+    "csg",
+    "hashgrid",
+    "mlp",
+    "patchmatch",
+    "softplus",
+)  # NAME.cpp, op namespace surfbench_NAME
 # No -march=native: a build must run on any x86-64 that shares the cache folder (a loop that pays
 # for AVX2 has its own x86-64-v3 clone, chosen at load time). -fopenmp: ATen's parallel_for is
 # inline OpenMP, serial without it; the libgomp it links is torch's own (same soname, already

@@ -16,6 +16,7 @@ import resource
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any, Literal
 
@@ -380,13 +381,21 @@ def _peak_mem_mb(device: torch.device) -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
+def _append_line(path: Path, line: str) -> None:
+    with open(path, "a") as f:
+        f.write(line + "\n")
+
+
 def _setup(
     cfg: Config,
     dataset: Dataset,
     device: torch.device,
     prior_transform: PriorTransform | None,
     progress: bool = False,
+    prior_log: Path | None = None,
 ) -> tuple[_Run, Frame]:
+    """The run's state before its first step; `prior_log`: a file that the MVS prior's build
+    appends its progress lines to (one per view)."""
     torch.manual_seed(cfg.seed)
     frame = Frame.for_dataset(dataset, cfg.sdf.bbox_padding)
     prior_depth, prior_s, prior_eps, record = None, None, 0.0, None
@@ -399,6 +408,7 @@ def _setup(
             min_consistent=cfg.prior.mvs_min_consistent,
             progress=progress,
             key=record["cache_key"],
+            report=None if prior_log is None else partial(_append_line, prior_log),
         )
         if prior_transform is not None:
             prior = prior_transform(prior, dataset)
@@ -534,7 +544,7 @@ def train(
             raise ValueError("prior_transform needs a config with prior.enabled=true")
         tname = getattr(prior_transform, "__name__", "custom")
         h = f"{h}+{tname}"
-    run, frame = _setup(cfg, dataset, device, prior_transform, progress)
+    run, frame = _setup(cfg, dataset, device, prior_transform, progress, out / "prior.log")
     masks = run_figures.mask_setting(dataset, cfg.loss.mask_weight)
     if masks == "unused" and dataset.source is not None:
         # data read from disk: its background is a table or a backdrop; a rendered scene's

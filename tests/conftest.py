@@ -20,6 +20,11 @@ def _scans_found() -> bool:
 
 
 def pytest_configure(config):
+    # The compiled kernels load once per process from the cache the set-up built them in, before
+    # any test points SURFBENCH_CACHE at a temporary folder (which would build them again there).
+    import kernels
+
+    kernels.load("hashgrid")
     # Local workers start from a fork server here (ablations.executors.worker_start_method): the
     # suite's runs barely train, and a spawned worker's imports were most of their time. The
     # spawn default is tested by tests/test_ablations_runner.py, which unsets it.

@@ -469,6 +469,17 @@ def test_dry_run_scales_the_estimate_by_the_steps(tmp_path, calls, capsys):
     assert main([*args, "--set", "train.steps=1000", "train.rays_per_batch=1024"]) == 0
     text = capsys.readouterr().out
     assert "≈10 s" in text and "train.rays_per_batch also differ" in text
+    # with workers, the wall time as well: two 10 s runs side by side
+    assert main([*args, "--set", "train.steps=1000", "--workers", "2"]) == 0
+    assert "estimated time: ~20 s of runs, ~10 s with 2 workers" in capsys.readouterr().out
+
+
+def test_the_makespan_puts_the_longest_runs_first_on_the_freest_worker():
+    from ablations.runner import makespan
+
+    assert makespan([3, 2, 2, 1], 2) == 4  # 3 + 1 and 2 + 2
+    assert makespan([5, 1, 1], 3) == 5 and makespan([1, 1, 1], 1) == 3
+    assert makespan([], 2) == 0
 
 
 def test_user_errors_exit_2_in_one_line_and_bugs_keep_their_traceback(tmp_path, capsys):

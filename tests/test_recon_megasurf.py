@@ -11,6 +11,7 @@ import torch
 from test_recon_train import TINY
 from torch import nn
 
+import kernels
 import recon.train as rt
 from recon.config import VARIANTS, ConfigError, make_config
 from recon.fields import Frame
@@ -213,10 +214,14 @@ def test_megasurf_variants_train_through_both_stages(tiny_sphere, tmp_path, monk
 
     # metrics.json says which prior: its code version and the key of the cached file
     every = make_config(over).prior.mvs_view_every  # the prior's reference views
+    impl = "compiled" if kernels.load("patchmatch") is not None else "torch"
     assert res.metrics["prior"] == {
         "version": PRIOR_VERSION, "cache_key": cached[0].stem,
-        "views": len(list(tiny_sphere.train_ids)[::every]),
+        "views": len(list(tiny_sphere.train_ids)[::every]), "impl": impl,
     }  # fmt: skip
+    # the build said where it was, a line per reference view, in the run folder
+    lines = (tmp_path / "run" / "prior.log").read_text().splitlines()
+    assert lines[0].startswith("SfM: ") and len(lines) == 1 + res.metrics["prior"]["views"]
 
 
 def test_prior_cli_prints_the_figures_and_rejects_a_bad_scene(tmp_path, monkeypatch, capsys):

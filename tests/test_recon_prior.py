@@ -426,8 +426,13 @@ def _pin_dataset() -> Dataset:
         (MVSConfig(distinct_range=2.0, dilation=1), "50fea0748828ef3b98ce"),
     ],
 )
-def test_the_prior_cache_key_is_the_one_priors_were_cached_under(cfg, key):
-    # computed by the key code before the neutral values moved into MVSConfig's annotations
+def test_the_prior_cache_key_is_the_one_priors_were_cached_under(cfg, key, monkeypatch):
+    # computed by the key code before the neutral values moved into MVSConfig's annotations,
+    # and before the compiled cost (which joins the key where it runs)
+    import kernels
     from recon.prior.cache import prior_key
+
+    monkeypatch.setattr(kernels, "_loaded", {})
+    monkeypatch.setattr(kernels, "_failed", {"reason": "off"})
 
     assert prior_key(_pin_dataset(), cfg, [0, 2]) == key

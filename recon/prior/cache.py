@@ -11,6 +11,7 @@ from __future__ import annotations
 import hashlib
 import json
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -19,7 +20,7 @@ import numpy as np
 from data.cache import cache_root, cached_arrays
 from data.dataset import Dataset
 from recon.prior.mvs import MVSPrior, consistency_filter, mvs_prior
-from recon.prior.patchmatch import MVSConfig
+from recon.prior.patchmatch import MVSConfig, uses_kernel
 from recon.prior.sfm import triangulate
 from schema import identity_dict
 
@@ -68,6 +69,8 @@ def prior_key(ds: Dataset, cfg: MVSConfig, views: list[int]) -> str:
         "mvs": identity_dict(cfg),
         "bbox": np.asarray(ds.bbox, dtype=np.float64).tolist(),
     }
+    if uses_kernel():  # the compiled cost sums in another order than the torch one
+        meta["impl"] = "compiled"
     h.update(json.dumps(meta, sort_keys=True).encode())
     return h.hexdigest()[:20]
 
@@ -77,7 +80,12 @@ def prior_record(ds: Dataset, cfg: MVSConfig, view_every: int = 1) -> dict[str, 
     which hashes the dataset's views, the MVS settings and the bbox), so that two runs on
     different priors never look alike."""
     views = list(ds.train_ids)[:: max(1, view_every)]
-    return {"version": PRIOR_VERSION, "cache_key": prior_key(ds, cfg, views), "views": len(views)}
+    return {
+        "version": PRIOR_VERSION,
+        "cache_key": prior_key(ds, cfg, views),
+        "views": len(views),
+        "impl": "compiled" if uses_kernel() else "torch",
+    }
 
 
 def load_or_build_prior(
@@ -88,17 +96,19 @@ def load_or_build_prior(
     use_cache: bool = True,
     progress: bool = False,
     key: str | None = None,
+    report: Callable[[str], None] | None = None,
 ) -> tuple[MVSPrior, float]:
     """The prior on every `view_every`-th training view, and the seconds its construction took
     (SfM + MVS, measured when it was built). The cache holds the unfiltered prior;
     `min_consistent` > 0 applies `consistency_filter` after reading it. `progress`: bars over
     the SfM's steps and the MVS views while it is built. `key`: `prior_record`'s cache key of
-    these arguments, when the caller has it (the key hashes every training image)."""
+    these arguments, when the caller has it (the key hashes every training image). `report`:
+    mvs_prior's line per view while it is built."""
     cfg = cfg or MVSConfig()
     views = list(ds.train_ids)[:: max(1, view_every)]
     path = prior_cache_dir() / f"{key or prior_key(ds, cfg, views)}.npz"
     z = cached_arrays(
-        path, lambda: _arrays(_build(ds, cfg, views, progress)), use_cache, compressed=True
+        path, lambda: _arrays(_build(ds, cfg, views, progress, report)), use_cache, compressed=True
     )
     prior = MVSPrior(
         views=[int(v) for v in z["views"]],
@@ -114,13 +124,21 @@ def load_or_build_prior(
     return prior, float(prior.info["build_s"])
 
 
-def _build(ds: Dataset, cfg: MVSConfig, views: list[int], progress: bool = False) -> MVSPrior:
+def _build(
+    ds: Dataset,
+    cfg: MVSConfig,
+    views: list[int],
+    progress: bool = False,
+    report: Callable[[str], None] | None = None,
+) -> MVSPrior:
     t0 = time.perf_counter()
     # the heavy baseline starts from random planes: it needs no SfM points
     points = np.zeros((0, 3))
     if cfg.method == "light":
         points = triangulate(ds, progress=progress).filtered().xyz
-    prior = mvs_prior(ds, points, cfg, views=views, progress=progress)
+    if report is not None:
+        report(f"SfM: {len(points)} points in {time.perf_counter() - t0:.1f} s")
+    prior = mvs_prior(ds, points, cfg, views=views, progress=progress, report=report)
     prior.info.update(build_s=time.perf_counter() - t0, sfm_points=len(points))
     return prior
 

@@ -10,6 +10,7 @@ accuracy against the exact depth of a synthetic scene is measured by eval.depth_
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -62,12 +63,15 @@ def mvs_prior(
     views: list[int] | None = None,
     device: str | torch.device = "cpu",
     progress: bool = False,
+    report: Callable[[str], None] | None = None,
 ) -> MVSPrior:
     """Run the MVS on every training view (or `views`), sources among the training views:
     MegaSurf's lightweight growth from `points` [P, 3] (the SfM points, world units), or with
     `cfg.method == "full"` the heavy PatchMatch baseline (which ignores them). Unfiltered:
     `consistency_filter` is a separate step (recon.prior.cache applies it after the cache).
-    `progress`: a bar over the reference views."""
+    `progress`: a bar over the reference views; `report(line)`, where given, gets one line
+    per view ("MVS prior (light): view 7/21, 2.1 s/view"), also where no terminal shows a bar
+    (recon.train writes them to the run folder's prior.log)."""
     cfg = cfg or MVSConfig()
     if cfg.method not in ("light", "full"):
         raise ValueError(f"MVS method must be 'light' or 'full', got {cfg.method!r}")
@@ -101,6 +105,9 @@ def mvs_prior(
         depth[j], normal[j], cost[j], mask[j] = vd.depth, vd.normal, vd.cost, vd.mask
         info["seeds"].append(vd.seeds)
         info["rounds"].append(vd.rounds)
+        if report is not None:
+            per_view = (time.perf_counter() - t0) / (j + 1)
+            report(f"MVS prior ({cfg.method}): view {j + 1}/{len(views)}, {per_view:.1f} s/view")
     info["seconds"] = time.perf_counter() - t0
     return MVSPrior(views, depth, normal, cost, mask, accuracy, info)
 

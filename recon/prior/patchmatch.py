@@ -20,14 +20,16 @@ view, aggregated as the mean of the best k sources (occlusion). Then:
 Differences from the paper, on purpose: the propagation is done for all frontier pixels at once
 (tensor code instead of MegaSurf's per-key-point sampling with its 5 x 5 exclusion mask), and a
 photo-consistency threshold (condition a) is added; without it a plane grows into the sky of the
-bundled scenes, where NCC is flat. `plane_cost_plain` is the loop-over-sources reference twin of
-the batched cost, with a parity test.
+bundled scenes, where NCC is flat. The cost runs on the compiled kernel (kernels/patchmatch.cpp)
+where it builds; `torch_plane_cost` is its batched torch twin and `plane_cost_plain` the
+loop-over-sources reference of both, with parity tests.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Annotated
 
 import numpy as np
@@ -35,6 +37,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 
+import kernels
 from schema import Neutral
 
 __all__ = [
@@ -46,8 +49,11 @@ __all__ = [
     "patch_offsets",
     "plane_depth",
     "bilateral_weights",
+    "compiled_covers",
     "plane_cost",
     "plane_cost_plain",
+    "torch_plane_cost",
+    "uses_kernel",
     "propagate_view",
 ]
 
@@ -286,11 +292,64 @@ def _aggregate(costs: Tensor, best_k: int) -> Tensor:
     return costs.sort(dim=0).values[:k].mean(0)
 
 
+def compiled_covers(ref: View, srcs: list[View], cfg: MVSConfig) -> bool:
+    """Whether `plane_cost` runs on the compiled kernel (kernels/patchmatch.cpp) for these views:
+    float32 CPU views, 1 to 32 sources of one image size, patches of at most 11 x 11."""
+    views = [ref, *srcs]
+    if not srcs or len(srcs) > 32 or cfg.patch > 11:
+        return False
+    if any(v.grey.device.type != "cpu" or v.grey.dtype != torch.float32 for v in views):
+        return False
+    if len({s.hw for s in srcs}) != 1:
+        return False
+    return kernels.load("patchmatch") is not None
+
+
+def uses_kernel() -> bool:
+    """Whether CPU priors are built on the compiled cost (the prior's cache key says so)."""
+    return kernels.load("patchmatch") is not None
+
+
+def _camera(v: View) -> Tensor:
+    """[4, 3, 3]: K, Kinv, R and the centre (first row), the kernel's camera layout."""
+    t = torch.zeros(3, 3, dtype=torch.float32)
+    t[0] = v.t
+    return torch.stack([v.K, v.Kinv, v.R, t]).to(torch.float32)
+
+
+@lru_cache(maxsize=4)
+def _packed(ref: View, srcs: tuple[View, ...]) -> tuple[Tensor, Tensor, Tensor]:
+    """The kernel's inputs of one reference view and its sources, built once per pair (the
+    cache holds the views, so their ids are not reused while they are keys)."""
+    return (
+        _camera(ref),
+        torch.stack([s.grey for s in srcs]).contiguous(),
+        torch.stack([_camera(s) for s in srcs]),
+    )
+
+
 def plane_cost(
     ref: View, srcs: list[View], uv: Tensor, depth: Tensor, normal: Tensor, cfg: MVSConfig
 ) -> Tensor:
     """Aggregated cost [P] of the plane hypotheses (depth [P] at pixel uv [P, 2], camera-frame
-    normal [P, 3]) of the reference view. nan hypotheses cost inf."""
+    normal [P, 3]) of the reference view. nan hypotheses cost inf.
+
+    On the compiled kernel where it covers the views (`compiled_covers`), else in batched torch
+    (`torch_plane_cost`, its twin)."""
+    if uv.shape[0] and compiled_covers(ref, srcs, cfg):
+        ref_cam, src_grey, src_cam = _packed(ref, tuple(srcs))
+        return kernels.load("patchmatch").plane_cost(
+            ref.grey, ref_cam, src_grey, src_cam, uv, depth.float(), normal.float(),
+            cfg.patch, cfg.dilation, cfg.best_k, cfg.min_texture, cfg.sigma_color,
+            cfg.min_weighted_var,
+        )  # fmt: skip
+    return torch_plane_cost(ref, srcs, uv, depth, normal, cfg)
+
+
+def torch_plane_cost(
+    ref: View, srcs: list[View], uv: Tensor, depth: Tensor, normal: Tensor, cfg: MVSConfig
+) -> Tensor:
+    """`plane_cost` in batched torch: the compiled kernel's twin."""
     offsets = patch_offsets(cfg, uv.device)
     out = []
     for sl in range(0, uv.shape[0], cfg.chunk):

@@ -1,0 +1,225 @@
+// The PatchMatch plane cost on the CPU: 1 - NCC (plain or bilateral) between a reference patch
+// and its plane-induced warps into the source views, aggregated as the mean of the best k.
+//
+// The twin is recon/prior/patchmatch.py's plane_cost (batched torch) and plane_cost_plain (loops):
+// the same formulas in the same order per hypothesis (docs/findings.md, "MegaSurf's prior at the
+// floor"). Both searches call it, MegaSurf's light growth and the heavy baseline, so their speed
+// compares algorithms, not implementations. A hypothesis at a time per thread: its patch's
+// reference values, rays and world points stay in registers and the stack; torch built
+// [P, Q, 3] tensors for every step of the warp and sampled each source with grid_sample.
+
+#include <ATen/ATen.h>
+#include <ATen/Parallel.h>
+#include <torch/library.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+namespace {
+
+constexpr int kMaxQ = 121;      // patch samples (11 x 11)
+constexpr int kMaxSources = 32;
+
+struct Camera {
+  const float *K, *Kinv, *R, *t;  // [3, 3], [3, 3], [3, 3] camera-to-world, [3] centre
+};
+
+// Kinv (u + 0.5, v + 0.5, 1), as patchmatch._rays (row vector times Kinv^T).
+inline void ray(const Camera& c, float u, float v, float* q) {
+  const float p[3] = {u + 0.5f, v + 0.5f, 1.0f};
+  for (int j = 0; j < 3; ++j) q[j] = p[0] * c.Kinv[3 * j] + p[1] * c.Kinv[3 * j + 1] + p[2] * c.Kinv[3 * j + 2];
+}
+
+// floor for |x| < 2^31 without a libm call (x86-64's baseline has no rounding instruction)
+inline int floor_int(float x) {
+  const int i = static_cast<int>(x);
+  return x < static_cast<float>(i) ? i - 1 : i;
+}
+
+// torch.grid_sample (bilinear, zeros padding, align_corners=False) of img [h, w] at continuous
+// pixel (u, v): the twin's normalised coordinate u / w * 2 - 1 maps back to the pixel index
+// u - 0.5, which is taken directly here (the same value to a float rounding, two divisions less).
+inline float sample(const float* img, int h, int w, float u, float v) {
+  const float ix = u - 0.5f, iy = v - 0.5f;
+  const int x0 = floor_int(ix), y0 = floor_int(iy);
+  const float fx = static_cast<float>(x0), fy = static_cast<float>(y0);
+  const float tx = ix - fx, ty = iy - fy;
+  const float wnw = (1.0f - tx) * (1.0f - ty), wne = tx * (1.0f - ty);
+  const float wsw = (1.0f - tx) * ty, wse = tx * ty;
+  auto at = [&](int x, int y) { return (x >= 0 && x < w && y >= 0 && y < h) ? img[y * w + x] : 0.0f; };
+  return at(x0, y0) * wnw + at(x0 + 1, y0) * wne + at(x0, y0 + 1) * wsw + at(x0 + 1, y0 + 1) * wse;
+}
+
+struct Settings {
+  int patch, dilation, best_k;
+  float min_texture, sigma_color, min_weighted_var;
+};
+
+// 1 - NCC of a, b [Q] (weights w summing to 1, or none); 1 where a patch is flat.
+inline float ncc_cost(const float* a, const float* b, const float* w, int Q, const Settings& s) {
+  auto mean = [&](auto f) {
+    float acc = 0.0f;
+    for (int q = 0; q < Q; ++q) acc += w ? w[q] * f(q) : f(q);
+    return w ? acc : acc / static_cast<float>(Q);
+  };
+  const float ma = mean([&](int q) { return a[q]; }), mb = mean([&](int q) { return b[q]; });
+  float da[kMaxQ], db[kMaxQ];
+  for (int q = 0; q < Q; ++q) {
+    da[q] = a[q] - ma;
+    db[q] = b[q] - mb;
+  }
+  const float va = mean([&](int q) { return da[q] * da[q]; });
+  const float vb = mean([&](int q) { return db[q] * db[q]; });
+  const float ncc = mean([&](int q) { return da[q] * db[q]; }) / std::max(std::sqrt(va * vb), 1e-12f);
+  bool textured;
+  if (!w) {
+    textured = va > s.min_texture && vb > s.min_texture;
+  } else {  // plain variances (is there texture?) and weighted ones (on this side of an edge?)
+    float sa = 0.0f, sb = 0.0f;
+    for (int q = 0; q < Q; ++q) {
+      sa += a[q];
+      sb += b[q];
+    }
+    const float pa = sa / Q, pb = sb / Q;
+    float qa = 0.0f, qb = 0.0f;
+    for (int q = 0; q < Q; ++q) {
+      qa += (a[q] - pa) * (a[q] - pa);
+      qb += (b[q] - pb) * (b[q] - pb);
+    }
+    textured = qa / Q > s.min_texture && qb / Q > s.min_texture;
+    textured = textured && va > s.min_weighted_var && vb > s.min_weighted_var;
+  }
+  return textured ? 1.0f - std::min(std::max(ncc, -1.0f), 1.0f) : 1.0f;
+}
+
+at::Tensor plane_cost(const at::Tensor& ref_grey_, const at::Tensor& ref_cam_,
+                      const at::Tensor& src_grey_, const at::Tensor& src_cam_,
+                      const at::Tensor& uv_, const at::Tensor& depth_, const at::Tensor& normal_,
+                      int64_t patch, int64_t dilation, int64_t best_k, double min_texture,
+                      double sigma_color, double min_weighted_var) {
+  // ref_cam [4, 3, 3]: K, Kinv, R and (t, 0, 0); src_cam [S, 4, 3, 3] likewise; greys float32
+  auto ref_grey = ref_grey_.contiguous();
+  auto src_grey = src_grey_.contiguous();
+  auto ref_cam = ref_cam_.contiguous();
+  auto src_cam = src_cam_.contiguous();
+  auto uv = uv_.to(at::kLong).contiguous();
+  auto depth = depth_.contiguous();
+  auto normal = normal_.contiguous();
+  TORCH_CHECK(ref_grey.scalar_type() == at::kFloat && src_grey.scalar_type() == at::kFloat &&
+                  depth.scalar_type() == at::kFloat && normal.scalar_type() == at::kFloat &&
+                  ref_cam.scalar_type() == at::kFloat && src_cam.scalar_type() == at::kFloat,
+              "patchmatch: float32 tensors only");
+  TORCH_CHECK(ref_grey.dim() == 2 && src_grey.dim() == 3 && ref_cam.numel() == 36 &&
+                  src_cam.size(0) == src_grey.size(0) && src_cam.numel() == 36 * src_grey.size(0),
+              "patchmatch: ref [H, W] and cameras [4, 3, 3], sources [S, H', W'] and [S, 4, 3, 3]");
+  const int64_t n = uv.size(0), S = src_grey.size(0);
+  const int Q = static_cast<int>(patch * patch);
+  TORCH_CHECK(Q <= kMaxQ && S >= 1 && S <= kMaxSources, "patchmatch: patch <= 11, 1-32 sources");
+  const int h = static_cast<int>(ref_grey.size(0)), w = static_cast<int>(ref_grey.size(1));
+  const int sh = static_cast<int>(src_grey.size(1)), sw = static_cast<int>(src_grey.size(2));
+  const float* rg = ref_grey.data_ptr<float>();
+  const float* sg = src_grey.data_ptr<float>();
+  const float* rc = ref_cam.data_ptr<float>();
+  const float* sc = src_cam.data_ptr<float>();
+  const Camera ref{rc, rc + 9, rc + 18, rc + 27};
+  std::vector<Camera> srcs;
+  for (int64_t s = 0; s < S; ++s) {
+    const float* c = sc + 36 * s;
+    srcs.push_back({c, c + 9, c + 18, c + 27});
+  }
+  const Settings set{static_cast<int>(patch), static_cast<int>(dilation), static_cast<int>(best_k),
+                     static_cast<float>(min_texture), static_cast<float>(sigma_color),
+                     static_cast<float>(min_weighted_var)};
+  // patch offsets in the order of patch_offsets (dv outer, du inner), and their squared radii
+  const int r = static_cast<int>(patch / 2 * dilation);
+  std::vector<int> du, dv;
+  for (int y = -r; y <= r; y += static_cast<int>(dilation))
+    for (int x = -r; x <= r; x += static_cast<int>(dilation)) {
+      dv.push_back(y);
+      du.push_back(x);
+    }
+  const float sigma_s = std::max(1.0f, static_cast<float>(r));
+  auto out = at::empty({n}, depth.options());
+  const int64_t* up = uv.data_ptr<int64_t>();
+  const float* dp = depth.data_ptr<float>();
+  const float* np_ = normal.data_ptr<float>();
+  float* op = out.data_ptr<float>();
+  const float inf = std::numeric_limits<float>::infinity();
+  at::parallel_for(0, n, 64, [&](int64_t begin, int64_t end) {
+    float a[kMaxQ], b[kMaxQ], wts[kMaxQ], xw[kMaxQ][3], costs[kMaxSources];
+    for (int64_t i = begin; i < end; ++i) {
+      const float d0 = dp[i];
+      const float nx = np_[3 * i], ny = np_[3 * i + 1], nz = np_[3 * i + 2];
+      if (!(std::isfinite(d0) && std::isfinite(nx) && std::isfinite(ny) && std::isfinite(nz))) {
+        op[i] = inf;
+        continue;
+      }
+      const int u = static_cast<int>(up[2 * i]), v = static_cast<int>(up[2 * i + 1]);
+      float q0[3];
+      ray(ref, static_cast<float>(u), static_cast<float>(v), q0);
+      const float num = (nx * q0[0] + ny * q0[1] + nz * q0[2]) * d0;
+      bool finite = true;  // every world point of the patch is finite
+      for (int q = 0; q < Q; ++q) {
+        const int pu = std::min(std::max(u + du[q], 0), w - 1);
+        const int pv = std::min(std::max(v + dv[q], 0), h - 1);
+        a[q] = rg[pv * w + pu];
+        float qq[3];
+        ray(ref, static_cast<float>(pu), static_cast<float>(pv), qq);
+        const float den = nx * qq[0] + ny * qq[1] + nz * qq[2];
+        float t = num / den;
+        if (std::fabs(den) < 1e-6f || !(t > 0.0f)) t = std::numeric_limits<float>::quiet_NaN();
+        const float xc[3] = {t * qq[0], t * qq[1], t * qq[2]};
+        for (int j = 0; j < 3; ++j)
+          xw[q][j] = xc[0] * ref.R[3 * j] + xc[1] * ref.R[3 * j + 1] + xc[2] * ref.R[3 * j + 2] +
+                     ref.t[j];
+        finite = finite && std::isfinite(xw[q][0]) && std::isfinite(xw[q][1]) &&
+                 std::isfinite(xw[q][2]);
+      }
+      const float* wp = nullptr;
+      if (set.sigma_color > 0.0f) {  // bilateral weights from the reference patch
+        const float centre = a[Q / 2];
+        float sum = 0.0f;
+        for (int q = 0; q < Q; ++q) {
+          const float r2 = static_cast<float>(du[q] * du[q] + dv[q] * dv[q]);
+          const float dc = a[q] - centre;
+          wts[q] = std::exp(-(dc * dc) / (2.0f * set.sigma_color * set.sigma_color) -
+                            r2 / (2.0f * sigma_s * sigma_s));
+          sum += wts[q];
+        }
+        for (int q = 0; q < Q; ++q) wts[q] /= sum;
+        wp = wts;
+      }
+      for (int64_t s = 0; s < S; ++s) {
+        const Camera& c = srcs[s];
+        const float* img = sg + s * sh * sw;
+        bool inside = finite;
+        for (int q = 0; q < Q && inside; ++q) {
+          float y[3], x[3];
+          for (int j = 0; j < 3; ++j)  // (X - c) R, then times K^T
+            y[j] = (xw[q][0] - c.t[0]) * c.R[j] + (xw[q][1] - c.t[1]) * c.R[3 + j] +
+                   (xw[q][2] - c.t[2]) * c.R[6 + j];
+          for (int j = 0; j < 3; ++j) x[j] = y[0] * c.K[3 * j] + y[1] * c.K[3 * j + 1] + y[2] * c.K[3 * j + 2];
+          const float z = x[2];
+          const float inv_z = 1.0f / std::max(z, 1e-6f);
+          const float pu = x[0] * inv_z, pv = x[1] * inv_z;
+          inside = z > 1e-6f && pu >= 0.0f && pu <= sw && pv >= 0.0f && pv <= sh;
+          if (inside) b[q] = sample(img, sh, sw, pu, pv);
+        }
+        costs[s] = inside ? ncc_cost(a, b, wp, Q, set) : 2.0f;
+      }
+      std::sort(costs, costs + S);
+      const int k = static_cast<int>(std::min<int64_t>(set.best_k, S));
+      float m = 0.0f;
+      for (int j = 0; j < k; ++j) m += costs[j];
+      op[i] = m / static_cast<float>(k);
+    }
+  });
+  return out;
+}
+
+}  // namespace
+
+TORCH_LIBRARY(surfbench_patchmatch, m) { m.def("plane_cost", &plane_cost); }
