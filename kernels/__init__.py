@@ -91,6 +91,13 @@ def _build() -> None:
     )
 
 
+def _reason(err: BaseException) -> str:
+    """One line for a failed build: the compiler's first error where it printed one."""
+    lines = [ln.strip() for ln in str(err).splitlines() if ln.strip()]
+    errors = [ln for ln in lines if "error:" in ln]
+    return (errors or lines or [type(err).__name__])[0 if errors else -1]
+
+
 def load(name: str) -> Any | None:
     """The `torch.ops.surfbench_NAME` namespace, or None (with one line on stderr) when the
     kernels cannot be built here or are switched off."""
@@ -111,7 +118,7 @@ def load(name: str) -> Any | None:
         # what a build without a compiler, ninja or headers raises; a bug in a kernel that does
         # build is not caught here (it raises when called)
         except (OSError, RuntimeError, ImportError, subprocess.CalledProcessError) as err:
-            reason = str(err).strip().splitlines()[-1] if str(err).strip() else type(err).__name__
+            reason = _reason(err)
     _failed["reason"] = reason
     print(
         f"surfbench: the compiled kernels are not available ({reason}); using the PyTorch paths",

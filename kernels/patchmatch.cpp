@@ -4,9 +4,11 @@
 // The twin is recon/prior/patchmatch.py's plane_cost (batched torch) and plane_cost_plain (loops):
 // the same formulas in the same order per hypothesis (docs/findings.md, "MegaSurf's prior at the
 // floor"). Both searches call it, MegaSurf's light growth and the heavy baseline, so their speed
-// compares algorithms, not implementations. A hypothesis at a time per thread: its patch's
-// reference values, rays and world points stay in registers and the stack; torch built
-// [P, Q, 3] tensors for every step of the warp and sampled each source with grid_sample.
+// compares algorithms, not implementations. A hypothesis at a time per thread, warped into each
+// source by the plane's homography (one 3 x 3 product per source, then 3 dot products per
+// sample), where the twin ray-casts every sample and moves it through the world frame: the same
+// pixels to a float rounding. torch built [P, Q, 3] tensors for every step of the warp and
+// sampled each source with grid_sample.
 
 #include <ATen/ATen.h>
 #include <ATen/Parallel.h>
@@ -17,6 +19,8 @@
 #include <cstdint>
 #include <limits>
 #include <vector>
+
+#include "softplus_math.h"  // SURFBENCH_CLONES
 
 namespace {
 
@@ -95,6 +99,126 @@ inline float ncc_cost(const float* a, const float* b, const float* w, int Q, con
   return textured ? 1.0f - std::min(std::max(ncc, -1.0f), 1.0f) : 1.0f;
 }
 
+struct Relative {
+  float A[9], b[3];  // the reference camera's frame in a source's: A = R_s^T R_ref, b
+};
+
+struct Context {
+  Camera ref;
+  const std::vector<Camera>& srcs;
+  const std::vector<Relative>& rel;
+  Settings set;
+  const float *rg, *sg;
+  const int64_t* up;
+  const float *dp, *np_;
+  float* op;
+  int h, w, sh, sw, Q;
+  int64_t S;
+  const std::vector<int>&du, &dv;
+  float sigma_s;
+};
+
+// The costs of hypotheses [begin, end) (the AVX2 clone vectorises the per-sample loops).
+SURFBENCH_CLONES void cost_range(const Context& ctx, int64_t begin, int64_t end) {
+  const Camera& ref = ctx.ref;
+  const std::vector<Camera>& srcs = ctx.srcs;
+  const std::vector<Relative>& rel = ctx.rel;
+  const Settings& set = ctx.set;
+  const float *rg = ctx.rg, *sg = ctx.sg, *dp = ctx.dp, *np_ = ctx.np_;
+  const int64_t* up = ctx.up;
+  float* op = ctx.op;
+  const int h = ctx.h, w = ctx.w, sh = ctx.sh, sw = ctx.sw, Q = ctx.Q;
+  const int64_t S = ctx.S;
+  const std::vector<int>&du = ctx.du, &dv = ctx.dv;
+  const float sigma_s = ctx.sigma_s;
+  const float inf = std::numeric_limits<float>::infinity();
+  {
+    float a[kMaxQ], b[kMaxQ], wts[kMaxQ], px[kMaxQ], py[kMaxQ], inv_den[kMaxQ], su[kMaxQ], sv[kMaxQ];
+    float costs[kMaxSources];
+    for (int64_t i = begin; i < end; ++i) {
+      const float d0 = dp[i];
+      const float nx = np_[3 * i], ny = np_[3 * i + 1], nz = np_[3 * i + 2];
+      if (!(std::isfinite(d0) && std::isfinite(nx) && std::isfinite(ny) && std::isfinite(nz))) {
+        op[i] = inf;
+        continue;
+      }
+      const int u = static_cast<int>(up[2 * i]), v = static_cast<int>(up[2 * i + 1]);
+      float q0[3];
+      ray(ref, static_cast<float>(u), static_cast<float>(v), q0);
+      // the plane n . X = cpl (X in the reference camera); a pixel p's ray meets it at
+      // X = t Kinv p, t = cpl / (m . p), m = Kinv^T n
+      const float cpl = (nx * q0[0] + ny * q0[1] + nz * q0[2]) * d0;
+      const float n3[3] = {nx, ny, nz};
+      float m[3];
+      for (int k = 0; k < 3; ++k)
+        m[k] = n3[0] * ref.Kinv[k] + n3[1] * ref.Kinv[3 + k] + n3[2] * ref.Kinv[6 + k];
+      bool finite = true;  // every sample's ray meets the plane in front of the camera
+      for (int q = 0; q < Q; ++q) {
+        const int pu = std::min(std::max(u + du[q], 0), w - 1);
+        const int pv = std::min(std::max(v + dv[q], 0), h - 1);
+        a[q] = rg[pv * w + pu];
+        px[q] = static_cast<float>(pu) + 0.5f;
+        py[q] = static_cast<float>(pv) + 0.5f;
+        const float den = m[0] * px[q] + m[1] * py[q] + m[2];
+        const float t = cpl / den;
+        inv_den[q] = 1.0f / den;
+        finite = finite && std::fabs(den) >= 1e-6f && t > 0.0f && std::isfinite(t);
+      }
+      const float* wp = nullptr;
+      if (set.sigma_color > 0.0f) {  // bilateral weights from the reference patch
+        const float centre = a[Q / 2];
+        float sum = 0.0f;
+        for (int q = 0; q < Q; ++q) {
+          const float r2 = static_cast<float>(du[q] * du[q] + dv[q] * dv[q]);
+          const float dc = a[q] - centre;
+          wts[q] = std::exp(-(dc * dc) / (2.0f * set.sigma_color * set.sigma_color) -
+                            r2 / (2.0f * sigma_s * sigma_s));
+          sum += wts[q];
+        }
+        for (int q = 0; q < Q; ++q) wts[q] /= sum;
+        wp = wts;
+      }
+      for (int64_t s = 0; s < S; ++s) {
+        const float* img = sg + s * sh * sw;
+        // the plane's homography into source s: H = K_s (cpl A + b n^T) Kinv, A = R_s^T R_ref,
+        // b = R_s^T (c_ref - c_s); H p = (n . Kinv p) x, x the point's source pixel times depth
+        float M[9], H[9], KM[9];
+        for (int r = 0; r < 3; ++r)
+          for (int k = 0; k < 3; ++k) M[3 * r + k] = cpl * rel[s].A[3 * r + k] + rel[s].b[r] * n3[k];
+        const float* Ks = srcs[s].K;
+        for (int r = 0; r < 3; ++r)
+          for (int k = 0; k < 3; ++k)
+            KM[3 * r + k] = Ks[3 * r] * M[k] + Ks[3 * r + 1] * M[3 + k] + Ks[3 * r + 2] * M[6 + k];
+        for (int r = 0; r < 3; ++r)
+          for (int k = 0; k < 3; ++k)
+            H[3 * r + k] = KM[3 * r] * ref.Kinv[k] + KM[3 * r + 1] * ref.Kinv[3 + k] +
+                           KM[3 * r + 2] * ref.Kinv[6 + k];
+        // every sample's pixel in the source (vector lanes), then the samples if all are inside
+        int outside = !finite;
+#pragma omp simd reduction(| : outside)
+        for (int q = 0; q < Q; ++q) {
+          const float x0 = H[0] * px[q] + H[1] * py[q] + H[2];
+          const float x1 = H[3] * px[q] + H[4] * py[q] + H[5];
+          const float x2 = H[6] * px[q] + H[7] * py[q] + H[8];
+          const float z = x2 * inv_den[q];  // the point's depth in source s
+          const float inv = 1.0f / x2;
+          su[q] = x0 * inv;
+          sv[q] = x1 * inv;
+          outside |= !(z > 1e-6f && su[q] >= 0.0f && su[q] <= sw && sv[q] >= 0.0f && sv[q] <= sh);
+        }
+        if (!outside)
+          for (int q = 0; q < Q; ++q) b[q] = sample(img, sh, sw, su[q], sv[q]);
+        costs[s] = outside ? 2.0f : ncc_cost(a, b, wp, Q, set);
+      }
+      std::sort(costs, costs + S);
+      const int k = static_cast<int>(std::min<int64_t>(set.best_k, S));
+      float total = 0.0f;
+      for (int j = 0; j < k; ++j) total += costs[j];
+      op[i] = total / static_cast<float>(k);
+    }
+  }
+}
+
 at::Tensor plane_cost(const at::Tensor& ref_grey_, const at::Tensor& ref_cam_,
                       const at::Tensor& src_grey_, const at::Tensor& src_cam_,
                       const at::Tensor& uv_, const at::Tensor& depth_, const at::Tensor& normal_,
@@ -130,6 +254,18 @@ at::Tensor plane_cost(const at::Tensor& ref_grey_, const at::Tensor& ref_cam_,
     const float* c = sc + 36 * s;
     srcs.push_back({c, c + 9, c + 18, c + 27});
   }
+  // per source: A = R_s^T R_ref and b = R_s^T (c_ref - c_s), the reference camera's frame in
+  // the source's
+  std::vector<Relative> rel(S);
+  for (int64_t s = 0; s < S; ++s) {
+    const Camera& c = srcs[s];
+    for (int r = 0; r < 3; ++r) {
+      for (int k = 0; k < 3; ++k)
+        rel[s].A[3 * r + k] = c.R[r] * ref.R[k] + c.R[3 + r] * ref.R[3 + k] + c.R[6 + r] * ref.R[6 + k];
+      rel[s].b[r] = c.R[r] * (ref.t[0] - c.t[0]) + c.R[3 + r] * (ref.t[1] - c.t[1]) +
+                    c.R[6 + r] * (ref.t[2] - c.t[2]);
+    }
+  }
   const Settings set{static_cast<int>(patch), static_cast<int>(dilation), static_cast<int>(best_k),
                      static_cast<float>(min_texture), static_cast<float>(sigma_color),
                      static_cast<float>(min_weighted_var)};
@@ -147,76 +283,9 @@ at::Tensor plane_cost(const at::Tensor& ref_grey_, const at::Tensor& ref_cam_,
   const float* dp = depth.data_ptr<float>();
   const float* np_ = normal.data_ptr<float>();
   float* op = out.data_ptr<float>();
-  const float inf = std::numeric_limits<float>::infinity();
-  at::parallel_for(0, n, 64, [&](int64_t begin, int64_t end) {
-    float a[kMaxQ], b[kMaxQ], wts[kMaxQ], xw[kMaxQ][3], costs[kMaxSources];
-    for (int64_t i = begin; i < end; ++i) {
-      const float d0 = dp[i];
-      const float nx = np_[3 * i], ny = np_[3 * i + 1], nz = np_[3 * i + 2];
-      if (!(std::isfinite(d0) && std::isfinite(nx) && std::isfinite(ny) && std::isfinite(nz))) {
-        op[i] = inf;
-        continue;
-      }
-      const int u = static_cast<int>(up[2 * i]), v = static_cast<int>(up[2 * i + 1]);
-      float q0[3];
-      ray(ref, static_cast<float>(u), static_cast<float>(v), q0);
-      const float num = (nx * q0[0] + ny * q0[1] + nz * q0[2]) * d0;
-      bool finite = true;  // every world point of the patch is finite
-      for (int q = 0; q < Q; ++q) {
-        const int pu = std::min(std::max(u + du[q], 0), w - 1);
-        const int pv = std::min(std::max(v + dv[q], 0), h - 1);
-        a[q] = rg[pv * w + pu];
-        float qq[3];
-        ray(ref, static_cast<float>(pu), static_cast<float>(pv), qq);
-        const float den = nx * qq[0] + ny * qq[1] + nz * qq[2];
-        float t = num / den;
-        if (std::fabs(den) < 1e-6f || !(t > 0.0f)) t = std::numeric_limits<float>::quiet_NaN();
-        const float xc[3] = {t * qq[0], t * qq[1], t * qq[2]};
-        for (int j = 0; j < 3; ++j)
-          xw[q][j] = xc[0] * ref.R[3 * j] + xc[1] * ref.R[3 * j + 1] + xc[2] * ref.R[3 * j + 2] +
-                     ref.t[j];
-        finite = finite && std::isfinite(xw[q][0]) && std::isfinite(xw[q][1]) &&
-                 std::isfinite(xw[q][2]);
-      }
-      const float* wp = nullptr;
-      if (set.sigma_color > 0.0f) {  // bilateral weights from the reference patch
-        const float centre = a[Q / 2];
-        float sum = 0.0f;
-        for (int q = 0; q < Q; ++q) {
-          const float r2 = static_cast<float>(du[q] * du[q] + dv[q] * dv[q]);
-          const float dc = a[q] - centre;
-          wts[q] = std::exp(-(dc * dc) / (2.0f * set.sigma_color * set.sigma_color) -
-                            r2 / (2.0f * sigma_s * sigma_s));
-          sum += wts[q];
-        }
-        for (int q = 0; q < Q; ++q) wts[q] /= sum;
-        wp = wts;
-      }
-      for (int64_t s = 0; s < S; ++s) {
-        const Camera& c = srcs[s];
-        const float* img = sg + s * sh * sw;
-        bool inside = finite;
-        for (int q = 0; q < Q && inside; ++q) {
-          float y[3], x[3];
-          for (int j = 0; j < 3; ++j)  // (X - c) R, then times K^T
-            y[j] = (xw[q][0] - c.t[0]) * c.R[j] + (xw[q][1] - c.t[1]) * c.R[3 + j] +
-                   (xw[q][2] - c.t[2]) * c.R[6 + j];
-          for (int j = 0; j < 3; ++j) x[j] = y[0] * c.K[3 * j] + y[1] * c.K[3 * j + 1] + y[2] * c.K[3 * j + 2];
-          const float z = x[2];
-          const float inv_z = 1.0f / std::max(z, 1e-6f);
-          const float pu = x[0] * inv_z, pv = x[1] * inv_z;
-          inside = z > 1e-6f && pu >= 0.0f && pu <= sw && pv >= 0.0f && pv <= sh;
-          if (inside) b[q] = sample(img, sh, sw, pu, pv);
-        }
-        costs[s] = inside ? ncc_cost(a, b, wp, Q, set) : 2.0f;
-      }
-      std::sort(costs, costs + S);
-      const int k = static_cast<int>(std::min<int64_t>(set.best_k, S));
-      float m = 0.0f;
-      for (int j = 0; j < k; ++j) m += costs[j];
-      op[i] = m / static_cast<float>(k);
-    }
-  });
+  const Context ctx{ref, srcs, rel, set, rg, sg, up, dp, np_, op, h, w, sh, sw, Q, S, du, dv,
+                    sigma_s};
+  at::parallel_for(0, n, 64, [&](int64_t begin, int64_t end) { cost_range(ctx, begin, end); });
   return out;
 }
 
