@@ -320,10 +320,11 @@ def _camera(v: View) -> Tensor:
 @lru_cache(maxsize=4)
 def _packed(ref: View, srcs: tuple[View, ...]) -> tuple[Tensor, Tensor, Tensor]:
     """The kernel's inputs of one reference view and its sources, built once per pair (the
-    cache holds the views, so their ids are not reused while they are keys)."""
+    cache holds the views, so their ids are not reused while they are keys): the sources are
+    zero-padded by one pixel, so the kernel's bilinear taps need no bounds tests."""
     return (
         _camera(ref),
-        torch.stack([s.grey for s in srcs]).contiguous(),
+        F.pad(torch.stack([s.grey for s in srcs]), (1, 1, 1, 1)).contiguous(),
         torch.stack([_camera(s) for s in srcs]),
     )
 
