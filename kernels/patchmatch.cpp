@@ -1,14 +1,12 @@
 // The PatchMatch plane cost on the CPU: 1 - NCC (plain or bilateral) between a reference patch
 // and its plane-induced warps into the source views, aggregated as the mean of the best k.
 //
-// The twin is recon/prior/patchmatch.py's plane_cost (batched torch) and plane_cost_plain (loops):
-// the same formulas in the same order per hypothesis (docs/findings.md, "MegaSurf's prior at the
-// floor"). Both searches call it, MegaSurf's light growth and the heavy baseline, so their speed
-// compares algorithms, not implementations. A hypothesis at a time per thread, warped into each
-// source by the plane's homography (one 3 x 3 product per source, then 3 dot products per
-// sample), where the twin ray-casts every sample and moves it through the world frame: the same
-// pixels to a float rounding. torch built [P, Q, 3] tensors for every step of the warp and
-// sampled each source with grid_sample.
+// The twin is recon/prior/patchmatch.py's torch_plane_cost (batched torch) and plane_cost_plain
+// (loops): the same formulas per hypothesis, to a float rounding. Both searches call it,
+// MegaSurf's light growth and the heavy baseline, so their speed compares algorithms, not
+// implementations. The design (a hypothesis per thread, the reference patch's statistics once,
+// one homography per source, zero-padded sources, AVX2 gathers) is in docs/encoding.md, "The
+// PatchMatch kernel"; its speed in docs/findings.md, "MegaSurf's prior at the floor".
 
 #include <ATen/ATen.h>
 #include <ATen/Parallel.h>

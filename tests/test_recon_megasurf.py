@@ -13,6 +13,7 @@ from torch import nn
 
 import kernels
 import recon.train as rt
+import recon.prior.patchmatch as pm
 from recon.config import VARIANTS, ConfigError, make_config
 from recon.fields import Frame
 from recon.losses import interlevel_loss, nocc_loss, prop_loss
@@ -214,7 +215,7 @@ def test_megasurf_variants_train_through_both_stages(tiny_sphere, tmp_path, monk
 
     # metrics.json says which prior: its code version and the key of the cached file
     every = make_config(over).prior.mvs_view_every  # the prior's reference views
-    impl = "compiled" if kernels.load("patchmatch") is not None else "torch"
+    impl = f"compiled-{pm.KERNEL_REVISION}" if kernels.load("patchmatch") is not None else "torch"
     assert res.metrics["prior"] == {
         "version": PRIOR_VERSION, "cache_key": cached[0].stem,
         "views": len(list(tiny_sphere.train_ids)[::every]), "impl": impl,

@@ -105,7 +105,11 @@ def test_the_prior_cache_key_and_record_name_the_compiled_cost(plane, monkeypatc
     from recon.prior.cache import prior_record
 
     on = prior_key(plane, MVSConfig(), [0])
-    assert prior_record(plane, MVSConfig())["impl"] == "compiled"
+    assert prior_record(plane, MVSConfig())["impl"] == f"compiled-{pm.KERNEL_REVISION}"
+    # a kernel that moves the costs by a rounding is another prior
+    monkeypatch.setattr("recon.prior.cache.KERNEL_REVISION", pm.KERNEL_REVISION + 1)
+    assert prior_key(plane, MVSConfig(), [0]) != on
+    monkeypatch.undo()
     monkeypatch.setattr(kernels, "_loaded", {})
     monkeypatch.setattr(kernels, "_failed", {"reason": "off"})
     assert prior_key(plane, MVSConfig(), [0]) != on

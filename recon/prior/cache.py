@@ -20,7 +20,7 @@ import numpy as np
 from data.cache import cache_root, cached_arrays
 from data.dataset import Dataset
 from recon.prior.mvs import MVSPrior, consistency_filter, mvs_prior
-from recon.prior.patchmatch import MVSConfig, uses_kernel
+from recon.prior.patchmatch import KERNEL_REVISION, MVSConfig, uses_kernel
 from recon.prior.sfm import triangulate
 from schema import identity_dict
 
@@ -70,7 +70,7 @@ def prior_key(ds: Dataset, cfg: MVSConfig, views: list[int]) -> str:
         "bbox": np.asarray(ds.bbox, dtype=np.float64).tolist(),
     }
     if uses_kernel():  # the compiled cost sums in another order than the torch one
-        meta["impl"] = "compiled"
+        meta["impl"] = f"compiled-{KERNEL_REVISION}"
     h.update(json.dumps(meta, sort_keys=True).encode())
     return h.hexdigest()[:20]
 
@@ -84,7 +84,7 @@ def prior_record(ds: Dataset, cfg: MVSConfig, view_every: int = 1) -> dict[str, 
         "version": PRIOR_VERSION,
         "cache_key": prior_key(ds, cfg, views),
         "views": len(views),
-        "impl": "compiled" if uses_kernel() else "torch",
+        "impl": f"compiled-{KERNEL_REVISION}" if uses_kernel() else "torch",
     }
 
 

@@ -53,6 +53,7 @@ __all__ = [
     "plane_cost",
     "plane_cost_plain",
     "torch_plane_cost",
+    "KERNEL_REVISION",
     "uses_kernel",
     "propagate_view",
 ]
@@ -303,6 +304,11 @@ def compiled_covers(ref: View, srcs: list[View], cfg: MVSConfig) -> bool:
     if len({s.hw for s in srcs}) != 1:
         return False
     return kernels.load("patchmatch") is not None
+
+
+# The compiled cost's revision in the prior's cache key: raised whenever a change to
+# kernels/patchmatch.cpp moves any cost by a float rounding (priors grown on it differ then)
+KERNEL_REVISION = 2
 
 
 def uses_kernel() -> bool:
