@@ -12,8 +12,8 @@ from test_recon_train import TINY
 from torch import nn
 
 import kernels
-import recon.train as rt
 import recon.prior.patchmatch as pm
+import recon.train as rt
 from recon.config import VARIANTS, ConfigError, make_config
 from recon.fields import Frame
 from recon.losses import interlevel_loss, nocc_loss, prop_loss
