@@ -33,6 +33,7 @@ from ablations.matrix_file import (
     scene_key,
     table_columns,
 )
+from ablations.methods import CommandMethod
 from eval.metadata import METRICS
 from schema import (
     did_you_mean,
@@ -82,6 +83,7 @@ class Variant:
     label: str
     overrides: dict[str, Any]  # the variant's own overrides (dotted keys)
     index: int  # position in the file, for error paths
+    method: CommandMethod | None = None  # another program instead of the core (docs/methods.md)
 
 
 @dataclass(frozen=True)
@@ -232,7 +234,8 @@ def parse_matrix(path: Path) -> Matrix:
         path=path, text=text, hash=hashlib.sha256(text.encode()).hexdigest()[:16], name=f.name,
         description=f.description or "", base=f.base,
         variants=tuple(
-            Variant(v.id, v.label or v.id, v.overrides, i) for i, v in enumerate(f.variants)
+            Variant(v.id, v.label or v.id, v.overrides, i, v.method)
+            for i, v in enumerate(f.variants)
         ),
         reference=f.reference or f.variants[0].id, scenes=tuple(scenes), seeds=f.seeds,
         metrics=f.metrics, timeout_s=f.timeout_s, tables=_tables(f), charts=_charts(f),

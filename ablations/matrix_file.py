@@ -19,6 +19,7 @@ from pydantic import (
     model_validator,
 )
 
+from ablations.methods import CommandMethod
 from eval.metadata import COST_METRICS, METRICS
 from schema import (
     AS_TUPLE,
@@ -118,7 +119,8 @@ Direction = Annotated[
 
 
 class VariantEntry(StrictModel):
-    """One row of the tables: a variant of the method, as config overrides."""
+    """One row of the tables: a variant of the core as config overrides, or another method
+    run as a command (`method`, docs/methods.md)."""
 
     id: Annotated[str, AfterValidator(_variant_id)] = Field(
         description="unique; used by --only and the charts ([A-Za-z0-9+_.-])"
@@ -127,6 +129,20 @@ class VariantEntry(StrictModel):
         None, description="table row name (default: the id)"
     )
     overrides: Overrides = Field({}, description="this variant's config overrides (dotted keys)")
+    method: CommandMethod | None = Field(
+        None,
+        description="another program instead of the reconstruction core (docs/methods.md): "
+        "{kind: command, run, format, mesh, version, timeout_s}",
+    )
+
+    @model_validator(mode="after")
+    def _method_or_overrides(self) -> VariantEntry:
+        if self.method is not None and self.overrides:
+            raise ValueError(
+                "a variant with a `method` takes no `overrides` (they are the core's config; "
+                "put the method's settings in its command)"
+            )
+        return self
 
 
 def _scene_name_only(v: Any) -> Any:

@@ -26,6 +26,7 @@ from ablations.matrix import (
     parse_matrix,
     resolve_matrix_path,
 )
+from ablations.methods import METHOD_KEY, method_identity
 from ablations.trainer import RunSpec, Trainer
 from schema import ConfigError, config_hash, parse_override_args
 
@@ -125,6 +126,9 @@ def _variant_configs(m: Matrix, trainer: Trainer, sets: dict, problems: list[str
     resolved: dict[str, str] = {}
     for v in m.variants:
         path = f"variants[{v.index}]"
+        if v.method is not None:  # another program: the core's config does not apply
+            combined[v.id] = {}
+            continue
         if _attempt(problems, f"{path}.overrides", trainer.validate_config, v.overrides) is _FAILED:
             continue
         if not (base_ok and sets_ok):
@@ -224,11 +228,19 @@ def _expand(m: Matrix, trainer: Trainer, combined: dict[str, dict], threads: int
         data = data_identity(s.data) if there else None
         for v in m.variants:
             for seed in m.seeds:
-                cfg = trainer.resolve({**combined[v.id], "seed": seed})
-                ctx = run_context(trainer, cfg, threads)
+                if v.method is not None:
+                    # a command run: its id hashes the method (command text, version or the
+                    # files it names), the scene, the seed, the threads and the renderer
+                    cfg = {METHOD_KEY: v.method.model_dump(), "seed": seed}
+                    views = getattr(trainer, "views_context", None)  # optional: the renderer
+                    ctx = {"threads": int(threads), **(views() if views else {})}
+                    body = {METHOD_KEY: method_identity(v.method, Path.cwd())}
+                else:
+                    cfg = trainer.resolve({**combined[v.id], "seed": seed})
+                    ctx = run_context(trainer, cfg, threads)
+                    body = identity(cfg) if identity else cfg
                 if data is not None:
                     ctx["data"] = data
-                body = identity(cfg) if identity else cfg
                 rid = run_id(body, s.name, s.overrides, seed, ctx)
                 runs.append(
                     RunSpec(

@@ -19,7 +19,7 @@ import trimesh
 
 from ablations.trainer import RunOutcome, RunSpec
 
-__all__ = ["ReconTrainer"]
+__all__ = ["ReconTrainer", "eval_settings", "scene_dataset"]
 
 _CACHE: dict[str, Any] = {}  # {key: Dataset}, at most one entry per process
 
@@ -32,7 +32,9 @@ def _synthetic() -> tuple[Any, Any, Any]:
     return load_scene, render, scene_names
 
 
-def _dataset(scene: str, overrides: dict[str, Any], data: dict[str, Any] | None = None) -> Any:
+def scene_dataset(scene: str, overrides: dict[str, Any], data: dict[str, Any] | None = None) -> Any:
+    """The Dataset of a run: a bundled scene rendered, or a dataset entry read (cached, one per
+    process)."""
     key = json.dumps([scene, overrides, data], sort_keys=True, default=str)
     if key not in _CACHE:
         _CACHE.clear()
@@ -70,6 +72,14 @@ def _save_gt(dataset: Any, path: Path | None) -> None:
     tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.ply")
     dataset.gt_mesh.export(tmp)
     os.replace(tmp, path)
+
+
+def eval_settings() -> Any:
+    """recon's default evaluation settings (EvalConfig): how every run's mesh is scored, also a
+    command method's (ablations/command_trainer.py)."""
+    from recon.config import make_config
+
+    return make_config({}).eval
 
 
 class ReconTrainer:
@@ -125,11 +135,18 @@ class ReconTrainer:
             out["capacity_rule"] = CAPACITY_RULE_VERSION
         return out
 
+    def views_context(self) -> dict[str, Any]:
+        """What changes a scene's rendered views outside the scene (a command method's input):
+        the compiled tracer renders them where the kernels load."""
+        from recon.train import kernel_context
+
+        return dict(kernel_context())
+
     def run(self, spec: RunSpec, out_dir: Path) -> RunOutcome:
         from recon.config import make_config
         from recon.train import train
 
-        dataset = _dataset(spec.scene, spec.scene_overrides, spec.data)
+        dataset = scene_dataset(spec.scene, spec.scene_overrides, spec.data)
         _save_gt(dataset, spec.gt_path)
         cfg = make_config({**spec.overrides, "seed": spec.seed})
         result = train(cfg, dataset, out_dir, progress=spec.progress)

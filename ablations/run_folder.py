@@ -59,8 +59,8 @@ def _with_peak_memory(outcome: RunOutcome, peak_mb: float | None, source: str | 
     """The cost figures with the run's own host peak: as peak_mem_mb on the CPU, beside the
     trainer's (CUDA) figure as host_peak_mem_mb on a GPU."""
     cost = outcome.metrics.get("cost")
-    if not cost or peak_mb is None:
-        return outcome
+    if not cost or peak_mb is None or "peak_mem_source" in cost:
+        return outcome  # none, or the trainer measured its own (a command's: its process)
     gpu = str(cost.get("device", "")).startswith("cuda")
     cost = {**cost, "host_peak_mem_mb" if gpu else "peak_mem_mb": peak_mb}
     cost["peak_mem_source"] = f"host {source}" if gpu else source

@@ -31,6 +31,7 @@ from ablations.baseline import (
     unmatched_runs,
 )
 from ablations.check import BarResult, check_bars, format_check, load_thresholds
+from ablations.command_trainer import MethodRouter
 from ablations.env import REPO_ROOT, environment, git_state
 from ablations.errors import UsageError
 from ablations.estimate import PlanRow, est_notes, est_text, estimates, fmt_s
@@ -225,6 +226,8 @@ def run_matrix(
         from ablations.recon_trainer import ReconTrainer
 
         trainer = ReconTrainer()
+    # runs of command variants go to the command trainer, the rest to `trainer`
+    trainer = MethodRouter(trainer)
     n_threads = _threads(threads, executor, workers)
     plan = build_plan(
         path, trainer, sets=sets, only=only, scenes=scenes, seeds=seeds, threads=n_threads,

@@ -90,7 +90,9 @@ class Trainer(Protocol):
         hashed from (recon leaves out knobs at their neutral value, schema.Neutral), so
         that a new knob that changes nothing keeps the ids of finished runs, and
         `context(resolved) -> dict`, what else changes the run's result (recon: the MVS prior's
-        version for MegaSurf runs), which joins the id and the run's record."""
+        version for MegaSurf runs), which joins the id and the run's record, and
+        `views_context() -> dict`, what changes a scene's rendered views (the input of a
+        command variant, docs/methods.md)."""
         ...
 
     def run(self, spec: RunSpec, out_dir: Path) -> RunOutcome:

@@ -10,6 +10,7 @@ which needs no GT mesh. The trainer renders the views (recon/heldout.py) and cal
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -22,6 +23,7 @@ __all__ = [
     "GEOMETRY_KEYS",
     "UNUSED_MASKS",
     "empty_metrics",
+    "finite_or_none",
     "image_figures",
     "geometry_figures",
     "part_figures",
@@ -33,6 +35,15 @@ __all__ = [
 
 # The flat geometry keys of metrics.json (docs/metrics.md), from eval.metadata.
 GEOMETRY_KEYS = metadata.GEOMETRY_KEYS
+
+
+def finite_or_none(d: Any) -> Any:
+    """JSON has no NaN / inf: they become None (recursively)."""
+    if isinstance(d, dict):
+        return {k: finite_or_none(v) for k, v in d.items()}
+    if isinstance(d, float) and not math.isfinite(d):
+        return None
+    return d
 
 
 def empty_metrics() -> dict[str, Any]:

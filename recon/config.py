@@ -14,6 +14,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import Field, field_validator, model_validator
 
+from recon.levels import LARGEST_LOG2_TABLE
 from schema import (
     AS_TUPLE,
     ConfigError,
@@ -61,7 +62,9 @@ class EncodingConfig(StrictModel):
 
     levels: Count = Field(8, description="number of hash-grid levels")
     features: Count = Field(2, description="features per hash-grid level")
-    log2_table_size: Count = Field(15, description="log2 of the hash-table size per level")
+    log2_table_size: Annotated[int, Field(ge=1, le=LARGEST_LOG2_TABLE)] = Field(
+        15, description="log2 of the hash-table size per level"
+    )
     base_resolution: Count = Field(
         16, description="grid resolution of the coarsest level (cells per unit)"
     )
@@ -119,7 +122,7 @@ class ColorConfig(StrictModel):
     grid_features: Annotated[Count, Neutral(2)] = Field(
         2, description="features per level of the appearance hash grid"
     )
-    grid_log2_table_size: Count = Field(
+    grid_log2_table_size: Annotated[int, Field(ge=1, le=LARGEST_LOG2_TABLE)] = Field(
         15, description="log2 table size of the appearance hash grid"
     )
     grid_finest_resolution: Count = Field(
@@ -313,7 +316,7 @@ class OptimConfig(StrictModel):
 class TrainConfig(StrictModel):
     """The training loop."""
 
-    steps: NonNegativeInt = Field(1500, description="number of optimisation steps")
+    steps: Count = Field(1500, description="number of optimisation steps")
     rays_per_batch: Count = Field(512, description="rays per step")
     error_sampling: Unit = Field(
         0.0,
@@ -438,7 +441,7 @@ class PriorConfig(StrictModel):
     proposal_finest: Count = Field(
         128, description="finest hash resolution of the proposal networks"
     )
-    proposal_log2_table: Count = Field(
+    proposal_log2_table: Annotated[int, Field(ge=1, le=LARGEST_LOG2_TABLE)] = Field(
         14, description="log2 hash-table size of the proposal networks"
     )
     proposal_hidden: Count = Field(16, description="hidden width of the proposal networks' MLP")

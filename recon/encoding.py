@@ -37,7 +37,13 @@ from torch import Tensor
 
 from recon import _encoding_compiled as compiled
 from recon._encoding_fast import encode_jet, fast_encode
-from recon.levels import HASH_PRIMES, LevelSpec, grid_resolutions, level_specs
+from recon.levels import (
+    HASH_PRIMES,
+    LARGEST_LOG2_TABLE,
+    LevelSpec,
+    grid_resolutions,
+    level_specs,
+)
 
 __all__ = [
     "HashGrid",
@@ -160,7 +166,7 @@ class HashGrid(torch.nn.Module):
         _check_int("levels", levels, 1)
         _check_int("features", features, 1)
         # 2^30 rows is already far beyond what any table in this project allocates.
-        _check_int("log2_table_size", log2_table_size, 1, 30)
+        _check_int("log2_table_size", log2_table_size, 1, LARGEST_LOG2_TABLE)
         _check_int("base_resolution", base_resolution, 1)
         _check_int("finest_resolution", finest_resolution, base_resolution)
         if impl not in IMPLS:

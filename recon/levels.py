@@ -14,6 +14,9 @@ __all__ = ["HASH_PRIMES", "LevelSpec", "grid_resolutions", "level_specs"]
 # Instant-NGP's spatial-hash primes (Müller et al. 2022, Sec. 3); the first is 1 so that the x
 # coordinate alone is coherent in memory.
 HASH_PRIMES = (1, 2654435761, 805459861)
+# the largest hash table, 2^30 rows a level: the compiled kernel hashes in uint32 and keeps the
+# low log2 T bits (docs/encoding.md); the config's ranges are this one
+LARGEST_LOG2_TABLE = 30
 
 
 @dataclass(frozen=True)

@@ -325,7 +325,7 @@ def _curve_point(cfg: Config, run: _Run, frame: Frame, step: int, log: Any) -> N
 
     point = run.curve.take(step + 1, run.train_s, evaluate)
     model.train(was_training)
-    log.write(json.dumps({"step": step, "curve": _finite_or_none(point)}) + "\n")
+    log.write(json.dumps({"step": step, "curve": run_figures.finite_or_none(point)}) + "\n")
     log.flush()
 
 
@@ -531,6 +531,11 @@ def train(
     config in out_dir, or device=cuda without CUDA; a diverging run returns status 'diverged'.
     """
     dataset.validate()
+    if len(dataset.train_ids) < 2:  # one view fixes no depth: any surface along its rays fits
+        raise ValueError(
+            f"dataset {dataset.name!r} has {len(dataset.train_ids)} training view: a "
+            "reconstruction needs at least 2"
+        )
     cfg, auto = capacity.resolve(cfg, dataset)  # model.size=auto: sizes from the data
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -587,7 +592,7 @@ def train(
     if auto is not None:  # what model.size=auto chose, from what (docs/capacity.md)
         metrics["model"] = {"auto": auto.record()}
         metrics["cost"]["capacity_s"] = auto.seconds
-    metrics = _finite_or_none(metrics)
+    metrics = run_figures.finite_or_none(metrics)
     (out / "metrics.json").write_text(json.dumps(metrics, indent=1, sort_keys=True))
     return TrainResult(status, reason, metrics, mesh_path, log_path)
 
@@ -599,12 +604,3 @@ def _deterministic_cuda() -> None:
 
     os.environ.setdefault("CUBLAS_WORKSPACE_CONFIG", ":4096:8")
     torch.use_deterministic_algorithms(True)
-
-
-def _finite_or_none(d: Any) -> Any:
-    """JSON has no NaN / inf: they become None (recursively)."""
-    if isinstance(d, dict):
-        return {k: _finite_or_none(v) for k, v in d.items()}
-    if isinstance(d, float) and not math.isfinite(d):
-        return None
-    return d

@@ -9,7 +9,18 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-PROJECT = ("schema", "data", "kernels", "synthetic", "eval", "recon", "ablations", "bench", "tools")
+PROJECT = (
+    "schema",
+    "data",
+    "kernels",
+    "synthetic",
+    "eval",
+    "recon",
+    "classical",
+    "ablations",
+    "bench",
+    "tools",
+)
 
 # package -> the project packages its modules may import (besides itself)
 ALLOWED = {
@@ -19,6 +30,8 @@ ALLOWED = {
     "synthetic": {"data", "kernels", "schema"},
     "eval": {"data", "kernels", "schema", "synthetic"},
     "recon": {"data", "kernels", "schema", "synthetic", "eval"},
+    # classical baselines: a dataset in, a mesh out, on recon's MVS prior (run as commands)
+    "classical": {"data", "recon"},
     "ablations": {"data", "schema", "synthetic", "eval"},
     "bench": set(PROJECT),
     "tools": set(PROJECT),

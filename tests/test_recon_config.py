@@ -133,7 +133,7 @@ def test_the_default_sampling_is_a_new_config():
         ("train.time_limit_s=.nan", "train.time_limit_s must be a finite number"),
         ("train.error_sampling=1.5", "train.error_sampling must be in [0, 1], got 1.5"),
         ("train.rays_per_batch=0", "train.rays_per_batch must be >= 1, got 0"),
-        ("train.steps=-1", "train.steps must be >= 0, got -1"),
+        ("train.steps=-1", "train.steps must be >= 1, got -1"),
         ("encoding.levels=0", "encoding.levels must be >= 1"),
         ("eval.geometry_points=0", "eval.geometry_points must be >= 1"),
         ("prior.proposal_samples=[64, 1]", r"prior.proposal_samples[1] must be >= 2, got 1"),
@@ -161,5 +161,27 @@ def test_cross_field_rules_keep_their_messages():
 
 
 def test_zero_is_a_valid_learning_rate_and_weight():
-    cfg = make_config({"optim.lr_mlp": 0, "loss.curvature_weight": 0, "train.steps": 0})
+    cfg = make_config({"optim.lr_mlp": 0, "loss.curvature_weight": 0})
     assert cfg.optim.lr_mlp == 0.0 and isinstance(cfg.optim.lr_mlp, float)
+
+
+def test_a_run_of_no_steps_is_refused():
+    """0 steps would train nothing and still report an "ok" run with a chamfer."""
+    with pytest.raises(ConfigError, match="train.steps"):
+        make_config({"train.steps": 0})
+
+
+@pytest.mark.parametrize(
+    "key", ["encoding.log2_table_size", "color.grid_log2_table_size", "prior.proposal_log2_table"]
+)
+def test_the_table_sizes_the_schema_takes_are_the_hash_grids(key):
+    """The schema's range is the component's (recon.levels.LARGEST_LOG2_TABLE), so a size the
+    config accepts never fails later inside HashGrid."""
+    from recon.encoding import HashGrid
+    from recon.levels import LARGEST_LOG2_TABLE
+
+    make_config({key: LARGEST_LOG2_TABLE})
+    with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
+        make_config({key: LARGEST_LOG2_TABLE + 1})
+    with pytest.raises(ValueError, match="log2_table_size"):
+        HashGrid(2, 2, LARGEST_LOG2_TABLE + 1, 4, 8)

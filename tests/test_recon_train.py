@@ -263,3 +263,27 @@ def test_a_bug_in_the_evaluation_propagates_and_no_surface_is_diverged(
     monkeypatch.setattr(rt, "extract_mesh", no_surface)
     res = train(cfg, tiny_sphere, tmp_path / "flat", progress=False)
     assert res.status == "diverged" and res.reason.startswith("mesh extraction failed: the SDF")
+
+
+def test_one_training_view_is_refused_before_training(tmp_path):
+    """A single view fixes no depth: the run stops with a one-line reason (exit 2 at the
+    command line, a recorded failure in a matrix) instead of training."""
+    import synthetic
+    from recon.config import make_config
+    from recon.train import train
+
+    ds = synthetic.render(
+        synthetic.load_scene(
+            "sphere",
+            {
+                "image.width": 16,
+                "image.height": 16,
+                "cameras.views": 1,
+                "cameras.test_views": 1,
+                "gt.mesh_resolution": 32,
+            },  # fmt: skip
+        )
+    )
+    with pytest.raises(ValueError, match="at least 2"):
+        train(make_config({}), ds, tmp_path / "run", progress=False)
+    assert not (tmp_path / "run" / "metrics.json").exists()
