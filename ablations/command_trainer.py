@@ -53,7 +53,19 @@ def _tail(path: Path) -> str:
     return text[-TAIL_CHARS:]
 
 
-def _run_command(words: list[str], cwd: Path, timeout_s: float | None, log: Path) -> dict:
+def _environment(threads: Any) -> dict[str, str]:
+    """The worker's environment, with the run's thread count for the command's OpenMP/BLAS (and
+    torch) pools: a command runs on the cores its run was given, as the core's runs do."""
+    env = dict(os.environ)
+    if isinstance(threads, int) and threads > 0:
+        env.update({k: str(threads) for k in ("OMP_NUM_THREADS", "MKL_NUM_THREADS",
+                                              "OPENBLAS_NUM_THREADS")})  # fmt: skip
+    return env
+
+
+def _run_command(
+    words: list[str], cwd: Path, timeout_s: float | None, log: Path, env: dict[str, str]
+) -> dict:
     """Run `words` (no shell) in its own process group, stdout and stderr to files; on a timeout
     the whole group is killed. Returns {exit, wall_s, timed_out, peak_mem_mb} (the peak of the
     command and the children it waited for: wait4's ru_maxrss)."""
@@ -63,7 +75,7 @@ def _run_command(words: list[str], cwd: Path, timeout_s: float | None, log: Path
         open(log.with_suffix(".stderr"), "wb") as err,
     ):
         try:
-            proc = subprocess.Popen(words, cwd=cwd, stdout=out, stderr=err,
+            proc = subprocess.Popen(words, cwd=cwd, stdout=out, stderr=err, env=env,
                                     stdin=subprocess.DEVNULL, start_new_session=True)  # fmt: skip
         except OSError as e:  # no such program, not executable
             return {"exit": None, "wall_s": 0.0, "timed_out": False, "peak_mem_mb": None,
@@ -130,7 +142,8 @@ class CommandTrainer:
         # the matrix's timeout kills the whole worker: the command's own comes first, so that
         # its process group is killed and the failure recorded here
         timeout = method.timeout_s or (0.9 * spec.timeout_s if spec.timeout_s else None)
-        ran = _run_command(words, out_dir, timeout, out_dir / "method")
+        env = _environment(spec.context.get("threads"))
+        ran = _run_command(words, out_dir, timeout, out_dir / "method", env)
         record = {
             "kind": method.kind, "command": words, "format": method.format,
             "version": method.version, "exit": ran["exit"], "timed_out": ran["timed_out"],

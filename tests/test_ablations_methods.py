@@ -139,7 +139,8 @@ def test_a_command_run_is_evaluated_as_the_cores_runs_are(matrix_run):
     assert rec.cost["peak_mem_source"] == "command (wait4)"
     run_dir = out / rec.run_dir
     seen = json.loads((run_dir / "method" / "seen.json").read_text())
-    assert seen == {"views": 10, "gt": False, "seed": 0}  # the 10 training views, no GT
+    # the 10 training views and no GT, on the run's one thread
+    assert seen == {"views": 10, "gt": False, "seed": 0, "threads": "1"}
     assert (run_dir / "method" / "mesh.ply").exists() and not (run_dir / "views").exists()
 
 

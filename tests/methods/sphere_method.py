@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import time
@@ -21,7 +22,12 @@ p.add_argument("--mode", default="ok", choices=["ok", "exit", "nomesh", "badmesh
 args = p.parse_args()
 data, out = Path(args.data), Path(args.out)
 frames = json.loads((data / "transforms.json").read_text())["frames"]
-seen = {"views": len(frames), "gt": (data / "gt").exists(), "seed": args.seed}
+seen = {
+    "views": len(frames),
+    "gt": (data / "gt").exists(),
+    "seed": args.seed,
+    "threads": os.environ.get("OMP_NUM_THREADS"),
+}
 (out / "seen.json").write_text(json.dumps(seen))
 if args.mode == "exit":
     print("something broke", file=sys.stderr)
