@@ -58,3 +58,31 @@ def test_ray_executor_matches_local_and_resumes(tmp_path, local_ray):
     m.write_text(slow)
     s = run_matrix(m, tmp_path / "ray", executor="ray", only=["FAIL"], **kw)
     assert s.counts == {"timeout": 2}
+
+
+@pytest.mark.slow  # a local Ray cluster
+def test_a_command_variant_runs_under_ray_as_under_the_local_executor(tmp_path, local_ray):
+    """The command trainer travels to Ray's workers inside the runner's trainer: the same
+    figures from both executors."""
+    import sys
+
+    method = Path(__file__).parent / "methods" / "sphere_method.py"
+    text = (
+        "name: ray-command\nvariants:\n  - {id: NG+P, overrides: {}}\n"
+        f"  - {{id: ext, method: {{kind: command, run: '{sys.executable} {method} --data {{data}} "
+        "--out {out}', format: nerf}}\n"
+        "scenes: [{name: sphere, overrides: {image.width: 32, image.height: 32, cameras.views: 8, "
+        "cameras.test_views: 2, gt.mesh_resolution: 64, gt.points: 10000}}]\nseeds: [0]\n"
+        "metrics: [chamfer]\n"
+    )
+    (tmp_path / "m.yaml").write_text(text)
+    got = {}
+    for executor in ("local", "ray"):
+        out = tmp_path / executor
+        run_matrix(tmp_path / "m.yaml", out, trainer=StubTrainer(), progress=False,
+                   report=False, executor=executor)  # fmt: skip
+        with Store(out / "results.sqlite", readonly=True) as st:
+            got[executor] = {
+                r.variant: (r.status, r.metrics.get("chamfer")) for r in st.runs().values()
+            }
+    assert got["ray"] == got["local"] and got["ray"]["ext"][0] == "ok"
