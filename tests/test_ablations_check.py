@@ -331,6 +331,7 @@ def test_the_quick_bars_name_the_quick_matrix():
     assert {b.variant for b in tf.bars} == {"NG+P", "NG", "AG+P", "NG+P-curv"}
 
 
+@pytest.mark.scan  # the capacity matrix has the bunny, whose scene reads the scan
 def test_the_capacity_bars_are_autos_targets_on_the_object_scenes():
     """tests/thresholds/capacity.yaml holds model.size=auto to its targets (docs/capacity.md)
     on the five object scenes, as ratios to the default model."""
@@ -348,6 +349,7 @@ def test_the_capacity_bars_are_autos_targets_on_the_object_scenes():
 CAPACITY_STORE = Path(__file__).parent.parent / "reports" / "capacity" / "results.sqlite"
 
 
+@pytest.mark.scan  # the capacity matrix has the bunny, whose scene reads the scan
 def test_the_committed_capacity_store_fails_the_bars_docs_explain(
     tmp_path, as_the_stores_were_made
 ):
