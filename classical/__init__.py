@@ -7,10 +7,15 @@
 
 The depths are the project's own PatchMatch (recon/prior: MegaSurf's light growth from the SfM
 points, or the heavy baseline); the fusion and Poisson steps are open3d's, the hull's surface
-scikit-image's marching cubes. Each writes mesh.ply and method.json (its own seconds) into --out.
+scikit-image's marching cubes. Each writes mesh.ply and method.json (its own seconds) into
+--out.
 """
 
 from classical.fusion import poisson_mesh, tsdf_mesh
 from classical.hull import visual_hull
 
-__all__ = ["poisson_mesh", "tsdf_mesh", "visual_hull"]
+__all__ = ["VERSION", "poisson_mesh", "tsdf_mesh", "visual_hull"]
+
+# the `version` a matrix gives these methods (part of their run ids, docs/methods.md): raised
+# whenever a change here moves a result
+VERSION = "classical-1"

@@ -56,13 +56,14 @@ def main(argv: list[str] | None = None) -> int:
         if args.method == "hull":
             mesh = visual_hull(ds, args.hull_resolution)
         else:
-            prior = mvs_depths(ds, cfg)
-            figures["mvs_s"] = time.perf_counter() - t0
+            prior, figures["mvs_s"] = mvs_depths(ds, cfg)  # the build's seconds, cached or not
+            t0 = time.perf_counter()
             mesh = (tsdf_mesh if args.method == "tsdf" else poisson_mesh)(ds, prior, cfg)
     except ValueError as e:  # no masks, an empty prior: the method cannot run on this data
         print(f"classical {args.method}: {e}", file=sys.stderr)
         return 1
-    figures["train_s"] = time.perf_counter() - t0
+    figures["fusion_s"] = time.perf_counter() - t0
+    figures["train_s"] = figures["fusion_s"] + figures.get("mvs_s", 0.0)
     mesh.export(out / "mesh.ply")
     (out / "method.json").write_text(json.dumps(figures, indent=1))
     print(f"classical {args.method}: {len(mesh.faces)} faces in {figures['train_s']:.1f} s")

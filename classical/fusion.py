@@ -25,18 +25,16 @@ class FusionConfig:
 
 
 def mvs_depths(ds: Dataset, cfg: FusionConfig):
-    """The MVS prior of `ds` (recon.prior: SfM points, then the light or full PatchMatch),
-    consistency-filtered when cfg.min_consistent > 0."""
-    from recon.prior import MVSConfig, mvs_prior, triangulate
-    from recon.prior.mvs import consistency_filter
+    """(the MVS prior of `ds`, the seconds its build took): recon.prior's SfM points, then the
+    light or the full PatchMatch, consistency-filtered when cfg.min_consistent > 0. Cached as
+    MegaSurf's prior is ($SURFBENCH_CACHE/prior, keyed by the images, cameras and settings), so
+    the seeds of a deterministic baseline and the two fusions of one scene build it once; the
+    seconds are those of the build, as MS runs report theirs (cost.prior_s)."""
+    from recon.prior import MVSConfig, load_or_build_prior
 
-    views = list(ds.train_ids)[:: max(1, cfg.view_every)]
-    mvs = MVSConfig(method=cfg.mvs)
-    points = triangulate(ds).filtered().xyz if cfg.mvs == "light" else np.zeros((0, 3))
-    prior = mvs_prior(ds, points, mvs, views=views)
-    if cfg.min_consistent > 0:
-        consistency_filter(prior, ds, cfg.min_consistent)
-    return prior
+    return load_or_build_prior(
+        ds, MVSConfig(method=cfg.mvs), view_every=cfg.view_every, min_consistent=cfg.min_consistent
+    )
 
 
 def _crop(mesh: trimesh.Trimesh, bbox: np.ndarray) -> trimesh.Trimesh:

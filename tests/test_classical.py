@@ -106,6 +106,21 @@ def test_light_mvs_and_tsdf_reconstruct_csg_object(tmp_path):
     from eval.geometry import evaluate_mesh
 
     ds = synthetic.render(synthetic.load_scene("csg-object"))
-    prior = mvs_depths(ds, FusionConfig())
+    prior, _build_s = mvs_depths(ds, FusionConfig())
     rec = evaluate_mesh(tsdf_mesh(ds, prior, FusionConfig()), ds.gt_mesh, protocol="synthetic")
     assert rec["acc"] < 0.05 and rec["f1"] > 0.3, rec
+
+
+def test_the_matrices_name_the_baselines_current_version():
+    """A matrix runs `python -m classical` under classical.VERSION (its run ids hash it): a
+    change that moves a result raises the version, and every matrix follows."""
+    from pathlib import Path
+
+    from ablations.matrix import parse_matrix
+    from classical import VERSION
+
+    root = Path(__file__).resolve().parents[1]
+    files = [*(root / "ablations" / "matrices").glob("*.yaml"), root / "examples" / "methods.yaml"]
+    named = [v for f in files for v in parse_matrix(f).variants
+             if v.method is not None and "-m classical" in v.method.run]  # fmt: skip
+    assert len(named) >= 5 and {v.method.version for v in named} == {VERSION}

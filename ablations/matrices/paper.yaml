@@ -1,5 +1,5 @@
 # The variants of docs/design.md ("Variants"): Neuralangelo's ablations and MegaSurf's, on the
-# scenes built for them.
+# scenes built for them, and two classical baselines run as commands.
 # The MegaSurf runs build each scene's MVS prior once ($SURFBENCH_CACHE/prior) and report its cost
 # as cost.prior_s.
 name: paper
@@ -36,6 +36,16 @@ variants:
   - id: MS-nocc
     label: MS without L_nocc
     overrides: {prior.enabled: true, sampling.mode: proposal, prior.nocc_weight: 0}
+  # classical baselines at the same views (docs/methods.md): MegaSurf's light MVS depths fused
+  - id: tsdf-light
+    label: light MVS + TSDF (classical)
+    method: {kind: command, run: "python -m classical tsdf --mvs light --data {data} --out {out}",
+             format: nerf, version: classical-1}
+  - id: poisson-light
+    label: light MVS + Poisson (classical)
+    method: {kind: command,
+             run: "python -m classical poisson --mvs light --data {data} --out {out}",
+             format: nerf, version: classical-1}
 reference: NG+P
 scenes:
   - csg-object          # sharp edges and flat faces: gradient mode

@@ -71,7 +71,7 @@ class Claim:
     paper_figure: str = ""  # a figure the paper gives for it, with its data
 
 
-NA, MS = "Neuralangelo", "MegaSurf"
+NA, MS, BASE = "Neuralangelo", "MegaSurf", "Classical baseline"
 CLAIMS: tuple[Claim, ...] = (
     Claim("numerical-gradients", NA, "Sec. 3.2; Sec. 4.1, Fig. 4",
           "analytic gradients of the hash encoding are local; numerical gradients spread the "
@@ -107,6 +107,14 @@ CLAIMS: tuple[Claim, ...] = (
     Claim("nocc", MS, "Sec. 3.3 (stage 2); Sec. 4.3, Fig. 6",
           "L_nocc keeps the prior learned by the proposal net from being destroyed; without it "
           "the scene has raised surfaces", "MS-nocc", "MS", "chamfer", +1),
+    # a reviewer's first question of any neural method (docs/methods.md): the classical
+    # pipeline on the same views; its time is in the cost table beside the core's
+    Claim("core-vs-tsdf", BASE, "MVS + TSDF fusion on the same training views",
+          "the neural core (NG+P) reconstructs better than MVS + TSDF fusion at this budget",
+          "tsdf-light", "NG+P", "chamfer", +1),
+    Claim("core-vs-tsdf-f1", BASE, "MVS + TSDF fusion on the same training views",
+          "the neural core (NG+P) has a higher F-score than MVS + TSDF fusion at this budget",
+          "tsdf-light", "NG+P", "f1", -1),
 )  # fmt: skip
 
 
