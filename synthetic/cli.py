@@ -65,6 +65,7 @@ def _device(name: str | None) -> str | None:
 
 
 def _render(args: argparse.Namespace) -> int:
+    import data
     import synthetic
     from data.formats import FormatError
     from synthetic.library import load_scene
@@ -79,7 +80,7 @@ def _render(args: argparse.Namespace) -> int:
         return user_error(PROG, e)
     ds = synthetic.render(scene, device=device)
     try:
-        out = synthetic.save_dataset(ds, args.out, args.format)
+        out = data.save_dataset(ds, args.out, args.format)
     except FormatError as e:  # --out is a file, or a folder of something else
         return user_error(PROG, e)
     h, w = ds.hw

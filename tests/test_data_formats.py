@@ -409,11 +409,12 @@ def test_bbox_helpers_by_hand():
         bbox_from_points(np.zeros((0, 3)))
 
 
-def test_synthetic_keeps_the_data_layer_functions():
+def test_the_data_layer_is_the_one_place_for_datasets():
+    """synthetic renders scenes; reading and writing datasets is data's alone (no re-exports)."""
     import data
     import synthetic
 
-    assert synthetic.Dataset is data.Dataset
+    assert not hasattr(synthetic, "load_dataset") and not hasattr(synthetic, "save_dataset")
+    assert not hasattr(synthetic, "Dataset")
     ds = make_dataset()
-    assert synthetic.load_dataset is not None and callable(synthetic.save_dataset)
     assert data.Dataset is Dataset and ds.num_views == N

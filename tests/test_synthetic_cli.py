@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 import yaml
 
+import data
 import synthetic
 from synthetic.cli import main
 
@@ -31,7 +32,7 @@ def test_render_writes_a_dataset(tmp_path, capsys):
     summary = capsys.readouterr().out.strip()
     assert "4 train + 1 test views, 16x16" in summary and summary.endswith(" s")
     assert (out / "surfbench.json").is_file() and any(out.rglob("*.png"))
-    back = synthetic.load_dataset(out)
+    back = data.load_dataset(out)
     assert back.num_views == 5 and back.test_ids == [4]
 
 
@@ -42,7 +43,7 @@ def test_render_a_user_scene_file_through_a_stub_writer(tmp_path, capsys, monkey
         written.update(ds=ds, out=out_dir, fmt=fmt)
         return out_dir
 
-    monkeypatch.setattr(synthetic, "save_dataset", fake_save)
+    monkeypatch.setattr(data, "save_dataset", fake_save)
     scene = {
         "name": "mine",
         "description": "a user scene",
