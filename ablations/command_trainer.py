@@ -124,7 +124,7 @@ class CommandTrainer:
     def run(self, spec: RunSpec, out_dir: Path) -> RunOutcome:
         import trimesh
 
-        from ablations.recon_trainer import eval_settings, scene_dataset
+        from ablations.recon_trainer import eval_settings, save_gt, scene_dataset
         from data import save_dataset
         from eval import run_figures
         from eval.meshio import load_geometry, mesh_problem
@@ -132,6 +132,7 @@ class CommandTrainer:
         method = CommandMethod.model_validate(spec.config[METHOD_KEY])
         out_dir = Path(out_dir)
         dataset = scene_dataset(spec.scene, spec.scene_overrides, spec.data)
+        save_gt(dataset, spec.gt_path)  # the report's pictures and viewer read it, as for recon
         data_dir, method_dir = out_dir / DATA_DIR, out_dir / OUT_DIR
         t0 = time.perf_counter()
         save_dataset(_train_views(dataset), data_dir, method.format)

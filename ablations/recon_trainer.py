@@ -19,7 +19,7 @@ import trimesh
 
 from ablations.trainer import RunOutcome, RunSpec
 
-__all__ = ["ReconTrainer", "eval_settings", "scene_dataset"]
+__all__ = ["ReconTrainer", "eval_settings", "save_gt", "scene_dataset"]
 
 _CACHE: dict[str, Any] = {}  # {key: Dataset}, at most one entry per process
 
@@ -64,7 +64,7 @@ def _read(data: dict[str, Any]) -> Any:
     return ds
 
 
-def _save_gt(dataset: Any, path: Path | None) -> None:
+def save_gt(dataset: Any, path: Path | None) -> None:
     """Write the GT mesh once (atomically: a temporary name, then rename)."""
     if path is None or path.exists() or getattr(dataset, "gt_mesh", None) is None:
         return
@@ -147,7 +147,7 @@ class ReconTrainer:
         from recon.train import train
 
         dataset = scene_dataset(spec.scene, spec.scene_overrides, spec.data)
-        _save_gt(dataset, spec.gt_path)
+        save_gt(dataset, spec.gt_path)
         cfg = make_config({**spec.overrides, "seed": spec.seed})
         result = train(cfg, dataset, out_dir, progress=spec.progress)
         # The checkpoint only serves a resume after a kill (the run is over now); dropping it

@@ -196,3 +196,10 @@ def test_the_bundled_example_runs_end_to_end_as_a_user_types_it(tmp_path, monkey
     assert re.search(r"\| \d \| hull \| 0\.\d{4} \|", index), index[:2000]
     plan = build_plan(ROOT / "examples" / "methods.yaml", StubTrainer(), require_data=False)
     assert {r.variant for r in plan.runs} >= {"hull", "tsdf-light", "poisson-light"}
+
+
+def test_a_command_run_saves_the_scenes_gt_mesh_for_the_report(tmp_path):
+    """As recon's runs do: the report's pictures and viewer draw the GT from it."""
+    path = _matrix(tmp_path, [f"{{id: ext, method: {_command('ok')}}}"])
+    run_matrix(path, tmp_path / "out", trainer=StubTrainer(), progress=False, report=False)
+    assert len(list((tmp_path / "out" / "gt").glob("*.ply"))) == 1
