@@ -196,7 +196,8 @@ def test_bundled_matrices_resolve_by_bare_name():
 def test_paper_matrix_has_the_pinned_variants():
     plan = build_plan("paper", StubTrainer())
     m = plan.matrix
-    assert {v.id: v.overrides for v in m.variants} == {
+    core = [v for v in m.variants if v.method is None]
+    assert {v.id: v.overrides for v in core} == {
         "NG+P": {},
         "NG": {"schedule.progressive": False},
         "AG+P": {"grad.mode": "analytic"},
@@ -210,11 +211,15 @@ def test_paper_matrix_has_the_pinned_variants():
         "MS-nocc": {"prior.enabled": True, "sampling.mode": "proposal", "prior.nocc_weight": 0},
     }  # fmt: skip
     # the file's overrides are recon's VARIANTS (the pinned meanings of docs/design.md, "Variants")
-    for v in m.variants:
+    for v in core:
         assert make_config(v.overrides) == make_config(VARIANTS[v.id]), v.id
+    # and two classical baselines as commands (docs/methods.md)
+    methods = {v.id: v.method.run for v in m.variants if v.method is not None}
+    assert set(methods) == {"tsdf-light", "poisson-light"}
+    assert all("python -m classical" in run and "--mvs light" in run for run in methods.values())
     assert [s.name for s in m.scenes] == ["csg-object", "thin-rods", "bowl", "textureless-planes"]
     assert m.seeds == (0, 1, 2) and m.reference == "NG+P"
-    assert len(plan.runs) == 9 * 4 * 3
+    assert len(plan.runs) == 11 * 4 * 3
 
 
 @pytest.mark.parametrize(("name", "runs"), [("quick", 8), ("smoke", 2)])
@@ -276,7 +281,11 @@ def test_recon_run_ids_ignore_a_knob_at_its_neutral_value():
     neutral = build_plan("paper", trainer, seeds=[0], sets=["color.grid_progressive=false"])
     changed = build_plan("paper", trainer, seeds=[0], sets=["color.grid_progressive=true"])
     assert [r.run_id for r in plain.runs] == [r.run_id for r in neutral.runs]
-    assert not {r.run_id for r in plain.runs} & {r.run_id for r in changed.runs}
+
+    def core(plan):  # the command variants' ids do not hash the core's config
+        return {r.run_id for r in plan.runs if "method" not in r.config}
+
+    assert core(plain) and not core(plain) & core(changed)
     assert plain.runs[0].config["color"]["grid_progressive"] is False  # the stored config is whole
 
 
@@ -304,7 +313,7 @@ def test_recon_run_ids_are_the_ones_stores_hold(monkeypatch):
     monkeypatch.setattr(kernels, "_failed", {})
     plan = build_plan("paper", ReconTrainer(), seeds=[0], sets=old)
     got = {r.variant: r.run_id for r in plan.runs if r.scene_key == "csg-object" and r.seed == 0}
-    assert got == PINNED_RUN_IDS
+    assert {v: got[v] for v in PINNED_RUN_IDS} == PINNED_RUN_IDS
     quick = build_plan("quick", ReconTrainer(), sets=old)  # a scene with overrides in the id
     assert [r.run_id for r in quick.runs[:2]] == ["2fb4ca9c7bfabda2", "5936e21eb157722f"]
 

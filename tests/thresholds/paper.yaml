@@ -630,6 +630,129 @@ bars:
     normal_consistency: {min: 0.6138}
     psnr: {min: 19.67}
     ssim: {min: 0.7043}
+  # The classical baselines (tsdf-light, poisson-light), proposed the same way on 2026-12-22
+  # from the 24 runs added to the store that day (revision of the matrix with them), reviewed:
+  # the baselines are deterministic but for Poisson's last digits, so their σ is the floor.
+  # tsdf-light on csg-object, seeds 0,1,2:
+  #   chamfer mean 0.020678, std 0, σ used 0.000414 (floored) -> max 0.02192
+  #   acc mean 0.019776, std 0, σ used 0.000396 (floored) -> max 0.02097
+  #   comp mean 0.02158, std 0, σ used 0.000432 (floored) -> max 0.02288
+  #   f1 mean 0.43301, std 0, σ used 0.00866 (floored) -> min 0.407
+  #   normal_consistency mean 0.70282, std 1.36e-16, σ used 0.0141 (floored) -> min 0.6606
+  #   psnr: no bar, missing in a run
+  #   ssim: no bar, missing in a run
+  - variant: "tsdf-light"
+    scene: "csg-object"
+    chamfer: {max: 0.02192}
+    acc: {max: 0.02097}
+    comp: {max: 0.02288}
+    f1: {min: 0.407}
+    normal_consistency: {min: 0.6606}
+  # poisson-light on csg-object, seeds 0,1,2:
+  #   chamfer mean 0.02123, std 6.983e-06, σ used 0.000425 (floored) -> max 0.02251
+  #   acc mean 0.023214, std 1.555e-05, σ used 0.000464 (floored) -> max 0.02461
+  #   comp mean 0.019246, std 3.541e-06, σ used 0.000385 (floored) -> max 0.02041
+  #   f1 mean 0.56743, std 9.143e-05, σ used 0.0113 (floored) -> min 0.5333
+  #   normal_consistency mean 0.70568, std 0.0001888, σ used 0.0141 (floored) -> min 0.6633
+  #   psnr: no bar, missing in a run
+  #   ssim: no bar, missing in a run
+  - variant: "poisson-light"
+    scene: "csg-object"
+    chamfer: {max: 0.02251}
+    acc: {max: 0.02461}
+    comp: {max: 0.02041}
+    f1: {min: 0.5333}
+    normal_consistency: {min: 0.6633}
+  # tsdf-light on thin-rods, seeds 0,1,2:
+  #   chamfer mean 0.036038, std 0, σ used 0.000721 (floored) -> max 0.03821
+  #   acc mean 0.019951, std 0, σ used 0.000399 (floored) -> max 0.02115
+  #   comp mean 0.052125, std 0, σ used 0.00104 (floored) -> max 0.05526
+  #   f1 mean 0.41235, std 6.799e-17, σ used 0.00825 (floored) -> min 0.3876
+  #   normal_consistency mean 0.70931, std 1.36e-16, σ used 0.0142 (floored) -> min 0.6667
+  #   psnr: no bar, missing in a run
+  #   ssim: no bar, missing in a run
+  - variant: "tsdf-light"
+    scene: "thin-rods"
+    chamfer: {max: 0.03821}
+    acc: {max: 0.02115}
+    comp: {max: 0.05526}
+    f1: {min: 0.3876}
+    normal_consistency: {min: 0.6667}
+  # poisson-light on thin-rods, seeds 0,1,2:
+  #   chamfer mean 0.032689, std 1.698e-05, σ used 0.000654 (floored) -> max 0.03465
+  #   acc mean 0.038251, std 2.72e-05, σ used 0.000765 (floored) -> max 0.04055
+  #   comp mean 0.027127, std 2.296e-05, σ used 0.000543 (floored) -> max 0.02876
+  #   f1 mean 0.38249, std 0.0002871, σ used 0.00765 (floored) -> min 0.3595
+  #   normal_consistency mean 0.61033, std 0.0007226, σ used 0.0122 (floored) -> min 0.5737
+  #   psnr: no bar, missing in a run
+  #   ssim: no bar, missing in a run
+  - variant: "poisson-light"
+    scene: "thin-rods"
+    chamfer: {max: 0.03465}
+    acc: {max: 0.04055}
+    comp: {max: 0.02876}
+    f1: {min: 0.3595}
+    normal_consistency: {min: 0.5737}
+  # tsdf-light on bowl, seeds 0,1,2:
+  #   chamfer mean 0.017032, std 0, σ used 0.000341 (floored) -> max 0.01806
+  #   acc mean 0.018968, std 0, σ used 0.000379 (floored) -> max 0.02011
+  #   comp mean 0.015096, std 0, σ used 0.000302 (floored) -> max 0.01601
+  #   f1 mean 0.40701, std 0, σ used 0.00814 (floored) -> min 0.3825
+  #   normal_consistency mean 0.69608, std 0, σ used 0.0139 (floored) -> min 0.6543
+  #   psnr: no bar, missing in a run
+  #   ssim: no bar, missing in a run
+  - variant: "tsdf-light"
+    scene: "bowl"
+    chamfer: {max: 0.01806}
+    acc: {max: 0.02011}
+    comp: {max: 0.01601}
+    f1: {min: 0.3825}
+    normal_consistency: {min: 0.6543}
+  # poisson-light on bowl, seeds 0,1,2:
+  #   chamfer mean 0.012639, std 1.19e-06, σ used 0.000253 (floored) -> max 0.0134
+  #   acc mean 0.015505, std 3.918e-06, σ used 0.00031 (floored) -> max 0.01644
+  #   comp mean 0.0097732, std 4.153e-06, σ used 0.000195 (floored) -> max 0.01036
+  #   f1 mean 0.76442, std 4.501e-05, σ used 0.0153 (floored) -> min 0.7185
+  #   normal_consistency mean 0.84946, std 0.0001381, σ used 0.017 (floored) -> min 0.7984
+  #   psnr: no bar, missing in a run
+  #   ssim: no bar, missing in a run
+  - variant: "poisson-light"
+    scene: "bowl"
+    chamfer: {max: 0.0134}
+    acc: {max: 0.01644}
+    comp: {max: 0.01036}
+    f1: {min: 0.7185}
+    normal_consistency: {min: 0.7984}
+  # tsdf-light on textureless-planes, seeds 0,1,2:
+  #   chamfer mean 0.052335, std 0, σ used 0.00105 (floored) -> max 0.05548
+  #   acc mean 0.027364, std 0, σ used 0.000547 (floored) -> max 0.02901
+  #   comp mean 0.077305, std 0, σ used 0.00155 (floored) -> max 0.08195
+  #   f1 mean 0.18214, std 0, σ used 0.00364 (floored) -> min 0.1712
+  #   normal_consistency mean 0.55353, std 0, σ used 0.0111 (floored) -> min 0.5203
+  #   psnr: no bar, missing in a run
+  #   ssim: no bar, missing in a run
+  - variant: "tsdf-light"
+    scene: "textureless-planes"
+    chamfer: {max: 0.05548}
+    acc: {max: 0.02901}
+    comp: {max: 0.08195}
+    f1: {min: 0.1712}
+    normal_consistency: {min: 0.5203}
+  # poisson-light on textureless-planes, seeds 0,1,2:
+  #   chamfer mean 0.068993, std 3.163e-05, σ used 0.00138 (floored) -> max 0.07314
+  #   acc mean 0.036932, std 7.208e-05, σ used 0.000739 (floored) -> max 0.03915
+  #   comp mean 0.10105, std 1.318e-05, σ used 0.00202 (floored) -> max 0.1072
+  #   f1 mean 0.19075, std 0.0002776, σ used 0.00382 (floored) -> min 0.1793
+  #   normal_consistency mean 0.61707, std 0.0009547, σ used 0.0123 (floored) -> min 0.58
+  #   psnr: no bar, missing in a run
+  #   ssim: no bar, missing in a run
+  - variant: "poisson-light"
+    scene: "textureless-planes"
+    chamfer: {max: 0.07314}
+    acc: {max: 0.03915}
+    comp: {max: 0.1072}
+    f1: {min: 0.1793}
+    normal_consistency: {min: 0.58}
 ratios:
   # MegaSurf's headline on the scene built for it, set by hand by the same rule: per-seed
   # MS / NG+P chamfer on csg-object 0.5707, 0.4815, 0.5254 (seeds 0-2), mean 0.5259, std 0.0446
