@@ -9,6 +9,7 @@ so the local and the Ray executors run them alike.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -81,16 +82,22 @@ def _run_command(
             return {"exit": None, "wall_s": 0.0, "timed_out": False, "peak_mem_mb": None,
                     "error": f"cannot start {words[0]!r}: {e.strerror}"}  # fmt: skip
         timed_out, status, usage = False, 0, None
-        while True:
-            pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
-            if pid:
-                break
-            if timeout_s is not None and time.perf_counter() - t0 > timeout_s:
-                timed_out = True
+        try:
+            while True:
+                pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
+                if pid:
+                    break
+                if timeout_s is not None and time.perf_counter() - t0 > timeout_s:
+                    timed_out = True
+                    os.killpg(proc.pid, signal.SIGKILL)
+                    _, status, usage = os.wait4(proc.pid, 0)
+                    break
+                time.sleep(0.02)
+        except BaseException:  # interrupted (Ctrl-C, the worker stopped): the command goes too
+            with contextlib.suppress(ProcessLookupError, ChildProcessError):  # already gone
                 os.killpg(proc.pid, signal.SIGKILL)
-                _, status, usage = os.wait4(proc.pid, 0)
-                break
-            time.sleep(0.02)
+                os.waitpid(proc.pid, 0)
+            raise
         proc.returncode = os.waitstatus_to_exitcode(status)
     try:  # what is left of the group (a daemon the command started) goes with it
         os.killpg(proc.pid, signal.SIGKILL)

@@ -5,6 +5,7 @@ scene's protocol), its failures recorded without losing other runs, and its run 
 from __future__ import annotations
 
 import json
+import os
 import re
 import sys
 from pathlib import Path
@@ -203,3 +204,28 @@ def test_a_command_run_saves_the_scenes_gt_mesh_for_the_report(tmp_path):
     path = _matrix(tmp_path, [f"{{id: ext, method: {_command('ok')}}}"])
     run_matrix(path, tmp_path / "out", trainer=StubTrainer(), progress=False, report=False)
     assert len(list((tmp_path / "out" / "gt").glob("*.ply"))) == 1
+
+
+def test_an_interrupted_wait_takes_the_command_with_it(tmp_path):
+    """Ctrl-C (or a stopped worker) while a command runs: its process group is killed, not left
+    running in its own session."""
+    import signal
+    import threading
+
+    from ablations.command_trainer import _run_command
+
+    pidfile = tmp_path / "pid"
+    words = [sys.executable, "-c",
+             f"import os, time; open({str(pidfile)!r}, 'w').write(str(os.getpid())); "
+             "time.sleep(600)"]  # fmt: skip
+
+    def interrupt():
+        while not pidfile.exists() or not pidfile.read_text():
+            pass
+        os.kill(os.getpid(), signal.SIGINT)
+
+    threading.Thread(target=interrupt, daemon=True).start()
+    with pytest.raises(KeyboardInterrupt):
+        _run_command(words, tmp_path, None, tmp_path / "method", dict(os.environ))
+    stat = Path(f"/proc/{pidfile.read_text()}/stat")
+    assert not stat.exists() or stat.read_text().rsplit(")", 1)[1].split()[0] in ("Z", "X")
