@@ -42,21 +42,45 @@ def _threads(text: str) -> int | str:
     return n
 
 
-def build_parser() -> argparse.ArgumentParser:
+# `ablate SUBCOMMAND --matrix M ...`: each a mode of `ablate --matrix M` over the store, with
+# what it needs as a positional argument. `ablate --matrix M` stays the spelling of `run`.
+SUBCOMMANDS = {
+    "run": "validate, run what is missing, write the report (as `ablate --matrix M`)",
+    "plan": "print the plan and its estimated time; run nothing (--dry-run)",
+    "report": "rebuild the report from the store (--report-only)",
+    "check": "hold the store to a threshold file's bars; exit 1 when one fails (OUT/check.md)",
+    "compare": "compare the store with an earlier output folder; exit 1 on a regression",
+    "propose-bars": "write bars proposed from the store, for a human to review and commit",
+}
+_POSITIONAL = {"check": ("check", "FILE.yaml"), "compare": ("baseline", "DIR"),
+               "propose-bars": ("propose", "OUT.yaml")}  # fmt: skip
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser of `ablate --matrix M ...`, or of `ablate COMMAND` (SUBCOMMANDS)."""
     p = argparse.ArgumentParser(
-        prog="ablate",
-        description="Run an ablation matrix (resumable) and write tables, charts and pictures.",
-    )
+        prog=f"ablate {command}" if command else "ablate",
+        description=SUBCOMMANDS[command] if command else (
+            "Run an ablation matrix (resumable) and write tables, charts and pictures. "
+            f"Subcommands: {', '.join(SUBCOMMANDS)} (`ablate COMMAND --help`)."
+        ),
+    )  # fmt: skip
+    if command in _POSITIONAL:
+        dest, metavar = _POSITIONAL[command]
+        p.add_argument(dest, metavar=metavar)
+    whole = command in (None, "run")  # `ablate --matrix M`: every option
     p.add_argument("--matrix", required=True, help="matrix YAML, or a bundled name (paper, quick)")
     p.add_argument("--out", help="output folder (default: reports/<matrix name>/)")
-    p.add_argument("--workers", type=int, help="runs in parallel (local: 1; ray: cluster CPUs)")
+    if whole or command == "plan":
+        p.add_argument("--workers", type=int, help="runs in parallel (local: 1; ray: cluster CPUs)")
     p.add_argument(
         "--threads", type=_threads, default=1, metavar="N|auto",
         help="torch threads per run (default 1; auto: the cores split between the workers); "
         "part of the run ids, since the thread count changes the float sums",
     )  # fmt: skip
-    p.add_argument("--executor", choices=("local", "ray"), default="local")
-    p.add_argument("--address", help="Ray cluster address (--executor ray; default: local Ray)")
+    if whole:
+        p.add_argument("--executor", choices=("local", "ray"), default="local")
+        p.add_argument("--address", help="Ray cluster address (--executor ray; default: local Ray)")
     p.add_argument("--only", nargs="+", metavar="ID", help="run only these variant ids")
     p.add_argument("--scenes", nargs="+", metavar="SCENE", help="run only these scenes")
     p.add_argument("--seeds", nargs="+", type=int, metavar="N", help="run only these seeds")
@@ -64,39 +88,62 @@ def build_parser() -> argparse.ArgumentParser:
         "--set", dest="sets", action="extend", nargs="+", default=[], metavar="KEY=VALUE",
         help="config overrides for every variant (changes the run ids)",
     )  # fmt: skip
-    p.add_argument("--dry-run", action="store_true", help="print the plan and exit")
-    p.add_argument("--report-only", action="store_true", help="rebuild the report from the store")
-    p.add_argument("--force", action="store_true", help="rerun the selected runs even if finished")
-    p.add_argument(
-        "--baseline", metavar="DIR",
-        help="an earlier output folder: compare with it by variant, scene and seed; exit 1 on a "
-        "regression (OUT/baseline.md)",
-    )  # fmt: skip
-    p.add_argument(
-        "--tolerance", type=float, default=5.0, metavar="PCT",
-        help="with --baseline: how much worse than the baseline mean counts as a regression, "
-        "in percent (default 5)",
-    )  # fmt: skip
-    p.add_argument(
-        "--check", metavar="FILE.yaml",
-        help="a threshold file: hold each (variant, scene) to its bars; exit 1 when a bar fails "
-        "(OUT/check.md)",
-    )  # fmt: skip
-    p.add_argument(
-        "--propose-bars", dest="propose", metavar="OUT.yaml",
-        help="write bars proposed from the store (mean ± --sigmas seed std) for a human to "
-        "review and commit",
-    )  # fmt: skip
-    p.add_argument(
-        "--sigmas", type=float, default=3.0, metavar="K",
-        help="with --propose-bars: how many seed standard deviations beyond the mean (default 3)",
-    )  # fmt: skip
+    if command is None:
+        p.add_argument("--dry-run", action="store_true", help="print the plan and exit")
+        p.add_argument(
+            "--report-only", action="store_true", help="rebuild the report from the store"
+        )
+    if whole:
+        p.add_argument(
+            "--force", action="store_true", help="rerun the selected runs even if finished"
+        )
+        p.add_argument(
+            "--baseline", metavar="DIR",
+            help="an earlier output folder: compare with it by variant, scene and seed; exit 1 on "
+            "a regression (OUT/baseline.md)",
+        )  # fmt: skip
+    if whole or command == "compare":
+        p.add_argument(
+            "--tolerance", type=float, default=5.0, metavar="PCT",
+            help="with a baseline: how much worse than the baseline mean counts as a regression, "
+            "in percent (default 5)",
+        )  # fmt: skip
+    if whole:
+        p.add_argument(
+            "--check", metavar="FILE.yaml",
+            help="a threshold file: hold each (variant, scene) to its bars; exit 1 when a bar "
+            "fails (OUT/check.md)",
+        )  # fmt: skip
+        p.add_argument(
+            "--propose-bars", dest="propose", metavar="OUT.yaml",
+            help="write bars proposed from the store (mean ± --sigmas seed std) for a human to "
+            "review and commit",
+        )  # fmt: skip
+    if whole or command == "propose-bars":
+        p.add_argument(
+            "--sigmas", type=float, default=3.0, metavar="K",
+            help="proposed bars: how many seed standard deviations beyond the mean (default 3)",
+        )  # fmt: skip
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.add_argument(
         "--trainer", metavar="MODULE:ATTR",
         help="trainer class or factory, for tests and plugins (default: the recon core)",
     )  # fmt: skip
     return p
+
+
+def _mode(command: str | None, args: argparse.Namespace) -> argparse.Namespace:
+    """The namespace `ablate --matrix M` would have for `ablate COMMAND`: its mode flags, and
+    the defaults of the options the subcommand does not take. check, compare and propose-bars
+    read the store without rebuilding the report (seconds, not minutes)."""
+    defaults = vars(build_parser().parse_args(["--matrix", args.matrix]))
+    full = {**defaults, **vars(args)}
+    full["dry_run"] = command == "plan" or full.get("dry_run", False)
+    full["report_only"] = command in ("report", "check", "compare", "propose-bars") or full.get(
+        "report_only", False
+    )
+    full["report"] = command not in ("check", "compare", "propose-bars")
+    return argparse.Namespace(**full)
 
 
 def _default_out(matrix: str) -> Path:
@@ -154,6 +201,7 @@ def _run(args: argparse.Namespace) -> int:
             report_only=args.report_only, trainer=trainer, progress=not args.no_progress,
             baseline=args.baseline, tolerance_pct=args.tolerance, threads=args.threads,
             check=args.check, propose=args.propose, sigmas=args.sigmas,
+            report=getattr(args, "report", True),
         )  # fmt: skip
     except _USER_ERRORS as e:
         _error(str(e))
@@ -179,7 +227,11 @@ def _quiet_stdout() -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    command = argv[0] if argv and argv[0] in SUBCOMMANDS else None
+    args = build_parser(command).parse_args(argv[1:] if command else argv)
+    if command is not None:
+        args = _mode(command, args)
     try:
         return _run(args)
     except BrokenPipeError:  # `ablate ... | head`: the reader left

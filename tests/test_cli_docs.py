@@ -31,7 +31,7 @@ def _options(parser: argparse.ArgumentParser) -> set[str]:
 
 
 def _synopsis(command: str) -> str:
-    rows = [ln for ln in DESIGN.read_text().splitlines() if ln.startswith(f"| `{command} ")]
+    rows = [ln for ln in DESIGN.read_text().splitlines() if ln.startswith(f"| `{command} --")]
     assert len(rows) == 1, f"docs/design.md has {len(rows)} synopsis rows for {command}"
     return re.match(r"^\| `(.*?)` \|", rows[0]).group(1)  # the first cell (it holds `\|`)
 
