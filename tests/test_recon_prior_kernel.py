@@ -132,3 +132,15 @@ def test_the_prior_reports_each_view(plane):
     mvs_prior(plane, points, MVSConfig(), views=[0, 2], report=lines.append)
     assert len(lines) == 2 and lines[0].startswith("MVS prior (light): view 1/2, ")
     assert lines[1].endswith(" s/view")
+
+
+def test_the_frontier_dilation_is_the_square_max_filter():
+    """`_dilate` (a row pass, then a column pass) marks what one (2r + 1)^2 max filter marks."""
+    import torch.nn.functional as F
+
+    gen = torch.Generator().manual_seed(0)
+    for r in (1, 2, 5):
+        mask = torch.rand(37, 53, generator=gen) > 0.97
+        mask[0, 0] = mask[-1, -1] = True  # the borders too
+        square = F.max_pool2d(mask[None, None].float(), 2 * r + 1, 1, r)[0, 0] > 0
+        assert torch.equal(pm._dilate(mask, r), square)

@@ -498,6 +498,15 @@ def _seed(
     return uv[sel], z[sel], normal[sel], best[sel]
 
 
+def _dilate(mask: Tensor, r: int) -> Tensor:
+    """[H, W] bool: the pixels within Chebyshev distance r of a True one. A square max filter is
+    separable: a row pass then a column pass, 2 (2r + 1) reads a pixel instead of (2r + 1)^2."""
+    x = mask[None, None].float()
+    x = F.max_pool2d(x, (1, 2 * r + 1), 1, (0, r))
+    x = F.max_pool2d(x, (2 * r + 1, 1), 1, (r, 0))
+    return x[0, 0] > 0
+
+
 def _propagation_offsets(cfg: MVSConfig, device) -> Tensor:
     dists = sorted({1, max(1, cfg.window // 2 + 1), cfg.window})
     return torch.tensor([(du * d, dv * d) for d in dists for du, dv in _DIRS], device=device)
@@ -529,8 +538,7 @@ def propagate_view(
     offsets = _propagation_offsets(cfg, dev)
     rounds = 0
     for rounds in range(1, cfg.max_rounds + 1):
-        win = 2 * cfg.window + 1
-        near = F.max_pool2d(new[None, None].float(), win, 1, cfg.window)[0, 0] > 0
+        near = _dilate(new, cfg.window)
         cand = near & ~active
         if cfg.max_tries > 0:
             cand &= tries < cfg.max_tries
