@@ -184,21 +184,61 @@ struct Context {
   float sigma_s;
 };
 
+// What a hypothesis's cost needs of its reference pixel alone: the patch's samples, their pixel
+// centres, the bilateral weights and the patch's statistics. Consecutive hypotheses of one pixel
+// (the proposals and perturbations of a candidate arrive together) share it.
+struct PixelPatch {
+  int u = -1, v = -1;
+  float q0[3];
+  float a[kMaxQ], px[kMaxQ], py[kMaxQ], wts[kMaxQ];
+  RefPatch rp;
+};
+
+template <bool W>
+inline void load_pixel(const Context& ctx, int u, int v, PixelPatch& pp) {
+  const int Q = ctx.Q, h = ctx.h, w = ctx.w;
+  const Settings& set = ctx.set;
+  pp.u = u;
+  pp.v = v;
+  ray(ctx.ref, static_cast<float>(u), static_cast<float>(v), pp.q0);
+  for (int q = 0; q < Q; ++q) {
+    const int pu = std::min(std::max(u + ctx.du[q], 0), w - 1);
+    const int pv = std::min(std::max(v + ctx.dv[q], 0), h - 1);
+    pp.a[q] = ctx.rg[pv * w + pu];
+    pp.px[q] = static_cast<float>(pu) + 0.5f;
+    pp.py[q] = static_cast<float>(pv) + 0.5f;
+  }
+  if (W) {  // bilateral weights from the reference patch
+    const float centre = pp.a[Q / 2];
+    const float sc = set.sigma_color, ss = ctx.sigma_s;
+    float sum = 0.0f;
+    for (int q = 0; q < Q; ++q) {
+      const float r2 = static_cast<float>(ctx.du[q] * ctx.du[q] + ctx.dv[q] * ctx.dv[q]);
+      const float dc = pp.a[q] - centre;
+      pp.wts[q] = std::exp(-(dc * dc) / (2.0f * sc * sc) - r2 / (2.0f * ss * ss));
+      sum += pp.wts[q];
+    }
+    for (int q = 0; q < Q; ++q) pp.wts[q] /= sum;
+  }
+  ref_patch<W>(pp.a, pp.wts, Q, set, pp.rp);
+}
+
 // The cost of hypothesis i (W: bilateral weights), inlined into each clone of cost_range.
 template <bool W>
-inline float hypothesis_cost(const Context& ctx, int64_t i) {
+inline float hypothesis_cost(const Context& ctx, int64_t i, PixelPatch& pp) {
   const Camera& ref = ctx.ref;
   const Settings& set = ctx.set;
-  const int Q = ctx.Q, h = ctx.h, w = ctx.w, sh = ctx.sh, sw = ctx.sw;
+  const int Q = ctx.Q, sh = ctx.sh, sw = ctx.sw;
   const float d0 = ctx.dp[i];
   const float nx = ctx.np_[3 * i], ny = ctx.np_[3 * i + 1], nz = ctx.np_[3 * i + 2];
   if (!(std::isfinite(d0) && std::isfinite(nx) && std::isfinite(ny) && std::isfinite(nz)))
     return std::numeric_limits<float>::infinity();
-  float a[kMaxQ], b[kMaxQ], wts[kMaxQ], px[kMaxQ], py[kMaxQ], inv_den[kMaxQ], su[kMaxQ], sv[kMaxQ];
+  float b[kMaxQ], inv_den[kMaxQ], su[kMaxQ], sv[kMaxQ];
   float costs[kMaxSources];
   const int u = static_cast<int>(ctx.up[2 * i]), v = static_cast<int>(ctx.up[2 * i + 1]);
-  float q0[3];
-  ray(ref, static_cast<float>(u), static_cast<float>(v), q0);
+  if (u != pp.u || v != pp.v) load_pixel<W>(ctx, u, v, pp);
+  const float *px = pp.px, *py = pp.py, *wts = pp.wts, *q0 = pp.q0;
+  const RefPatch& rp = pp.rp;
   // the plane n . X = cpl (X in the reference camera); a pixel p's ray meets it at
   // X = t Kinv p, t = cpl / (m . p), m = Kinv^T n
   const float cpl = (nx * q0[0] + ny * q0[1] + nz * q0[2]) * d0;
@@ -208,30 +248,11 @@ inline float hypothesis_cost(const Context& ctx, int64_t i) {
     m[k] = n3[0] * ref.Kinv[k] + n3[1] * ref.Kinv[3 + k] + n3[2] * ref.Kinv[6 + k];
   bool finite = true;  // every sample's ray meets the plane in front of the camera
   for (int q = 0; q < Q; ++q) {
-    const int pu = std::min(std::max(u + ctx.du[q], 0), w - 1);
-    const int pv = std::min(std::max(v + ctx.dv[q], 0), h - 1);
-    a[q] = ctx.rg[pv * w + pu];
-    px[q] = static_cast<float>(pu) + 0.5f;
-    py[q] = static_cast<float>(pv) + 0.5f;
     const float den = m[0] * px[q] + m[1] * py[q] + m[2];
     const float t = cpl / den;
     inv_den[q] = 1.0f / den;
     finite = finite && std::fabs(den) >= 1e-6f && t > 0.0f && std::isfinite(t);
   }
-  if (W) {  // bilateral weights from the reference patch
-    const float centre = a[Q / 2];
-    const float sc = set.sigma_color, ss = ctx.sigma_s;
-    float sum = 0.0f;
-    for (int q = 0; q < Q; ++q) {
-      const float r2 = static_cast<float>(ctx.du[q] * ctx.du[q] + ctx.dv[q] * ctx.dv[q]);
-      const float dc = a[q] - centre;
-      wts[q] = std::exp(-(dc * dc) / (2.0f * sc * sc) - r2 / (2.0f * ss * ss));
-      sum += wts[q];
-    }
-    for (int q = 0; q < Q; ++q) wts[q] /= sum;
-  }
-  RefPatch rp;
-  ref_patch<W>(a, wts, Q, set, rp);
   const int pitch = sw + 2;
   for (int64_t s = 0; s < ctx.S; ++s) {
     const float* img = ctx.sg + s * (sh + 2) * pitch;
@@ -279,9 +300,11 @@ inline float hypothesis_cost(const Context& ctx, int64_t i) {
 // The costs of hypotheses [begin, end) (the AVX2 clone vectorises the per-sample loops).
 SURFBENCH_CLONES __attribute__((flatten)) void cost_range(const Context& ctx, int64_t begin, int64_t end) {
   if (ctx.set.sigma_color > 0.0f) {
-    for (int64_t i = begin; i < end; ++i) ctx.op[i] = hypothesis_cost<true>(ctx, i);
+    PixelPatch pp;
+    for (int64_t i = begin; i < end; ++i) ctx.op[i] = hypothesis_cost<true>(ctx, i, pp);
   } else {
-    for (int64_t i = begin; i < end; ++i) ctx.op[i] = hypothesis_cost<false>(ctx, i);
+    PixelPatch pp;
+    for (int64_t i = begin; i < end; ++i) ctx.op[i] = hypothesis_cost<false>(ctx, i, pp);
   }
 }
 
