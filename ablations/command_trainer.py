@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -19,7 +20,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ablations.methods import METHOD_KEY, CommandMethod, argv
+from ablations.methods import METHOD_KEY, CommandMethod, argv, named_file
 from ablations.trainer import RunOutcome, RunSpec, Trainer
 
 __all__ = ["CommandTrainer", "MethodRouter", "TAIL_CHARS"]
@@ -125,16 +126,43 @@ def _own_figures(out: Path) -> dict[str, Any]:
     return {k: float(v) for k, v in doc.items() if isinstance(v, (int, float)) and k != "status"}
 
 
+def _command_failure(
+    ran: dict, stderr_tail: str, timeout: float | None, mesh_path: Path, mesh_name: str
+) -> str:
+    """Why a command run failed before its mesh is read ("" when it did not)."""
+    if ran.get("error"):
+        return ran["error"]
+    if ran["timed_out"]:
+        return f"timeout: the command ran past {timeout:g} s"
+    if ran["exit"] != 0:
+        last = (stderr_tail.strip().splitlines() or ["no stderr"])[-1]
+        return f"the command exited with {ran['exit']}: {last}"
+    if not mesh_path.is_file():
+        return f"the command wrote no mesh at {OUT_DIR}/{mesh_name}"
+    return ""
+
+
+def _read_mesh(path: Path, name: str) -> tuple[Any, str]:
+    """(the mesh, "") or (None, why it cannot be scored: unreadable, points, no faces...)."""
+    import trimesh
+
+    from eval.meshio import load_geometry, mesh_problem
+
+    try:
+        mesh = load_geometry(path, "the method's mesh")
+    except ValueError as e:  # load_geometry's "cannot read" (the file is there)
+        return None, f"unreadable mesh: {e}"
+    why = mesh_problem(mesh) if isinstance(mesh, trimesh.Trimesh) else "points only"
+    return (None, f"{OUT_DIR}/{name}: {why}") if why else (mesh, "")
+
+
 class CommandTrainer:
     """One run of a command method: the Trainer's `run` for RunSpec.config {"method": ...}."""
 
     def run(self, spec: RunSpec, out_dir: Path) -> RunOutcome:
-        import trimesh
-
         from ablations.recon_trainer import eval_settings, save_gt, scene_dataset
         from data import save_dataset
         from eval import run_figures
-        from eval.meshio import load_geometry, mesh_problem
 
         method = CommandMethod.model_validate(spec.config[METHOD_KEY])
         out_dir = Path(out_dir)
@@ -171,26 +199,11 @@ class CommandTrainer:
         }
         metrics["cost"] = cost
         mesh_path = method_dir / method.mesh
-        status, reason = "ok", ""
-        if ran.get("error"):
-            status, reason = "failed", ran["error"]
-        elif ran["timed_out"]:
-            status, reason = "failed", f"timeout: the command ran past {timeout:g} s"
-        elif ran["exit"] != 0:
-            last = (record["stderr_tail"].strip().splitlines() or ["no stderr"])[-1]
-            status, reason = "failed", f"the command exited with {ran['exit']}: {last}"
-        elif not mesh_path.is_file():
-            status, reason = "failed", f"the command wrote no mesh at {OUT_DIR}/{method.mesh}"
+        reason = _command_failure(ran, record["stderr_tail"], timeout, mesh_path, method.mesh)
         mesh = None
-        if status == "ok":
-            try:
-                mesh = load_geometry(mesh_path, "the method's mesh")
-            except ValueError as e:  # load_geometry's "cannot read" (the file is there)
-                status, reason, mesh = "failed", f"unreadable mesh: {e}", None
-            else:
-                why = mesh_problem(mesh) if isinstance(mesh, trimesh.Trimesh) else "points only"
-                if why:
-                    status, reason, mesh = "failed", f"{OUT_DIR}/{method.mesh}: {why}", None
+        if not reason:
+            mesh, reason = _read_mesh(mesh_path, method.mesh)
+        status = "failed" if reason else "ok"
         if status == "ok":
             # the evaluation of recon's own runs, at its default settings
             ev = eval_settings()
@@ -205,7 +218,7 @@ class CommandTrainer:
         metrics.update(status=status, reason=reason)
         metrics = run_figures.finite_or_none(metrics)
         (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=1, sort_keys=True))
-        _drop(data_dir)  # the exported views: the scene makes them again
+        shutil.rmtree(data_dir, ignore_errors=True)  # the exported views: the scene makes them
         return RunOutcome(status=status, reason=reason, metrics=metrics,
                           mesh=str(mesh_path) if mesh is not None else None)  # fmt: skip
 
@@ -219,19 +232,9 @@ def _interpreter(words: list[str]) -> list[str]:
 
 
 def _absolute_files(words: list[str], base: Path) -> list[str]:
-    """A word naming a file relative to `base` (the folder ablate runs in, as for a shell)
-    becomes its absolute path: the command itself runs in the run's folder."""
-    out = []
-    for w in words:
-        p = base / w
-        out.append(str(p.resolve()) if not Path(w).is_absolute() and p.is_file() else w)
-    return out
-
-
-def _drop(folder: Path) -> None:
-    import shutil
-
-    shutil.rmtree(folder, ignore_errors=True)
+    """A word naming a file (methods.named_file) becomes its absolute path: the command itself
+    runs in the run's folder."""
+    return [str(named_file(w, base) or w) for w in words]
 
 
 class MethodRouter:

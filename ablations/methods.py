@@ -22,7 +22,15 @@ from pydantic import AfterValidator, Field
 
 from schema import Positive, StrictModel
 
-__all__ = ["CommandMethod", "METHOD_KEY", "PLACEHOLDERS", "REQUIRED", "argv", "method_identity"]
+__all__ = [
+    "CommandMethod",
+    "METHOD_KEY",
+    "PLACEHOLDERS",
+    "REQUIRED",
+    "argv",
+    "method_identity",
+    "named_file",
+]
 
 METHOD_KEY = "method"  # RunSpec.config of a command run: {"method": {...}, "seed": s}
 
@@ -97,15 +105,20 @@ def argv(method: CommandMethod, data: Path, out: Path, seed: int) -> list[str]:
     return [word.format(**values) for word in shlex.split(method.run)]
 
 
+def named_file(word: str, base: Path) -> Path | None:
+    """The file a word of the command names (a script, a config), relative to `base` (the
+    folder ablate runs in, as for a shell) unless absolute; None for any other word."""
+    p = Path(word) if Path(word).is_absolute() else base / word
+    return p.absolute() if p.is_file() else None  # not resolve(): a venv's python is a link
+
+
 def _named_files(method: CommandMethod, base: Path) -> dict[str, str]:
-    """sha256 of each word of the command that is a file beside the matrix (a script, a
-    config): what changes the method's result when no `version` says so."""
+    """sha256 of each file the command names: what changes the method's result when no
+    `version` says so."""
     out = {}
     for word in shlex.split(method.run):
-        if "{" in word:
-            continue
-        p = Path(word) if Path(word).is_absolute() else base / word
-        if p.is_file():
+        p = None if "{" in word else named_file(word, base)
+        if p is not None:
             out[word] = hashlib.sha256(p.read_bytes()).hexdigest()[:16]
     return out
 
@@ -113,7 +126,7 @@ def _named_files(method: CommandMethod, base: Path) -> dict[str, str]:
 def method_identity(method: CommandMethod, base: Path) -> dict[str, Any]:
     """What a command run's id hashes beside the scene and the seed: the command text, the
     export format, the mesh name and the version (or the contents of the files the command
-    names, read from `base`, the matrix file's folder)."""
+    names, relative to `base`, the folder ablate runs in)."""
     ident: dict[str, Any] = {"kind": method.kind, "run": method.run, "format": method.format,
                              "mesh": method.mesh}  # fmt: skip
     if method.version is not None:

@@ -47,5 +47,5 @@ def visual_hull(ds: Dataset, resolution: int = 128) -> trimesh.Trimesh:
     if not 0 < occ.max():
         raise ValueError("the masks carve every voxel away: nothing is inside all of them")
     verts, faces, _, _ = marching_cubes(occ, level=0.5, spacing=(step, step, step))
-    verts += lo + 0.5 * step - step  # voxel centres, shifted by the pad
+    verts += lo - 0.5 * step  # padded index j is the voxel centred at lo + (j - 1/2) step
     return trimesh.Trimesh(verts, faces[:, ::-1], process=False)
