@@ -102,8 +102,8 @@ inline void sample_lanes(const float* img, int pitch, const float* su, const flo
   for (int q = 0; q < Q; ++q) b[q] = sample_padded(img, pitch, su[q], sv[q]);
 }
 
-struct Settings {
-  int patch, dilation, best_k;
+struct Settings {  // the cost's settings (the patch's offsets are Context::du, dv)
+  int best_k;
   float min_texture, sigma_color, min_weighted_var;
 };
 
@@ -357,9 +357,8 @@ at::Tensor plane_cost(const at::Tensor& ref_grey_, const at::Tensor& ref_cam_,
                     c.R[6 + r] * (ref.t[2] - c.t[2]);
     }
   }
-  const Settings set{static_cast<int>(patch), static_cast<int>(dilation), static_cast<int>(best_k),
-                     static_cast<float>(min_texture), static_cast<float>(sigma_color),
-                     static_cast<float>(min_weighted_var)};
+  const Settings set{static_cast<int>(best_k), static_cast<float>(min_texture),
+                     static_cast<float>(sigma_color), static_cast<float>(min_weighted_var)};
   // patch offsets in the order of patch_offsets (dv outer, du inner), and their squared radii
   const int r = static_cast<int>(patch / 2 * dilation);
   std::vector<int> du, dv;
