@@ -31,6 +31,7 @@ from ablations.matrix_file import (
     PicturesEntry,
     SceneItem,
     scene_key,
+    stress_key,
     table_columns,
 )
 from ablations.methods import CommandMethod
@@ -53,6 +54,8 @@ __all__ = [
     "ChartSpec",
     "PictureSpec",
     "ViewSpec",
+    "StressAxis",
+    "StressPoint",
     "Matrix",
     "BUNDLED_DIR",
     "PLOTS",
@@ -117,6 +120,27 @@ class DataSource:
 
 
 @dataclass(frozen=True)
+class StressAxis:
+    name: str  # as written in the matrix, e.g. "pose_rot_deg"
+    key: str  # the scene key it sets, e.g. "stress.pose_rot_deg"
+    levels: tuple[Any, ...]  # the clean value first
+
+
+@dataclass(frozen=True)
+class StressPoint:
+    """Where a stressed scene entry sits: its axis, the level's index (≥ 1) and its clean
+    entry's key."""
+
+    axis: StressAxis
+    index: int
+    clean: str
+
+    @property
+    def level(self) -> Any:
+        return self.axis.levels[self.index]
+
+
+@dataclass(frozen=True)
 class SceneEntry:
     name: str
     overrides: dict[str, Any]  # scene overrides (dotted keys), e.g. {"image.width": 64}
@@ -124,6 +148,7 @@ class SceneEntry:
     label: str  # display name in tables and pictures
     index: int
     data: DataSource | None = None  # a dataset entry's data; None for a bundled scene
+    stress: StressPoint | None = None  # a stress level of the entry `stress.clean`
 
 
 @dataclass(frozen=True)
@@ -176,9 +201,14 @@ class Matrix:
     pictures: PictureSpec
     # per scene name: the chamfer targets of the "time to reach" table (absent: the default)
     time_to: dict[str, tuple[float, ...]] = field(default_factory=dict)
+    stress: tuple[StressAxis, ...] = ()  # the stress axes (docs/stress.md)
 
     def variant(self, vid: str) -> Variant:
         return next(v for v in self.variants if v.id == vid)
+
+    def clean_scenes(self) -> tuple[SceneEntry, ...]:
+        """The scene entries as written: every entry of a matrix without stress axes."""
+        return tuple(s for s in self.scenes if s.stress is None)
 
 
 def bundled_matrices() -> list[str]:
@@ -224,12 +254,18 @@ def parse_matrix(path: Path) -> Matrix:
             str(path), [_problem_line(p) for p in _problems(e, MatrixFile, data)]
         ) from None
     names = [s.name for s in f.scenes]
-    scenes = []
+    axes = tuple(StressAxis(n, stress_key(n), tuple(lv)) for n, lv in f.stress.items())
+    scenes, problems = [], []
     for j, s in enumerate(f.scenes):
         key = scene_key(s.name, s.overrides)
         label = s.label if s.label is not None else (s.name if names.count(s.name) == 1 else key)
         data = _data_source(s, path.parent) if s.data is not None else None
         scenes.append(SceneEntry(s.name, s.overrides, key, label, j, data))
+        if axes and data is not None:
+            problems.append(f"scenes[{j}]: stress axes apply to bundled scenes, not datasets")
+        scenes += _stressed(scenes[-1], axes)
+    if problems:
+        raise MatrixError(str(path), problems)
     return Matrix(
         path=path, text=text, hash=hashlib.sha256(text.encode()).hexdigest()[:16], name=f.name,
         description=f.description or "", base=f.base,
@@ -240,7 +276,23 @@ def parse_matrix(path: Path) -> Matrix:
         reference=f.reference or f.variants[0].id, scenes=tuple(scenes), seeds=f.seeds,
         metrics=f.metrics, timeout_s=f.timeout_s, tables=_tables(f), charts=_charts(f),
         pictures=_pictures(f.pictures), time_to={k: tuple(v) for k, v in f.time_to.items()},
+        stress=axes,
     )  # fmt: skip
+
+
+def _stressed(clean: SceneEntry, axes: tuple[StressAxis, ...]) -> list[SceneEntry]:
+    """One scene entry per stressed level (each axis alone, from the clean entry)."""
+    out = []
+    for axis in axes:
+        for i, level in enumerate(axis.levels[1:], start=1):
+            ov = {**clean.overrides, axis.key: level}
+            out.append(
+                SceneEntry(
+                    clean.name, ov, scene_key(clean.name, ov), f"{clean.label} {axis.name}={level}",
+                    clean.index, None, StressPoint(axis, i, clean.key),
+                )
+            )  # fmt: skip
+    return out
 
 
 def _candidates(given: str, matrix_dir: Path) -> tuple[Path, ...]:

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import re
 from typing import Annotated, Any, Literal
 
@@ -33,7 +34,7 @@ from schema import (
 )
 
 __all__ = ["MatrixFile", "SceneItem", "ImageItem", "PicturesEntry", "TableEntry", "GT_FILES"]
-__all__ += ["PLOTS", "DEFAULT_COST", "scene_key", "table_columns"]
+__all__ += ["PLOTS", "DEFAULT_COST", "scene_key", "stress_key", "table_columns"]
 
 GT_FILES = ("points", "mesh", "obs_mask", "plane")  # a dataset entry's `gt:` keys
 PLOTS = ("time", "params", "seeds", "curves")
@@ -308,6 +309,41 @@ class PicturesEntry(StrictModel):
     )
 
 
+def _distinct_levels(levels: tuple) -> tuple:
+    if len(set(map(repr, levels))) != len(levels):
+        raise ValueError(f"levels {list(levels)} repeat a value")
+    return levels
+
+
+def _level(value: Any) -> Any:
+    ok = (
+        value is None
+        or isinstance(value, str)
+        or (
+            isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+        )
+    )
+    if not ok:
+        raise ValueError(f"expected a finite number, a name or null, got {value!r}")
+    return value
+
+
+Level = Annotated[Any, AfterValidator(_level)]
+StressLevels = Annotated[
+    tuple[Level, ...],
+    AS_TUPLE,
+    Field(min_length=2),
+    AfterValidator(_distinct_levels),
+    Explain("expected a list of at least 2 levels: the clean value, then the stressed ones"),
+]
+_AXIS_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$")
+
+
+def stress_key(axis: str) -> str:
+    """The scene key of a stress axis: a bare name is a key of the scene's `stress` section."""
+    return axis if "." in axis else f"stress.{axis}"
+
+
 class MatrixFile(StrictModel):
     """An ablation matrix file (ablations/matrices/*.yaml): variants × scenes × seeds, and what
     the report shows."""
@@ -365,6 +401,24 @@ class MatrixFile(StrictModel):
         description="per scene name: the chamfer targets of the time-to-reach table (default: "
         "quantiles of the reference's final chamfer)",
     )
+    stress: dict[str, StressLevels] = Field(
+        {},
+        description="stress axes: scene key (bare names are under `stress.`) -> levels, the "
+        "first the scene's clean value; each other level is one run per variant and seed, one "
+        "axis at a time (docs/stress.md)",
+    )
+
+    @field_validator("stress")
+    @classmethod
+    def _stress_keys(cls, axes: dict[str, tuple]) -> dict[str, tuple]:
+        for name in axes:
+            if not _AXIS_RE.match(name):
+                raise ValueError(f"stress axis {name!r}: expected a dotted scene key")
+        keys = [stress_key(n) for n in axes]
+        dup = next((k for k in keys if keys.count(k) > 1), None)
+        if dup is not None:
+            raise ValueError(f"stress axis {dup!r} is given twice")
+        return axes
 
     @field_validator("variants")
     @classmethod

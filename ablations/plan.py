@@ -192,7 +192,28 @@ def _check_scenes(m: Matrix, trainer: Trainer, problems: list[str]) -> None:
             problems.append(f"{path}: unknown scene {s.name!r}.{did_you_mean(s.name, known)}")
             continue
         where = f"{path}.overrides" if s.overrides else path
-        _attempt(problems, where, trainer.validate_scene, s.name, s.overrides)
+        if s.stress is not None:
+            where = f"stress.{s.stress.axis.name} level {s.stress.level!r} on {path}"
+        if _attempt(problems, where, trainer.validate_scene, s.name, s.overrides) is _FAILED:
+            continue
+        if s.stress is None and m.stress:
+            _check_clean_levels(m, s, trainer, problems)
+
+
+def _check_clean_levels(m: Matrix, s: SceneEntry, trainer: Trainer, problems: list[str]) -> None:
+    """Each stress axis's first level is the clean scene's value (through the optional
+    `trainer.scene_value(scene, overrides, key)`; a trainer without it is not checked)."""
+    value_of = getattr(trainer, "scene_value", None)
+    if value_of is None:
+        return
+    for axis in m.stress:
+        value = _attempt(problems, f"stress.{axis.name}", value_of, s.name, s.overrides, axis.key)
+        if value is not _FAILED and value != axis.levels[0]:
+            problems.append(
+                f"stress.{axis.name}: the first level is the clean value, and "
+                f"scenes[{s.index}] ({s.label}) has {axis.key} = {value!r}, not "
+                f"{axis.levels[0]!r}; start the levels with {value!r}"
+            )
 
 
 def _narrow(

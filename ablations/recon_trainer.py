@@ -96,6 +96,13 @@ class ReconTrainer:
     def validate_scene(self, scene: str, overrides: dict[str, Any]) -> None:
         _synthetic()[0](scene, overrides)
 
+    def scene_value(self, scene: str, overrides: dict[str, Any], key: str) -> Any:
+        """The value of a scene key (defaults included): a stress axis's clean level."""
+        from synthetic.stress import stress_value
+
+        load_scene, _, _ = _synthetic()
+        return stress_value(load_scene(scene, overrides), key)
+
     def validate_data(self, data: dict[str, Any]) -> None:
         """A dataset folder's layout can be told (or is the one named), before anything runs."""
         from data.formats import detect_format

@@ -80,7 +80,9 @@ class Trainer(Protocol):
 
         A trainer that reads datasets (a matrix's entries with `data`) also defines
         `validate_data(data) -> None`, raising ValueError when the folder (RunSpec.data) cannot
-        be read; the plan calls it once per entry whose data is there."""
+        be read; the plan calls it once per entry whose data is there. A trainer whose
+        scenes take stress axes may define `scene_value(scene, overrides, key) -> value`, the
+        scene's value at a dotted key, against which the plan checks each axis's clean level."""
         ...
 
     def resolve(self, overrides: dict[str, Any]) -> dict[str, Any]:

@@ -21,6 +21,7 @@ from synthetic.materials import view_lighting
 from synthetic.meshsdf import mesh_ray_caster
 from synthetic.scene import Scene
 from synthetic.shapes import MeshShape
+from synthetic.stress import apply_to_training, keep_views, retextured, stressed_meta
 from synthetic.trace import Trace, intra_op_threads, ray_box, refine_hits, sphere_trace
 
 __all__ = ["render", "render_views", "camera_rig"]
@@ -178,11 +179,24 @@ def render(
     dev = torch.device(device) if device is not None else torch.device("cpu")
     K, c2w, train_ids, test_ids = camera_rig(scene)
     exposure, sun = view_lighting(scene.lights, len(train_ids), len(test_ids), scene.seed)
+    stress = scene.stress
+    if stress.active():  # thin the training views; the lighting draws stay those of the rig
+        kept = keep_views(len(train_ids), stress.views)
+        sel = kept + test_ids
+        K, c2w, exposure, sun = K[sel], c2w[sel], exposure[sel], sun[sel]
+        train_ids, test_ids = list(range(len(kept))), list(range(len(kept), len(sel)))
     meta: dict[str, Any] = _meta(scene, exposure)
     gt_mesh = gt_points = None
     with intra_op_threads(threads):
         with torch.no_grad():
-            views = render_views(scene, K, c2w, exposure, sun, dev)
+            views = render_views(_shaded(scene), K, c2w, exposure, sun, dev)
+        if stress.active():
+            n = len(train_ids)
+            centre = np.asarray(scene.bbox, dtype=np.float64).mean(axis=0)
+            c2w[:n], views["images"][:n], poses = apply_to_training(
+                c2w[:n], views["images"][:n], centre, stress
+            )
+            meta["stress"] = stressed_meta(stress, kept, poses)
         if ground_truth:
             gt_mesh, gt_points, gt_info = build_gt(scene)
             meta.update(gt_info)
@@ -202,6 +216,15 @@ def render(
     )
     ds.validate()
     return ds
+
+
+def _shaded(scene: Scene) -> Scene:
+    """The scene the images are shaded from: its materials swapped when `stress.texture` says
+    so (the geometry, hence the GT, is the scene's own)."""
+    materials = retextured(dict(scene.materials), scene.stress.texture)
+    if materials is scene.materials or scene.stress.texture == "scene":
+        return scene
+    return scene.model_copy(update={"materials": materials})
 
 
 def _meta(scene: Scene, exposure: torch.Tensor) -> dict[str, Any]:

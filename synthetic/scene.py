@@ -36,6 +36,7 @@ from synthetic.cameras import AnyRig
 from synthetic.materials import AnyBackground, AnyMaterial, Lights, SkyBackground
 from synthetic.schema import SceneError, validate
 from synthetic.shapes import AnyShape
+from synthetic.stress import Stress
 
 __all__ = ["Scene", "SceneObject", "ImageSpec", "GtSpec", "RenderSpec", "parse_scene"]
 __all__ += ["load_scene_file", "apply_yaml_overrides", "TOP_KEYS"]
@@ -117,6 +118,9 @@ class Scene(StrictModel):
     )
     gt: GtSpec = Field(GtSpec(), description="ground-truth settings")
     render: RenderSpec = Field(RenderSpec(), description="sphere-tracing settings")
+    stress: Stress = Field(
+        Stress(), description="corruptions of the training views (docs/stress.md)"
+    )
     _source: str = PrivateAttr("")
     _file_hash: str = PrivateAttr("")
     _data: dict[str, Any] = PrivateAttr(default_factory=dict)

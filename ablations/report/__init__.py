@@ -220,8 +220,13 @@ def _first_screen(plan: Plan, records: dict[str, RunRecord]) -> tuple[str, ...]:
     """What a reader must know before any figure: how many runs, from which code, when."""
     recs = list(records.values())
     m = plan.matrix
+    scenes = f"{len(m.scenes)} scenes"
+    if m.stress:  # the stressed levels are scene entries of their own
+        levels = sum(len(a.levels) - 1 for a in m.stress)
+        scenes = (f"{len(m.clean_scenes())} scenes × (clean + {levels} stressed levels on "
+                  f"{len(m.stress)} axes)")  # fmt: skip
     lines = [
-        f"Matrix {m.name}: {len(m.variants)} variants × {len(m.scenes)} scenes × "
+        f"Matrix {m.name}: {len(m.variants)} variants × {scenes} × "
         f"{len(m.seeds)} seeds; runs {_run_counts(plan, recs)}.",
         f"Last run finished {_iso(max((r.finished or 0 for r in recs), default=None) or None)}.",
     ]
@@ -322,6 +327,10 @@ def build_report(plan: Plan, store: Store, out_dir: Path, say: Say | None = None
 
     say = say or (lambda _msg: None)
     m = plan.matrix
+    if m.stress:  # levels along stress axes: where each variant breaks (docs/stress.md)
+        from ablations.report.stress_page import build_stress_report
+
+        return build_stress_report(plan, store, out_dir, say)
     ids = [s.run_id for s in plan.runs]
     records = store.runs(ids)
     results = [_result(s, records.get(s.run_id)) for s in plan.runs]
