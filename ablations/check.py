@@ -10,12 +10,16 @@ bars on the ratio of two variants' figures (docs/ablations.md, "Threshold checks
       - {variant: "*", scene: "*", aggregate: worst, f1: {min: 0.5}}
     ratios:
       - {ratio: MS / NG+P, scene: csg-object, chamfer: {max: 0.9}}
+    holds:                        # a stress matrix's breaking points (docs/stress.md)
+      - {variant: NG+P, scene: csg-object, axis: pose_rot_deg, to: 1.0}
 
 `variant` and `scene` take shell-style wildcards (`*`, `MS*`). `worst` takes the worst seed in
 the bar's direction (the largest figure under a `max`, the smallest over a `min`); for a ratio,
 `mean` is mean(A) / mean(B) over the seeds where both ran and `worst` the worst per-seed ratio
 A_s / B_s. A bar holds when every run it covers is ok and its figure is within the limit; a run
-that is missing, failed, diverged or timed out fails the bar with that reason.
+that is missing, failed, diverged or timed out fails the bar with that reason. A `holds` bar
+passes when the variant's breaking point on the axis (the stress report's rule) lies beyond the
+level `to`: every level up to it ran and none broke it.
 
 The file is parsed with pydantic v2 (strict, extra="forbid"); `_format_errors` turns its
 errors into one line per problem with the YAML path and a did-you-mean. It is the one place to
@@ -127,6 +131,17 @@ class RatioBar(_Bars):
         return a.strip(), b.strip()
 
 
+class HoldBar(BaseModel):
+    """A stress axis's bar: `variant` holds `axis` at least to the level `to`."""
+
+    model_config = _STRICT
+    variant: str = "*"
+    scene: str = "*"
+    axis: str
+    to: float | int | str | None
+    note: str | None = None
+
+
 class ThresholdFile(BaseModel):
     model_config = _STRICT
     matrix: str | None = None
@@ -135,6 +150,7 @@ class ThresholdFile(BaseModel):
     aggregate: Aggregate = "mean"
     bars: list[Bar] = []
     ratios: list[RatioBar] = []
+    holds: list[HoldBar] = []
 
 
 _KEYS = {
@@ -142,6 +158,7 @@ _KEYS = {
     ("bars",): [k for k in Bar.model_fields if k != "limits"] + list(KNOWN_METRICS),
     ("ratios",): [k for k in RatioBar.model_fields if k != "limits"] + list(KNOWN_METRICS),
     ("limit",): list(Limit.model_fields),
+    ("holds",): list(HoldBar.model_fields),
 }
 
 
@@ -198,8 +215,24 @@ def _names_problems(tf: ThresholdFile, plan: Plan) -> list[str]:
             if v not in ids:
                 out.append(f"ratios[{i}].ratio: unknown variant {v!r}.{did_you_mean(v, ids)}")
         pattern(f"ratios[{i}].scene", "scene", r.scene, scenes)
-    if not tf.bars and not tf.ratios:
-        out.append("bars: the file has no bar and no ratio")
+    axes = {a.name: a for a in m.stress}
+    clean = [s.key for s in m.clean_scenes()] + [s.name for s in m.clean_scenes()]
+    for i, h in enumerate(tf.holds):
+        pattern(f"holds[{i}].variant", "variant", h.variant, ids)
+        pattern(f"holds[{i}].scene", "scene", h.scene, list(dict.fromkeys(clean)))
+        axis = axes.get(h.axis)
+        if axis is None:
+            names = list(axes) or ["(the matrix has no stress axes)"]
+            out.append(
+                f"holds[{i}].axis: unknown stress axis {h.axis!r}.{did_you_mean(h.axis, names)}"
+            )
+        elif h.to not in axis.levels[1:]:
+            out.append(
+                f"holds[{i}].to: {h.to!r} is not a stressed level of {h.axis} "
+                f"({', '.join(map(str, axis.levels[1:]))})"
+            )
+    if not tf.bars and not tf.ratios and not tf.holds:
+        out.append("bars: the file has no bar, no ratio and no hold")
     return out
 
 
@@ -268,6 +301,7 @@ class BarResult:
     verdict: str  # pass | fail | not selected
     reason: str = ""  # a failure's cause
     note: str = ""
+    levels: tuple[str, ...] = ()  # a hold bar's axis levels: figure and limit index them
 
     @property
     def margin(self) -> float | None:
@@ -394,12 +428,63 @@ def check_bars(tf: ThresholdFile, plan: Plan, records: Mapping[str, RunRecord]) 
             for lim in _limits(f"ratios[{i}]", rb, tf.aggregate):
                 base = {**lim, "subject": f"{a} / {b}", "scene_key": scene}
                 out.append(_ratio_bar(base, specs_a, specs_b, records))
+    return out + (_hold_bars(tf, plan, records) if tf.holds else [])
+
+
+def _hold_bars(tf: ThresholdFile, plan: Plan, records: Mapping[str, RunRecord]) -> list[BarResult]:
+    """Each hold bar on each clean scene and variant it covers: the figure is the index of the
+    last level held (the breaking level's minus one), the limit the index of `to`."""
+    from ablations.report.stress import analyse, format_level
+    from ablations.report.tables import Result
+
+    m = plan.matrix
+    chosen = {r.run_id for r in plan.selected}
+    results = [
+        Result(r.variant, r.scene_key, r.seed, rec.status, rec.metrics, rec.cost)
+        for r in plan.runs
+        if r.run_id in chosen and (rec := records.get(r.run_id)) is not None
+    ]
+    found = analyse(results, m)
+    out = []
+    for i, h in enumerate(tf.holds):
+        for a in found:
+            covered = fnmatch.fnmatchcase(a.variant, h.variant) and (
+                fnmatch.fnmatchcase(a.scene.name, h.scene)
+                or fnmatch.fnmatchcase(a.scene.key, h.scene)
+            )
+            if not covered or a.axis.name != h.axis:
+                continue
+            want = a.axis.levels.index(h.to)
+            names = tuple(format_level(a.axis, j) for j in range(len(a.axis.levels)))
+            b = a.breaking
+            held = b.last_run if b.index is None else b.index - 1
+            base = {
+                "where": f"holds[{i}]", "subject": a.variant, "scene_key": a.scene.key,
+                "metric": f"holds {h.axis}", "side": "min", "limit": float(want),
+                "aggregate": "breaking point", "note": h.note or "", "levels": names,
+            }  # fmt: skip
+            if b.seeds == 0:
+                out.append(_not_selected(base))
+                continue
+            if b.index == 0:  # no clean figure to hold against
+                out.append(BarResult(**base, figure=None, seeds=(), verdict="fail",
+                                     reason="no clean run ok"))  # fmt: skip
+                continue
+            seeds = tuple(sorted(a.levels[0].runs))
+            reason = ""
+            if held < want:
+                reason = (f"breaks at {names[b.index]}" if b.index is not None
+                          else f"levels beyond {names[held]} not run")  # fmt: skip
+            out.append(BarResult(**base, figure=float(held), seeds=seeds,
+                                 verdict="fail" if reason else "pass", reason=reason))  # fmt: skip
     return out
 
 
-def _fmt(metric: str, v: float | None, ratio: bool = False) -> str:
+def _fmt(metric: str, v: float | None, ratio: bool = False, levels: tuple[str, ...] = ()) -> str:
     if v is None:
         return "—"
+    if levels:
+        return levels[int(v)]
     if ratio:
         return f"{v:.4f}"
     fmt = metric_info(metric).fmt
@@ -409,6 +494,9 @@ def _fmt(metric: str, v: float | None, ratio: bool = False) -> str:
 def bar_text(r: BarResult) -> str:
     """The bar as a phrase: `NG+P chamfer on sphere ≤ 0.0200 (mean)`."""
     ratio = "/" in r.subject
+    if r.levels:
+        axis = r.metric.removeprefix("holds ")
+        return f"{r.subject} on {r.scene_key} holds {axis} to {r.levels[int(r.limit)]} or beyond"
     op = "≤" if r.side == "max" else "≥"
     what = f"{r.subject} {r.metric}" + (" ratio" if ratio else "")
     return f"{what} on {r.scene_key} {op} {_fmt(r.metric, r.limit, ratio)} ({r.aggregate})"
@@ -437,7 +525,7 @@ def format_check(
     order = {"fail": 0, "pass": 1, "not selected": 2}
     for r in sorted(results, key=lambda r: order[r.verdict]):
         ratio = "/" in r.subject
-        margin = r.margin
+        margin = None if r.levels else r.margin  # a level index has no meaningful margin
         if margin is None:
             m = "—"
         else:
@@ -446,7 +534,7 @@ def format_check(
         why = "; ".join(x for x in (r.reason, r.note) if x)
         cells = [
             r.verdict.upper() if r.verdict == "fail" else r.verdict, bar_text(r),
-            _fmt(r.metric, r.figure, ratio), m, ",".join(map(str, r.seeds)) or "—", why,
+            _fmt(r.metric, r.figure, ratio, r.levels), m, ",".join(map(str, r.seeds)) or "—", why,
         ]  # fmt: skip
         lines.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
     if warnings:

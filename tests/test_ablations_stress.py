@@ -290,3 +290,58 @@ def test_the_report_gives_failure_rates_per_level(stub_report):
     assert a.failure.isna().all()  # A never fails
     text = (out / "index.md").read_text().split("Failure rate")[1]
     assert "| B | 0/2 | 0/2 | 2/2 |" in text
+
+
+# ---- hold bars (tests/thresholds/stress.yaml's kind) ----------------------------------------
+
+HOLDS = """\
+matrix: stub-stress
+holds:
+  - {variant: A, scene: sphere, axis: views, to: 4}
+  - {variant: B, axis: pose_rot_deg, to: 2.0}
+  - {variant: A, axis: pose_rot_deg, to: 4.0, note: A holds to the end}
+"""
+
+
+def _check(stub_report, text: str, tmp_path: Path):
+    s0, out = stub_report
+    bars = tmp_path / "holds.yaml"
+    bars.write_text(text)
+    return run_matrix(
+        s0.matrix_path,
+        out,
+        trainer=StressStub(),
+        progress=False,
+        report_only=True,
+        report=False,
+        check=bars,
+    )
+
+
+def test_hold_bars_pass_and_fail_by_the_breaking_rule(stub_report, tmp_path):
+    s = _check(stub_report, HOLDS, tmp_path)
+    got = {(b.where, b.subject): (b.verdict, b.reason) for b in s.bars}
+    assert got == {
+        ("holds[0]", "A"): ("pass", ""),
+        ("holds[1]", "B"): ("fail", "breaks at 2"),
+        ("holds[2]", "A"): ("pass", ""),
+    }
+    assert s.exit_code == 1
+    text = (s.check_report).read_text()
+    assert "| FAIL | B on sphere holds pose_rot_deg to 2 or beyond | 0 |" in text
+
+
+@pytest.mark.parametrize(
+    "bad, says",
+    [
+        ("holds:\n  - {variant: A, axis: view, to: 4}\n", "unknown stress axis 'view'"),
+        ("holds:\n  - {variant: A, axis: views, to: 5}\n", "is not a stressed level of views"),
+        ("holds:\n  - {variant: Z, axis: views, to: 4}\n", "unknown variant 'Z'"),
+        ("holds:\n  - {variant: A, axis: views, upto: 4}\n", "unknown key 'upto'"),
+    ],
+)
+def test_a_bad_hold_bar_is_a_file_error(stub_report, tmp_path, bad, says):
+    from ablations.check import CheckFileError
+
+    with pytest.raises(CheckFileError, match=says):
+        _check(stub_report, bad, tmp_path)
