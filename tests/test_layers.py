@@ -19,7 +19,6 @@ PROJECT = (
     "classical",
     "ablations",
     "bench",
-    "tools",
 )
 
 # package -> the project packages its modules may import (besides itself)
@@ -34,7 +33,6 @@ ALLOWED = {
     "classical": {"data", "recon"},
     "ablations": {"data", "schema", "synthetic", "eval"},
     "bench": set(PROJECT),
-    "tools": set(PROJECT),
 }
 # the only modules of a package that may import one more package
 EXCEPTIONS = {

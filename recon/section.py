@@ -1,6 +1,6 @@
 """Cross-sections of trained SDFs over the exact one: where a surface is missing, filled or capped.
 
-    python -m tools.section --scene bowl --plane y=0.05 --out section.png RUN_DIR [RUN_DIR ...]
+    python -m recon.section --scene bowl --plane y=0.05 --out section.png RUN_DIR [RUN_DIR ...]
 
 Each RUN_DIR is a `recon-train` output folder (config.yaml + checkpoint.pt). The figure draws, on
 one axis-aligned plane in world units, the scene's exact zero level set (black) and each run's
@@ -128,7 +128,7 @@ def _plot(
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m tools.section", description=__doc__.split("\n")[0])
+    p = argparse.ArgumentParser(prog="python -m recon.section", description=__doc__.split("\n")[0])
     p.add_argument(
         "runs", nargs="+", help="recon-train output folders (config.yaml, checkpoint.pt)"
     )
@@ -149,7 +149,7 @@ def main(argv: list[str] | None = None) -> int:
         bbox = np.asarray(scene.bbox, dtype=np.float64)
         loaded = [(Path(r), *load_trained_sdf(r, bbox)) for r in args.runs]
     except (ValueError, FileNotFoundError, KeyError) as e:
-        print(f"tools.section: {e}", file=sys.stderr)
+        print(f"recon.section: {e}", file=sys.stderr)
         return 2
     n = args.resolution
     half = 0.5 * float(np.max(bbox[1] - bbox[0]))

@@ -1,4 +1,4 @@
-"""tools.section (`python -m tools.section`): cross-sections of a trained SDF against the
+"""recon.section (`python -m recon.section`): cross-sections of a trained SDF against the
 scene's exact one."""
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ import synthetic
 from recon.config import make_config
 from recon.fields import Frame
 from recon.model import SurfaceModel
+from recon.section import load_trained_sdf, main, parse_plane, plane_points, section_values
 from schema import to_dict
-from tools.section import load_trained_sdf, main, parse_plane, plane_points, section_values
 
 
 def test_parse_plane_reads_axis_and_value_and_rejects_the_rest():
@@ -82,7 +82,7 @@ def test_it_runs_as_a_module_of_the_tools_package():
 
     root = Path(__file__).resolve().parents[1]
     env = {**os.environ, "PYTHONPATH": str(root)}
-    cmd = [sys.executable, "-m", "tools.section", "--help"]
+    cmd = [sys.executable, "-m", "recon.section", "--help"]
     r = subprocess.run(cmd, cwd=root, env=env, capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
-    assert r.stdout.startswith("usage: python -m tools.section")
+    assert r.stdout.startswith("usage: python -m recon.section")
