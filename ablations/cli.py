@@ -15,11 +15,11 @@ import sys
 from collections import Counter
 from pathlib import Path
 
-from ablations.check import bar_text
 from ablations.errors import UsageError
-from ablations.matrix import MatrixError, parse_matrix, resolve_matrix_path
-from ablations.runner import Summary, format_plan, run_matrix
-from ablations.trainer import TrainerLoadError, load_trainer
+from ablations.gates.check import bar_text
+from ablations.matrix.model import MatrixError, parse_matrix, resolve_matrix_path
+from ablations.run.runner import Summary, format_plan, run_matrix
+from ablations.run.trainer import TrainerLoadError, load_trainer
 from schema import ConfigError
 
 __all__ = ["main", "build_parser"]

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ablations.trainer import RunOutcome, RunSpec
+from ablations.run.trainer import RunOutcome, RunSpec
 
 __all__ = ["Store", "RunRecord", "FINISHED", "STORE_NAME"]
 

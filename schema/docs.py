@@ -1,6 +1,6 @@
 """Reference docs from the schemas: markdown tables for docs/config.md and `--help` text.
 
-    python -m schema.docs recon.config:Config synthetic.scene:Scene ablations.matrix:MatrixFile
+    python -m schema.docs recon.config:Config synthetic.scene:Scene ablations.matrix.file:MatrixFile
 
 prints the reference page of the named models (docs/config.md is its output): every key with its
 type, constraints, default and the help of its `Field(description=...)`. Sections (nested models)

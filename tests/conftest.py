@@ -25,7 +25,7 @@ def pytest_configure(config):
     import kernels
 
     kernels.load("hashgrid")
-    # Local workers start from a fork server here (ablations.executors.worker_start_method): the
+    # Local workers start from a fork server here (ablations.run.executors.worker_start_method): the
     # suite's runs barely train, and a spawned worker's imports were most of their time. The
     # spawn default is tested by tests/test_ablations_runner.py, which unsets it.
     import multiprocessing as mp
@@ -36,7 +36,7 @@ def pytest_configure(config):
     # the cores for torch's intra-op pool, so that the workers' pools do not oversubscribe them.
     workers = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
     if workers > 1:
-        from ablations.executors import threads_per_worker
+        from ablations.run.executors import threads_per_worker
 
         torch.set_num_threads(threads_per_worker(workers))
 

@@ -127,8 +127,8 @@ def _record(spec, metrics):
 
 
 def test_a_baseline_of_zero_is_compared_absolutely(tmp_path):
-    from ablations.baseline import compare_to_baseline, format_changes, zero_tolerance
-    from ablations.plan import build_plan
+    from ablations.gates.baseline import compare_to_baseline, format_changes, zero_tolerance
+    from ablations.matrix.plan import build_plan
 
     (tmp_path / "m.yaml").write_text(MATRIX)
     specs = build_plan(tmp_path / "m.yaml", StubTrainer(), only=["NG+P"], seeds=[0]).selected

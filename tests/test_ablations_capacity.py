@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 from PIL import Image
 
-from ablations.matrix import MatrixError, TableSpec, parse_matrix
+from ablations.matrix.model import MatrixError, TableSpec, parse_matrix
 from ablations.report.capacity import capacity_blocks, capacity_csv, capacity_entries
 from ablations.report.charts import make_charts
 from ablations.report.tables import Result, to_markdown
@@ -147,7 +147,7 @@ def test_the_params_chart_has_both_panels(matrix, tmp_path):
 
 
 def test_the_bundled_capacity_matrix():
-    from ablations.matrix import resolve_matrix_path
+    from ablations.matrix.model import resolve_matrix_path
     from recon.config import make_config
     from recon.model import SurfaceModel, count_params
 
@@ -169,7 +169,7 @@ def test_the_bundled_capacity_matrix():
 def test_the_report_writes_the_capacity_table(matrix, tmp_path):
     from types import SimpleNamespace
 
-    from ablations.report import _tables
+    from ablations.report.build import _tables
     from ablations.report.tables import to_html
 
     page = _tables(SimpleNamespace(matrix=matrix), _results(), tmp_path)[0]  # then time_to

@@ -15,10 +15,10 @@ import pytest
 from test_ablations_stub import StubTrainer
 
 from ablations import run_matrix
-from ablations.check import load_thresholds
 from ablations.cli import main
-from ablations.plan import build_plan
-from ablations.recon_trainer import ReconTrainer
+from ablations.gates.check import load_thresholds
+from ablations.matrix.plan import build_plan
+from ablations.run.recon_trainer import ReconTrainer
 
 THRESHOLDS = Path(__file__).parent / "thresholds"
 
@@ -254,7 +254,7 @@ def test_proposed_bars_follow_the_rule_and_read_back(store):
 
 
 def test_a_single_seed_bar_is_never_the_runs_exact_figure():
-    from ablations.bars import spread_floor
+    from ablations.gates.bars import spread_floor
 
     # chamfer 0.0171 alone: σ = 2 % of it -> max 0.0171 + 3 × 0.000342 = 0.018126 -> 0.01813
     assert spread_floor("chamfer", 0.0171) == pytest.approx(0.000342)
@@ -325,7 +325,7 @@ def test_the_quick_bars_name_the_quick_matrix():
     """tests/thresholds/quick.yaml reads against the bundled quick matrix: every variant, scene
     and metric it names is the matrix's (a renamed variant or scene fails here, not in a user's
     check)."""
-    from ablations.recon_trainer import ReconTrainer
+    from ablations.run.recon_trainer import ReconTrainer
 
     tf = load_thresholds(THRESHOLDS / "quick.yaml", build_plan("quick", ReconTrainer()))
     assert {b.variant for b in tf.bars} == {"NG+P", "NG", "AG+P", "NG+P-curv"}
@@ -335,7 +335,7 @@ def test_the_quick_bars_name_the_quick_matrix():
 def test_the_capacity_bars_are_autos_targets_on_the_object_scenes():
     """tests/thresholds/capacity.yaml holds model.size=auto to its targets (docs/capacity.md)
     on the five object scenes, as ratios to the default model."""
-    from ablations.recon_trainer import ReconTrainer
+    from ablations.run.recon_trainer import ReconTrainer
 
     tf = load_thresholds(THRESHOLDS / "capacity.yaml", build_plan("capacity", ReconTrainer()))
     assert not tf.bars and {r.ratio for r in tf.ratios} == {"auto / default"}

@@ -9,7 +9,7 @@ import pytest
 from test_ablations_stub import StubTrainer
 
 from ablations import run_matrix
-from ablations.plan import build_plan
+from ablations.matrix.plan import build_plan
 from ablations.report.claims import (
     CONTRADICTED,
     INCONCLUSIVE,
@@ -21,8 +21,8 @@ from ablations.report.claims import (
     t_interval,
     verdict,
 )
+from ablations.run.trainer import RunOutcome
 from ablations.store import Store
-from ablations.trainer import RunOutcome
 
 MATRIX = """\
 name: claims

@@ -14,9 +14,9 @@ import trimesh
 from test_ablations_stub import StubTrainer
 
 from ablations.cli import main
-from ablations.matrix import BUNDLED_DIR, MatrixError, parse_matrix
-from ablations.plan import NO_DATA_ID, build_plan
-from ablations.runner import run_matrix
+from ablations.matrix.model import BUNDLED_DIR, MatrixError, parse_matrix
+from ablations.matrix.plan import NO_DATA_ID, build_plan
+from ablations.run.runner import run_matrix
 from ablations.store import Store
 
 STUB = "test_ablations_stub:StubTrainer"

@@ -7,7 +7,7 @@ import subprocess
 
 import pytest
 
-from ablations import env
+from ablations.run import env
 
 
 def _git(root, *args):

@@ -106,7 +106,7 @@ def _wait_for_starts(proc: subprocess.Popen, calls: Path, n: int) -> float:
 
 
 def test_a_killed_session_keeps_its_wall_time_from_the_invocations_start(tmp_path):
-    from ablations.runner import HEARTBEAT_S
+    from ablations.run.runner import HEARTBEAT_S
 
     cmd, env, out, calls = _setup(tmp_path, SURFBENCH_STUB_SLEEP="60")
     launched = time.time()

@@ -8,8 +8,8 @@ import pytest
 from test_ablations_stub import StubTrainer
 
 from ablations.cli import main
-from ablations.matrix import MatrixError, bundled_matrices, resolve_matrix_path
-from ablations.plan import build_plan
+from ablations.matrix.model import MatrixError, bundled_matrices, resolve_matrix_path
+from ablations.matrix.plan import build_plan
 from recon.config import VARIANTS, make_config
 
 MATRIX = """\
@@ -226,7 +226,7 @@ def test_paper_matrix_has_the_pinned_variants():
 
 @pytest.mark.parametrize(("name", "runs"), [("quick", 8), ("smoke", 2)])
 def test_small_bundled_matrices(name, runs):
-    from ablations.recon_trainer import ReconTrainer
+    from ablations.run.recon_trainer import ReconTrainer
 
     plan = build_plan(name, ReconTrainer())  # the bundled matrices are recon's
     assert len(plan.runs) == runs
@@ -277,7 +277,7 @@ def test_dry_run_prints_the_plan_and_writes_nothing(tmp_path, capsys):
 
 
 def test_recon_run_ids_ignore_a_knob_at_its_neutral_value():
-    from ablations.recon_trainer import ReconTrainer
+    from ablations.run.recon_trainer import ReconTrainer
 
     trainer = ReconTrainer()
     plain = build_plan("paper", trainer, seeds=[0])
@@ -305,7 +305,7 @@ PINNED_RUN_IDS = {
 
 def test_recon_run_ids_are_the_ones_stores_hold(monkeypatch):
     import kernels
-    from ablations.recon_trainer import ReconTrainer
+    from ablations.run.recon_trainer import ReconTrainer
 
     # the runs were made with the sampling defaults of before empty-space skipping, torch's
     # foreach AdamW and the PyTorch hash grid (the compiled one joins the run context)

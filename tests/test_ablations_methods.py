@@ -1,6 +1,7 @@
-"""Command variants (ablations/methods.py, ablations/command_trainer.py): the schema's rules at
-load, a command run end to end on a small rendered sphere (export, run, evaluation with the
-scene's protocol), its failures recorded without losing other runs, and its run identity."""
+"""Command variants (ablations/matrix/methods.py, ablations/run/command_trainer.py): the
+schema's rules at load, a command run end to end on a small rendered sphere (export, run,
+evaluation with the scene's protocol), its failures recorded without losing other runs, and its
+run identity."""
 
 from __future__ import annotations
 
@@ -15,9 +16,9 @@ from test_ablations_stub import StubTrainer
 
 from ablations import run_matrix
 from ablations.cli import main
-from ablations.matrix import MatrixError, parse_matrix
-from ablations.methods import argv, method_identity
-from ablations.plan import build_plan
+from ablations.matrix.methods import argv, method_identity
+from ablations.matrix.model import MatrixError, parse_matrix
+from ablations.matrix.plan import build_plan
 from ablations.store import Store
 
 METHOD = Path(__file__).parent / "methods" / "sphere_method.py"
@@ -78,7 +79,7 @@ def test_the_command_is_split_into_words_before_the_paths_go_in():
 
 
 def parse_matrix_method(run: str):
-    from ablations.methods import CommandMethod
+    from ablations.matrix.methods import CommandMethod
 
     return CommandMethod.model_validate({"kind": "command", "run": run, "format": "idr"})
 
@@ -212,7 +213,7 @@ def test_an_interrupted_wait_takes_the_command_with_it(tmp_path):
     import signal
     import threading
 
-    from ablations.command_trainer import _run_command
+    from ablations.run.command_trainer import _run_command
 
     pidfile = tmp_path / "pid"
     words = [sys.executable, "-c",

@@ -7,7 +7,7 @@ from __future__ import annotations
 import pytest
 from test_ablations_tables import r
 
-from ablations.matrix import parse_matrix
+from ablations.matrix.model import parse_matrix
 from ablations.report.paired import paired_blocks, pairs
 from ablations.report.tables import to_markdown
 

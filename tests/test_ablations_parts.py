@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from ablations.matrix import parse_matrix
+from ablations.matrix.model import parse_matrix
 from ablations.report.parts import part_blocks, parts_csv
 from ablations.report.tables import Result, to_markdown
 

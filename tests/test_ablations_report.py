@@ -21,11 +21,10 @@ import trimesh
 from test_ablations_stub import StubTrainer
 
 from ablations import run_matrix
-from ablations.matrix import MatrixError, PictureSpec, ViewSpec, parse_matrix
-from ablations.plan import build_plan
-from ablations.progress import Progress
-from ablations.report import build_report
+from ablations.matrix.model import MatrixError, PictureSpec, ViewSpec, parse_matrix
+from ablations.matrix.plan import build_plan
 from ablations.report import viewer as viewer_mod
+from ablations.report.build import build_report
 from ablations.report.curves import band, reach_cell, targets, time_to_reach
 from ablations.report.meshdata import (
     DistanceTo,
@@ -49,8 +48,9 @@ from ablations.report.pictures import (
 )
 from ablations.report.summary import verdict
 from ablations.report.tables import Result, Stat
+from ablations.run.progress import Progress
+from ablations.run.trainer import RunOutcome
 from ablations.store import Store
-from ablations.trainer import RunOutcome
 
 MATRIX = """\
 name: rep
@@ -332,7 +332,7 @@ def test_timing_load_counts_the_runs_that_waited_for_a_core(report):
 def test_a_picture_shows_the_median_seed():
     from types import SimpleNamespace as R
 
-    from ablations.report import representative
+    from ablations.report.build import representative
 
     def rec(seed, chamfer, f1=0.5):
         return R(seed=seed, metrics={"chamfer": chamfer, "f1": f1}, cost={})

@@ -14,14 +14,14 @@ from test_ablations_stub import StubTrainer
 
 from ablations import LockedError, run_matrix
 from ablations.cli import main
-from ablations.env import REPO_ROOT
-from ablations.executors import threads_per_worker
-from ablations.matrix import resolve_matrix_path
-from ablations.plan import build_plan
-from ablations.run_folder import execute_run, partial_dir
-from ablations.runner import _locked, matrix_path_label
+from ablations.matrix.model import resolve_matrix_path
+from ablations.matrix.plan import build_plan
+from ablations.run.env import REPO_ROOT
+from ablations.run.executors import threads_per_worker
+from ablations.run.folder import execute_run, partial_dir
+from ablations.run.runner import _locked, matrix_path_label
+from ablations.run.trainer import RunOutcome
 from ablations.store import Store
-from ablations.trainer import RunOutcome
 
 MATRIX = """\
 name: r
@@ -109,9 +109,9 @@ def test_a_workers_start_is_not_its_first_runs_time(tmp_path, calls):
 
 
 def test_a_worker_that_never_starts_its_run_is_killed(tmp_path, calls, monkeypatch):
-    import ablations.executors
+    import ablations.run.executors
 
-    monkeypatch.setattr(ablations.executors, "WORKER_START_S", 0.5)
+    monkeypatch.setattr(ablations.run.executors, "WORKER_START_S", 0.5)
     s = _run_late(tmp_path)  # 3 s to start, 0.5 s + the 2 s timeout allowed
     assert s.counts == {"failed": 2} and not calls()
     with Store(tmp_path / "out" / "results.sqlite") as store:
@@ -133,7 +133,7 @@ def test_a_worker_takes_the_parents_environment_and_folder_of_the_moment(tmp_pat
 
 def test_workers_spawn_unless_told_to_fork_and_the_record_says_which(tmp_path, calls, monkeypatch):
     from ablations.errors import UsageError
-    from ablations.executors import WORKER_START_ENV, worker_start_method
+    from ablations.run.executors import WORKER_START_ENV, worker_start_method
 
     monkeypatch.delenv(WORKER_START_ENV, raising=False)
     assert worker_start_method() == "spawn"  # the default: it trains faster (the docstring)
@@ -209,7 +209,7 @@ def test_threads_auto_splits_the_cores_and_changes_the_ids(tmp_path, calls):
 def test_a_run_id_holds_what_changes_the_result_outside_the_config(tmp_path, monkeypatch):
     import test_ablations_stub as stub_module
 
-    from ablations.plan import run_id
+    from ablations.matrix.plan import run_id
     from schema import config_hash
 
     text = MATRIX.replace("{stub.fail: true}", "{prior.enabled: true}")
@@ -246,7 +246,7 @@ def test_the_record_and_run_json_carry_the_provenance_outside_the_id(tmp_path, c
 
 
 def test_a_row_made_at_another_thread_count_is_rerun_not_reused(tmp_path, calls):
-    from ablations.estimate import estimates as plan_estimates
+    from ablations.matrix.estimate import estimates as plan_estimates
 
     run(tmp_path, only=["NG+P"], seeds=[0])
     plan = build_plan(tmp_path / "m.yaml", StubTrainer(), only=["NG+P"], seeds=[0])
@@ -355,7 +355,7 @@ def test_cli_prints_where_the_report_is(tmp_path, capsys, calls):
 def test_run_seconds_prefers_the_cost_figures_to_the_wall_time():
     from types import SimpleNamespace as R
 
-    from ablations.estimate import run_seconds
+    from ablations.matrix.estimate import run_seconds
 
     # resumed run: wall_s counts only the last invocation, train_s adds up over resumes
     costs = {"train_s": 800.0, "extract_s": 30.0, "geometry_s": 15.0, "eval_s": 100.0}
@@ -366,7 +366,7 @@ def test_run_seconds_prefers_the_cost_figures_to_the_wall_time():
 
 
 def test_dry_run_estimates_from_the_stub_costs(tmp_path, calls):
-    from ablations.estimate import estimates as plan_estimates
+    from ablations.matrix.estimate import estimates as plan_estimates
 
     run(tmp_path, only=["NG+P"])
     plan = build_plan(tmp_path / "m.yaml", StubTrainer())
@@ -383,7 +383,7 @@ def test_an_unseen_pair_takes_its_variants_step_time_and_its_scenes_fixed_costs(
     scene's extraction and evaluation seconds from the runs on that scene (hand-computed)."""
     from types import SimpleNamespace as R
 
-    from ablations.estimate import _estimate
+    from ablations.matrix.estimate import _estimate
 
     def rec(train_s, steps, fixed):
         return R(cost={"train_s": train_s, "extract_s": fixed}, config={"train": {"steps": steps}},
@@ -426,7 +426,7 @@ def test_peak_memory_is_the_runs_own_in_a_reused_worker(tmp_path, calls):
 
 @pytest.mark.skipif(not Path("/proc/self/statm").exists(), reason="Linux /proc only")
 def test_peak_memory_falls_back_to_sampling_where_the_reset_is_refused(monkeypatch):
-    from ablations import peak_memory
+    from ablations.run import peak_memory
 
     monkeypatch.setattr(peak_memory, "_reset_high_water_mark", lambda: False)
     meter = peak_memory.PeakMemory(interval_s=0.001).start()
@@ -440,7 +440,7 @@ def test_peak_memory_falls_back_to_sampling_where_the_reset_is_refused(monkeypat
 
 
 def test_dry_run_scales_the_estimate_by_the_steps(tmp_path, calls, capsys):
-    from ablations.estimate import estimates as plan_estimates
+    from ablations.matrix.estimate import estimates as plan_estimates
 
     run(tmp_path, only=["NG+P"])  # the stub: 100 steps, train 1.0 s, extraction 0.1 s
     m = tmp_path / "m.yaml"
@@ -475,7 +475,7 @@ def test_dry_run_scales_the_estimate_by_the_steps(tmp_path, calls, capsys):
 
 
 def test_the_makespan_puts_the_longest_runs_first_on_the_freest_worker():
-    from ablations.runner import makespan
+    from ablations.run.runner import makespan
 
     assert makespan([3, 2, 2, 1], 2) == 4  # 3 + 1 and 2 + 2
     assert makespan([5, 1, 1], 3) == 5 and makespan([1, 1, 1], 1) == 3

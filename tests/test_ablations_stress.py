@@ -9,7 +9,7 @@ from typing import Any
 
 import pytest
 
-from ablations.matrix import MatrixError, parse_matrix
+from ablations.matrix.model import MatrixError, parse_matrix
 from ablations.report.stress import (
     BOOTSTRAP,
     AxisResult,
@@ -20,8 +20,8 @@ from ablations.report.stress import (
     format_level,
 )
 from ablations.report.tables import Result
-from ablations.runner import run_matrix
-from ablations.trainer import RunOutcome, RunSpec
+from ablations.run.runner import run_matrix
+from ablations.run.trainer import RunOutcome, RunSpec
 from tests.test_ablations_stub import StubTrainer
 
 MATRIX = """\
@@ -164,7 +164,7 @@ def test_an_unrun_level_ends_the_search_and_the_cell_says_so():
 
 
 def _axis(n: int):
-    from ablations.matrix import StressAxis
+    from ablations.matrix.model import StressAxis
 
     return StressAxis("views", "stress.views", (48, 24, 12, 6)[:n])
 
@@ -201,7 +201,7 @@ def test_the_failure_rule():
 
 
 def test_format_level():
-    from ablations.matrix import StressAxis
+    from ablations.matrix.model import StressAxis
 
     ax = StressAxis("pose_rot_deg", "stress.pose_rot_deg", (0.0, 0.5, 2.0))
     assert [format_level(ax, i) for i in range(4)] == ["0", "0.5", "2", "holds"]
@@ -341,7 +341,7 @@ def test_hold_bars_pass_and_fail_by_the_breaking_rule(stub_report, tmp_path):
     ],
 )
 def test_a_bad_hold_bar_is_a_file_error(stub_report, tmp_path, bad, says):
-    from ablations.check import CheckFileError
+    from ablations.gates.check import CheckFileError
 
     with pytest.raises(CheckFileError, match=says):
         _check(stub_report, bad, tmp_path)

@@ -22,7 +22,7 @@ from typing import Annotated, Any, Literal
 import trimesh
 from pydantic import Field
 
-from ablations.trainer import RunOutcome, RunSpec, Trainer
+from ablations.run.trainer import RunOutcome, RunSpec, Trainer
 from schema import Neutral, StrictModel, apply_overrides, to_dict
 
 SCENES = ["sphere", "csg-object", "thin-rods", "bowl", "textureless-planes"]
@@ -164,7 +164,7 @@ def _log_call(event: str, run_id: str) -> None:
 
 
 class StubTrainer:
-    """Implements ablations.trainer.Trainer without training anything."""
+    """Implements ablations.run.trainer.Trainer without training anything."""
 
     def known_scenes(self) -> list[str]:
         return list(SCENES)

@@ -8,7 +8,7 @@ import math
 
 import pytest
 
-from ablations.matrix import TableSpec, parse_matrix
+from ablations.matrix.model import TableSpec, parse_matrix
 from ablations.report.charts import pareto_front, read_curve
 from ablations.report.tables import (
     Result,

@@ -116,7 +116,7 @@ def test_the_matrices_name_the_baselines_current_version():
     change that moves a result raises the version, and every matrix follows."""
     from pathlib import Path
 
-    from ablations.matrix import parse_matrix
+    from ablations.matrix.model import parse_matrix
     from classical import VERSION
 
     root = Path(__file__).resolve().parents[1]

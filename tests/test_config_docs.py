@@ -22,7 +22,7 @@ def test_the_committed_reference_is_the_generators_output():
     assert _specs() == [
         "recon.config:Config",
         "synthetic.scene:Scene",
-        "ablations.matrix:MatrixFile",
+        "ablations.matrix.file:MatrixFile",
     ]
     assert DOC.read_text() == page(_specs()), (
         "docs/config.md is stale: regenerate it with the command at its top"

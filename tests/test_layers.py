@@ -39,7 +39,7 @@ EXCEPTIONS = {
     # the ground truth of a synthetic scene: per-part labels, the synthetic-obs camera counts
     ("eval", "synthetic"): {"eval/parts.py", "eval/run_figures.py"},
     # the harness runs recon through this one adapter (and is tested with a stub trainer)
-    ("ablations", "recon"): {"ablations/recon_trainer.py"},
+    ("ablations", "recon"): {"ablations/run/recon_trainer.py"},
 }
 LIMITED = {("eval", "synthetic")}  # allowed, but only in the modules EXCEPTIONS names
 

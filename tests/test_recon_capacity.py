@@ -277,7 +277,7 @@ def test_an_auto_run_records_its_choice(tiny_sphere, tmp_path):
 
 
 def test_auto_runs_carry_the_rule_version_in_their_run_context():
-    from ablations.recon_trainer import ReconTrainer
+    from ablations.run.recon_trainer import ReconTrainer
     from recon.train import kernel_context
 
     t = ReconTrainer()

@@ -291,7 +291,7 @@ def test_the_kernels_join_the_run_id_and_the_checkpoint_key(tiny_sphere, monkeyp
     """Runs on the kernels sum in another order than the PyTorch paths (and see scenes rendered
     by the compiled tracer): their run ids (the trainer's context) and checkpoint keys say so;
     without the kernels, runs keep the ids they had before."""
-    from ablations.recon_trainer import ReconTrainer
+    from ablations.run.recon_trainer import ReconTrainer
     from recon.config import make_config
     from recon.train import run_hash
 

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import pandas as pd
 
-from ablations.matrix import Matrix, TableSpec
+from ablations.matrix.model import Matrix, TableSpec
 from ablations.report.tables import Block, Result, Row, Stat, _best, mean_std, metric_value
 from eval.metadata import MetricInfo, metric_info
 

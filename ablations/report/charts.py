@@ -32,7 +32,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.ticker import FuncFormatter  # noqa: E402
 
-from ablations.matrix import Matrix, SceneEntry  # noqa: E402
+from ablations.matrix.model import Matrix, SceneEntry  # noqa: E402
 from ablations.report.curves import CURVE_METRIC, band, has_curves  # noqa: E402
 from ablations.report.tables import Result, column_title, mean_std, metric_value  # noqa: E402
 from eval.metadata import metric_info  # noqa: E402

@@ -26,8 +26,8 @@ from typing import Any
 
 from scipy import stats
 
-from ablations.check import stale_reason
-from ablations.plan import Plan
+from ablations.gates.check import stale_reason
+from ablations.matrix.plan import Plan
 from ablations.report.paired import pairs
 from ablations.report.tables import Result
 from ablations.store import RunRecord, Store

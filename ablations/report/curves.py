@@ -29,7 +29,7 @@ from typing import NamedTuple
 import numpy as np
 import pandas as pd
 
-from ablations.matrix import Matrix
+from ablations.matrix.model import Matrix
 from ablations.report.tables import NONE, Block, Result, Row, Stat, _best, metric_value
 from eval.metadata import MetricInfo
 

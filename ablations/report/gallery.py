@@ -9,8 +9,8 @@ from collections import Counter
 from collections.abc import Callable
 from pathlib import Path
 
-from ablations.matrix import SceneEntry
-from ablations.plan import Plan
+from ablations.matrix.model import SceneEntry
+from ablations.matrix.plan import Plan
 from ablations.report.html import Viewer
 from ablations.report.meshdata import (
     GT_PREVIEW_FACES,
@@ -99,7 +99,7 @@ def scene_pictures(
     say: Callable[[str], None],
 ) -> tuple[list[tuple[str, str, str]], str | None]:
     """([(variant, card PNG, caption)], GT card PNG) of one scene; ([], None) without a GT."""
-    from ablations.report import representative
+    from ablations.report.build import representative
     from ablations.report.pictures import error_card, gt_card
 
     m = plan.matrix
@@ -153,7 +153,7 @@ def _viewer_runs(
 ) -> tuple[list[ViewerRun], dict[str, str], int]:
     """(the runs with a preview and an errors file, the GT preview per scene key, the index of
     the run shown first: the first scene's reference at its median seed)."""
-    from ablations.report import representative
+    from ablations.report.build import representative
 
     m = plan.matrix
     runs, gts, start = [], {}, None
@@ -193,7 +193,7 @@ def _viewer_runs(
 def viewer(plan: Plan, records: dict[str, RunRecord], out_dir: Path) -> Viewer:
     """The viewer's run list over the previews written by `scene_pictures`, and its scripts;
     a Viewer without config (and the reason) when three.js could not be vendored."""
-    from ablations.report import write_atomic
+    from ablations.report.build import write_atomic
 
     runs, gts, start = _viewer_runs(plan, records, out_dir)
     if not runs:

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from ablations.matrix import Matrix
+from ablations.matrix.model import Matrix
 from ablations.report.tables import Block, Result, Row, Stat, _best, mean_std, metric_value
 from eval.metadata import MetricInfo, metric_info
 

@@ -13,7 +13,7 @@ from collections.abc import Sequence
 
 import pandas as pd
 
-from ablations.matrix import Matrix
+from ablations.matrix.model import Matrix
 from ablations.report.tables import Block, Result, Row, Stat, _best, mean_std
 from eval.metadata import MetricInfo
 

@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from ablations.matrix import ViewSpec
+from ablations.matrix.model import ViewSpec
 
 __all__ = [
     "Camera",

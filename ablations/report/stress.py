@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from ablations.matrix import Matrix, SceneEntry, StressAxis
+from ablations.matrix.model import Matrix, SceneEntry, StressAxis
 from ablations.report.tables import Result, metric_value
 
 __all__ = ["BREAK_FACTOR", "FAIL_FACTOR", "BOOTSTRAP", "Level", "Breaking", "axis_runs"]

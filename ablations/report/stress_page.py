@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ablations.matrix import Matrix, SceneEntry
-from ablations.plan import Plan
+from ablations.matrix.model import Matrix, SceneEntry
+from ablations.matrix.plan import Plan
 from ablations.report.stress import (
     BOOTSTRAP,
     BREAK_FACTOR,
@@ -154,7 +154,7 @@ def _chart(found: list[AxisResult], m: Matrix, clean: SceneEntry, ax_i: int, out
 
 
 def _results(plan: Plan, records: dict[str, RunRecord]) -> list[Result]:
-    from ablations.report import _result
+    from ablations.report.build import _result
 
     return [_result(s, records.get(s.run_id)) for s in plan.runs]
 
@@ -165,7 +165,7 @@ def build_stress_report(
     """Write the stress report into `out_dir`; return index.html's path."""
     import markdown
 
-    from ablations.report import (
+    from ablations.report.build import (
         INDEX_HTML,
         INDEX_MD,
         _first_screen,

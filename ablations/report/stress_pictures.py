@@ -6,7 +6,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
-from ablations.plan import Plan
+from ablations.matrix.plan import Plan
 from ablations.report.gallery import gt_mesh_path, matrix_tau
 from ablations.report.meshdata import (
     GT_PREVIEW_FACES,
@@ -42,7 +42,7 @@ def breaking_pictures(
 ) -> dict[tuple[str, str], list[tuple[str, str]]]:
     """{(clean scene key, axis name): [(picture path, caption)]}; nothing for a scene whose GT
     mesh is not in the output folder."""
-    from ablations.report import representative
+    from ablations.report.build import representative
     from ablations.report.pictures import error_card
 
     m = plan.matrix

@@ -15,7 +15,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from ablations.matrix import Matrix, SceneEntry
+from ablations.matrix.model import Matrix, SceneEntry
 from ablations.report.tables import Result, Stat, mean_std, metric_value
 from eval.metadata import MetricInfo, metric_info
 

@@ -18,7 +18,7 @@ from typing import Any
 
 import pandas as pd
 
-from ablations.matrix import Matrix, TableSpec
+from ablations.matrix.model import Matrix, TableSpec
 from eval.metadata import COST_METRICS, MetricInfo, metric_info
 from eval.metadata import metric_value as lookup
 

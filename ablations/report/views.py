@@ -8,7 +8,7 @@ scene the matrix's single `pictures.direction`.
 
 from __future__ import annotations
 
-from ablations.matrix import PictureSpec, ViewSpec
+from ablations.matrix.model import PictureSpec, ViewSpec
 
 __all__ = ["DEFAULT_VIEWS", "scene_views"]
 

@@ -17,9 +17,9 @@ from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
-from ablations.env import environment
-from ablations.peak_memory import PeakMemory
-from ablations.trainer import RunOutcome, RunSpec, Trainer
+from ablations.run.env import environment
+from ablations.run.peak_memory import PeakMemory
+from ablations.run.trainer import RunOutcome, RunSpec, Trainer
 
 __all__ = ["execute_run", "last_line", "partial_dir", "remove_stale"]
 

@@ -1,4 +1,4 @@
-"""Runs of a variant whose `method` is a command (ablations/methods.py; the contract is
+"""Runs of a variant whose `method` is a command (ablations/matrix/methods.py; the contract is
 docs/methods.md): export the scene's training views, run the command, evaluate its mesh with the
 scene's protocol exactly as recon's own runs are evaluated.
 
@@ -20,8 +20,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ablations.methods import METHOD_KEY, CommandMethod, argv, named_file
-from ablations.trainer import RunOutcome, RunSpec, Trainer
+from ablations.matrix.methods import METHOD_KEY, CommandMethod, argv, named_file
+from ablations.run.trainer import RunOutcome, RunSpec, Trainer
 
 __all__ = ["CommandTrainer", "MethodRouter", "TAIL_CHARS"]
 
@@ -160,7 +160,7 @@ class CommandTrainer:
     """One run of a command method: the Trainer's `run` for RunSpec.config {"method": ...}."""
 
     def run(self, spec: RunSpec, out_dir: Path) -> RunOutcome:
-        from ablations.recon_trainer import eval_settings, save_gt, scene_dataset
+        from ablations.run.recon_trainer import eval_settings, save_gt, scene_dataset
         from data import save_dataset
         from eval import run_figures
 

@@ -2,7 +2,7 @@
 
 The harness never imports a method directly; it talks to a `Trainer` (nerfbaselines' design;
 docs/ablations.md, "The trainer contract"): the real adapter is
-`ablations.recon_trainer.ReconTrainer`, tests pass a stub. A trainer must be picklable (it
+`ablations.run.recon_trainer.ReconTrainer`, tests pass a stub. A trainer must be picklable (it
 travels to spawned worker processes and Ray workers).
 """
 
@@ -37,9 +37,10 @@ class RunSpec:
     gt_path: Path | None = None  # where the trainer may save the ground-truth mesh (once)
     progress: bool = False  # show the trainer's own progress bar
     # What changes the result but is not in the config (torch threads, the prior's version,
-    # a dataset's identity): part of the run id (ablations/plan.py run_id), recorded with the run.
+    # a dataset's identity): part of the run id (ablations/matrix/plan.py run_id), recorded
+    # with the run.
     context: dict[str, Any] = field(default_factory=dict)
-    # A dataset entry's data (ablations/plan.py data_spec): {path, fmt, downscale, max_side,
+    # A dataset entry's data (ablations/matrix/plan.py data_spec): {path, fmt, downscale, max_side,
     # protocol, gt: {points, mesh, obs_mask, plane}}; None for a bundled scene
     data: dict[str, Any] | None = None
 

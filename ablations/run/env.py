@@ -20,7 +20,7 @@ from typing import Any
 
 __all__ = ["environment", "git_state", "REPO_ROOT"]
 
-REPO_ROOT = Path(__file__).resolve().parent.parent
+REPO_ROOT = Path(__file__).resolve().parents[2]
 _PACKAGES = ("torch", "numpy", "open3d", "trimesh", "surfbench")
 
 

@@ -1,4 +1,4 @@
-"""The ablation matrix file: reading it (its schema is ablations/matrix_file.py) into the
+"""The ablation matrix file: reading it (its schema is ablations/matrix/file.py) into the
 `Matrix` the rest of the harness uses.
 
 A matrix YAML lists `name`, `description`, `base` (overrides for every variant), `variants`
@@ -8,7 +8,7 @@ label}, or a dataset entry {name, data, format, image, protocol, gt}), `seeds`, 
 to the matrix file's folder or to $SURFBENCH_DATA (`DataSource`). Every
 problem is reported with its YAML path (`variants[3].overrides: ...`, 0-based indices) and the
 file name, all at once, before anything runs. Checks that need the trainer (config keys, scene
-names) live in `ablations.plan`. The schema is documented in docs/ablations.md.
+names) live in `ablations.matrix.plan`. The schema is documented in docs/ablations.md.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from typing import Any
 import yaml
 from pydantic import ValidationError as _PydanticError
 
-from ablations.matrix_file import (
+from ablations.matrix.file import (
     DEFAULT_COST,
     GT_FILES,
     PLOTS,
@@ -34,7 +34,7 @@ from ablations.matrix_file import (
     stress_key,
     table_columns,
 )
-from ablations.methods import CommandMethod
+from ablations.matrix.methods import CommandMethod
 from eval.metadata import METRICS
 from schema import (
     did_you_mean,
@@ -66,7 +66,7 @@ __all__ = [
     "did_you_mean",
 ]
 
-BUNDLED_DIR = Path(__file__).parent / "matrices"
+BUNDLED_DIR = Path(__file__).parent.parent / "matrices"
 DATA_ENV = "SURFBENCH_DATA"  # the folder that relative `data:` and `gt:` paths may also be under
 flatten_overrides = flatten  # {"a": {"b": 1}, "c.d": 2} -> {"a.b": 1, "c.d": 2}
 

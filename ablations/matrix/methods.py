@@ -6,7 +6,7 @@
                  format: nerf, mesh: mesh.ply}
 
 The contract (what the command receives and must write, how it is timed and identified) is
-docs/methods.md; ablations/command_trainer.py runs it. This module holds the schema and the
+docs/methods.md; ablations/run/command_trainer.py runs it. This module holds the schema and the
 rules that are checked when the matrix is read, before anything runs.
 """
 

@@ -3,7 +3,7 @@ carry no bar because every run sits at their worst bound (`saturation_warnings`)
 
 A proposed bar sits K seed standard deviations beyond the mean of the ok seeds, in the metric's
 bad direction (docs/ablations.md, "Setting bars"); the file says in comments how each bar was
-set, for a human to review and commit. `ablate --check` reads it back (ablations/check.py).
+set, for a human to review and commit. `ablate --check` reads it back (ablations/gates/check.py).
 """
 
 from __future__ import annotations
@@ -17,9 +17,9 @@ from collections.abc import Mapping, Sequence
 from decimal import ROUND_CEILING, ROUND_FLOOR, Decimal
 from pathlib import Path
 
-from ablations.baseline import zero_tolerance
-from ablations.check import run_value, stale_reason
-from ablations.plan import Plan
+from ablations.gates.baseline import zero_tolerance
+from ablations.gates.check import run_value, stale_reason
+from ablations.matrix.plan import Plan
 from ablations.store import RunRecord
 from eval.metadata import COST_METRICS, metric_info
 
@@ -153,7 +153,7 @@ def propose_bars(
     today: str | None = None,
 ) -> str:
     """A threshold file (YAML text with comments) for the matrix's metrics, one bar per
-    (variant, scene) that has ok runs; `ablations.check.load_thresholds` reads it back."""
+    (variant, scene) that has ok runs; `ablations.gates.check.load_thresholds` reads it back."""
     today = today or dt.date.today().isoformat()
     m = plan.matrix
     body: list[str] = []

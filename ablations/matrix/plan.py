@@ -17,7 +17,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ablations.matrix import (
+from ablations.matrix.methods import METHOD_KEY, method_identity
+from ablations.matrix.model import (
     DataSource,
     Matrix,
     MatrixError,
@@ -26,8 +27,7 @@ from ablations.matrix import (
     parse_matrix,
     resolve_matrix_path,
 )
-from ablations.methods import METHOD_KEY, method_identity
-from ablations.trainer import RunSpec, Trainer
+from ablations.run.trainer import RunSpec, Trainer
 from schema import ConfigError, config_hash, parse_override_args
 
 __all__ = [

@@ -1,6 +1,6 @@
 """Executors map RunSpec -> RunOutcome; everything else (store, resume, report) is shared.
 
-Both call the same `execute_run` inside the worker (ablations/run_folder.py: the run's folder,
+Both call the same `execute_run` inside the worker (ablations/run/folder.py: the run's folder,
 its provenance and its peak memory). A run past its timeout has its worker killed: a fresh
 process replaces it (local), or Ray's force-cancel kills the task's worker (ray). A local run's
 clock starts when its worker takes it up, so a replacement worker's start (a fork of the fork
@@ -24,8 +24,8 @@ from pathlib import Path
 from typing import Any
 
 from ablations.errors import UsageError
-from ablations.run_folder import execute_run, last_line
-from ablations.trainer import RunOutcome, RunSpec, Trainer
+from ablations.run.folder import execute_run, last_line
+from ablations.run.trainer import RunOutcome, RunSpec, Trainer
 
 __all__ = [
     "WORKER_START_ENV",

@@ -13,7 +13,7 @@ import sys
 import time
 from typing import Any, TextIO
 
-from ablations.trainer import RunOutcome, RunSpec
+from ablations.run.trainer import RunOutcome, RunSpec
 
 __all__ = ["Progress", "run_name"]
 

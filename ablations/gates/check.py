@@ -39,10 +39,10 @@ import yaml
 from pydantic import BaseModel, ConfigDict, ValidationError, model_validator
 
 from ablations.errors import UsageError
-from ablations.matrix import did_you_mean
-from ablations.plan import Plan
+from ablations.matrix.model import did_you_mean
+from ablations.matrix.plan import Plan
+from ablations.run.trainer import RunSpec
 from ablations.store import RunRecord
-from ablations.trainer import RunSpec
 from eval.metadata import COST_METRICS, METRICS, metric_info
 
 __all__ = [

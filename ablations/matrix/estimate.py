@@ -13,10 +13,10 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from ablations.check import stale_reason
-from ablations.plan import Plan
+from ablations.gates.check import stale_reason
+from ablations.matrix.plan import Plan
+from ablations.run.trainer import RunSpec
 from ablations.store import Store
-from ablations.trainer import RunSpec
 
 __all__ = ["PlanRow", "est_notes", "est_text", "estimates", "fmt_s", "run_seconds"]
 

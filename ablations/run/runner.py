@@ -21,8 +21,9 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from ablations.bars import propose_bars, saturation_warnings
-from ablations.baseline import (
+from ablations.errors import UsageError
+from ablations.gates.bars import propose_bars, saturation_warnings
+from ablations.gates.baseline import (
     BAD_VERDICTS,
     Change,
     compare_to_baseline,
@@ -30,17 +31,16 @@ from ablations.baseline import (
     load_baseline,
     unmatched_runs,
 )
-from ablations.check import BarResult, check_bars, format_check, load_thresholds
-from ablations.command_trainer import MethodRouter
-from ablations.env import REPO_ROOT, environment, git_state
-from ablations.errors import UsageError
-from ablations.estimate import PlanRow, est_notes, est_text, estimates, fmt_s
-from ablations.executors import make_executor, threads_per_worker
-from ablations.plan import NO_DATA_ID, Plan, build_plan
-from ablations.progress import Progress
-from ablations.run_folder import remove_stale
+from ablations.gates.check import BarResult, check_bars, format_check, load_thresholds
+from ablations.matrix.estimate import PlanRow, est_notes, est_text, estimates, fmt_s
+from ablations.matrix.plan import NO_DATA_ID, Plan, build_plan
+from ablations.run.command_trainer import MethodRouter
+from ablations.run.env import REPO_ROOT, environment, git_state
+from ablations.run.executors import make_executor, threads_per_worker
+from ablations.run.folder import remove_stale
+from ablations.run.progress import Progress
+from ablations.run.trainer import RunSpec, Trainer
 from ablations.store import STORE_NAME, Store
-from ablations.trainer import RunSpec, Trainer
 
 __all__ = [
     "run_matrix",
@@ -78,7 +78,9 @@ class Summary:
     baseline_unmatched: int = 0  # selected runs without an ok baseline run to compare with
     threads: int = 1  # torch threads per run (part of the ids)
     workers: int = 1  # runs in flight at once (the dry run's wall-time estimate)
-    warnings: list[str] = field(default_factory=list)  # metrics at their bound (ablations.bars)
+    warnings: list[str] = field(
+        default_factory=list
+    )  # metrics at their bound (ablations.gates.bars)
     bars: list[BarResult] | None = None  # --check
     check_report: Path | None = None  # OUT/check.md
     proposed: Path | None = None  # --propose-bars
@@ -212,9 +214,9 @@ def run_matrix(
     MatrixError (bad matrix or options), UsageError (a busy or unwritable folder, bad options,
     no store at `baseline`, a malformed `check` file); a run's failure is recorded. With
     `baseline` (an output folder of an earlier matrix run) the selection is compared with it
-    (ablations/baseline.py) into OUT/baseline.md; with `check` (a threshold file) its bars are
-    checked (ablations/check.py) into OUT/check.md; `propose` writes bars from the store
-    (ablations/bars.py, `sigmas` standard deviations beyond the mean).
+    (ablations/gates/baseline.py) into OUT/baseline.md; with `check` (a threshold file) its bars are
+    checked (ablations/gates/check.py) into OUT/check.md; `propose` writes bars from the store
+    (ablations/gates/bars.py, `sigmas` standard deviations beyond the mean).
     """
     t0 = time.time()
     _check_options(workers, tolerance_pct, sigmas, propose)
@@ -223,7 +225,7 @@ def run_matrix(
             "--propose-bars reads the store: leave out --dry-run (or use --report-only)"
         )
     if trainer is None:
-        from ablations.recon_trainer import ReconTrainer
+        from ablations.run.recon_trainer import ReconTrainer
 
         trainer = ReconTrainer()
     # runs of command variants go to the command trainer, the rest to `trainer`
@@ -261,7 +263,7 @@ def run_matrix(
         summary.counts = dict(Counter(r.status for k, r in records.items() if k in selected))
         summary.warnings = saturation_warnings(plan, records)
         if report:
-            from ablations.report import build_report
+            from ablations.report.build import build_report
 
             summary.report = build_report(
                 plan, store, out_dir, say=_report_say if progress else None
@@ -309,10 +311,10 @@ def _threads(threads: int | str, executor: str, workers: int | None) -> int:
 
 
 def _compare(summary: Summary, plan: Plan, records, base, baseline, tolerance_pct) -> None:
-    """--baseline: the comparison into OUT/baseline.md (ablations/baseline.py)."""
+    """--baseline: the comparison into OUT/baseline.md (ablations/gates/baseline.py)."""
     if base is None:
         return
-    from ablations.report import write_atomic
+    from ablations.report.build import write_atomic
 
     selected = [records[s.run_id] for s in plan.selected if s.run_id in records]
     chosen = {r.id: r for r in selected}
@@ -324,10 +326,10 @@ def _compare(summary: Summary, plan: Plan, records, base, baseline, tolerance_pc
 
 
 def _check(summary: Summary, plan: Plan, records, bars, path) -> None:
-    """--check: every bar against the store, into OUT/check.md (ablations/check.py)."""
+    """--check: every bar against the store, into OUT/check.md (ablations/gates/check.py)."""
     if bars is None:
         return
-    from ablations.report import write_atomic
+    from ablations.report.build import write_atomic
 
     summary.bars = check_bars(bars, plan, records)
     summary.check_report = summary.out_dir / "check.md"
@@ -336,7 +338,7 @@ def _check(summary: Summary, plan: Plan, records, bars, path) -> None:
 
 def _propose(plan: Plan, records, sigmas: float, store_path: Path, out: str | Path) -> Path:
     """--propose-bars: a threshold file from the store, written atomically."""
-    from ablations.report import write_atomic
+    from ablations.report.build import write_atomic
 
     text = propose_bars(plan, records, sigmas, store_path)
     try:

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import trimesh
 
-from ablations.trainer import RunOutcome, RunSpec
+from ablations.run.trainer import RunOutcome, RunSpec
 
 __all__ = ["ReconTrainer", "eval_settings", "save_gt", "scene_dataset"]
 
@@ -76,14 +76,15 @@ def save_gt(dataset: Any, path: Path | None) -> None:
 
 def eval_settings() -> Any:
     """recon's default evaluation settings (EvalConfig): how every run's mesh is scored, also a
-    command method's (ablations/command_trainer.py)."""
+    command method's (ablations/run/command_trainer.py)."""
     from recon.config import make_config
 
     return make_config({}).eval
 
 
 class ReconTrainer:
-    """Implements ablations.trainer.Trainer with recon (config, train) and synthetic (scenes)."""
+    """Implements ablations.run.trainer.Trainer with recon (config, train) and synthetic
+    (scenes)."""
 
     def known_scenes(self) -> list[str]:
         return list(_synthetic()[2]())

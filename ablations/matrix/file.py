@@ -1,5 +1,5 @@
 """The matrix YAML's schema (pydantic): every key with its type and rule, checked all at once so
-that each problem is reported with its YAML path. ablations/matrix.py reads a file through it
+that each problem is reported with its YAML path. ablations/matrix/model.py reads a file through it
 into the `Matrix` the harness uses; docs/config.md lists the schema (generated from it).
 """
 
@@ -20,7 +20,7 @@ from pydantic import (
     model_validator,
 )
 
-from ablations.methods import CommandMethod
+from ablations.matrix.methods import CommandMethod
 from eval.metadata import COST_METRICS, METRICS
 from schema import (
     AS_TUPLE,

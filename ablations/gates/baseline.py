@@ -26,8 +26,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ablations.errors import UsageError
+from ablations.run.trainer import RunSpec
 from ablations.store import STORE_NAME, RunRecord, Store
-from ablations.trainer import RunSpec
 from eval.metadata import COST_METRICS, metric_info, metric_value
 
 __all__ = [

@@ -1,0 +1,1 @@
+"""The matrix: its file's schema, the parsed matrix, the plan of runs and its estimate."""
