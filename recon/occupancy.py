@@ -25,7 +25,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 
-from recon.sampling import SDFGrid, sample_pdf, stratified, upsample_weights
+from recon.placement import SDFGrid, sample_pdf, stratified, upsample_weights
 
 __all__ = ["occupancy_from_sdf_grid", "occupied_points", "occupied_sections", "occupied_span"]
 

@@ -20,8 +20,8 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from recon.encoding import HashGrid
+from recon.placement import sample_pdf, stratified
 from recon.rendering import weights_from_alphas
-from recon.sampling import sample_pdf, stratified
 
 __all__ = ["ProposalNetwork", "ProposalLevel", "proposal_samples", "edges_of"]
 
@@ -54,7 +54,7 @@ class ProposalLevel(NamedTuple):
 
 def edges_of(t: Tensor, far: Tensor) -> Tensor:
     """Section edges [R, S + 1] of sorted samples t [R, S]: each sample starts a section, the
-    last one ends at far (recon.sampling.sections' convention)."""
+    last one ends at far (recon.placement.sections' convention)."""
     return torch.cat([t, torch.maximum(far[:, None], t[:, -1:])], dim=-1)
 
 

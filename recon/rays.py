@@ -17,7 +17,7 @@ from torch import Tensor
 
 from data.dataset import Dataset, pixel_rays
 from recon.fields import Frame
-from recon.sampling import ray_box
+from recon.placement import ray_box
 
 __all__ = ["RayBatch", "PixelRays", "RayBank", "view_rays"]
 

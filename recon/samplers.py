@@ -15,7 +15,7 @@ the model's `state_dict` and of every checkpoint.
 The last two take one interval per ray: with `sampling.occupancy` it is the span of the ray's
 occupied cells, and rays that cross none get no samples.
 
-The pure functions they use are in recon/sampling.py and recon/occupancy.py.
+The pure functions they use are in recon/placement.py and recon/occupancy.py.
 """
 
 from __future__ import annotations
@@ -28,8 +28,8 @@ from torch import Tensor, nn
 
 from recon.config import PriorConfig, SamplingConfig
 from recon.occupancy import occupancy_from_sdf_grid, occupied_sections, occupied_span
+from recon.placement import SDFGrid, grid_samples, neus_samples, sections, stratified
 from recon.proposal import ProposalLevel, ProposalNetwork, proposal_samples
-from recon.sampling import SDFGrid, grid_samples, neus_samples, sections, stratified
 from recon.schedule import StepState
 
 __all__ = ["Samples", "Sampler", "GridSampler", "NeusSampler", "ProposalSampler", "make_sampler"]

@@ -40,9 +40,9 @@ from recon.fields import Frame
 from recon.losses import psnr_from_mse
 from recon.model import SurfaceModel, count_params
 from recon.objective import Objective, StepLoss
+from recon.placement import SDFGrid
 from recon.prior import MVSPrior, load_or_build_prior, mvs_config, prior_record
 from recon.rays import RayBank, RayBatch
-from recon.sampling import SDFGrid
 from recon.schedule import StepState, step_state
 from schema import config_hash, to_dict
 

@@ -7,7 +7,7 @@ import torch
 from recon.config import make_config
 from recon.fields import Background, ColorNetwork, Frame, SDFNetwork
 from recon.model import SurfaceModel, count_params
-from recon.sampling import ray_box
+from recon.placement import ray_box
 from recon.schedule import step_state
 
 SMALL = {

@@ -9,7 +9,7 @@ import synthetic
 from recon.config import make_config
 from recon.model import SurfaceModel
 from recon.occupancy import occupancy_from_sdf_grid, occupied_points, occupied_sections
-from recon.sampling import SDFGrid, ray_box
+from recon.placement import SDFGrid, ray_box
 from recon.schedule import step_state
 
 

@@ -3,7 +3,7 @@ from __future__ import annotations
 import pytest
 import torch
 
-from recon.sampling import (
+from recon.placement import (
     SDFGrid,
     grid_samples,
     neus_samples,
