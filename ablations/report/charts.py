@@ -34,6 +34,7 @@ from matplotlib.ticker import FuncFormatter  # noqa: E402
 
 from ablations.matrix.model import Matrix, SceneEntry  # noqa: E402
 from ablations.report.curves import CURVE_METRIC, band, has_curves  # noqa: E402
+from ablations.report.png import save_png
 from ablations.report.tables import Result, column_title, mean_std, metric_value  # noqa: E402
 from eval.metadata import metric_info  # noqa: E402
 
@@ -123,7 +124,7 @@ def read_losses(path: Path) -> dict[str, list[float]]:
 
 def _save(fig: Any, out_dir: Path, stem: str) -> None:
     (out_dir / stem).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out_dir / f"{stem}.png", dpi=100)
+    save_png(fig, out_dir / f"{stem}.png")
     fig.savefig(out_dir / f"{stem}.svg", metadata={"Date": None})
     plt.close(fig)
 

@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from ablations.matrix.model import ViewSpec
+from ablations.report.png import save_png
 
 __all__ = [
     "Camera",
@@ -224,7 +225,7 @@ def _save(fig: Any, out_png: Path) -> None:
     import matplotlib.pyplot as plt
 
     out_png.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out_png, dpi=100)
+    save_png(fig, out_png)
     plt.close(fig)
 
 
