@@ -163,6 +163,14 @@ def test_an_unrun_level_ends_the_search_and_the_cell_says_so():
     assert cell == "holds to 24 (later levels not run)"
 
 
+def test_an_axis_with_no_stressed_level_run_says_so():
+    lv = _levels({0: 0.01, 1: 0.01}, {}, {})
+    b = breaking_point(lv)
+    assert AxisResult("A", None, _axis(3), lv, b, failure_counts(lv)).cell() == (
+        "no stressed level run"
+    )
+
+
 def _axis(n: int):
     from ablations.matrix.model import StressAxis
 
@@ -212,7 +220,8 @@ def test_format_level():
 
 class StressStub(StubTrainer):
     """The stub, with a scene `stress.views` and `stress.pose_rot_deg`: chamfer grows as views
-    go and pose noise comes; variant B (analytic) breaks at 2° and fails at 4°."""
+    go and pose noise comes; variant B (analytic) breaks at 2° and diverges at 4° and at 4
+    views."""
 
     def validate_scene(self, scene: str, overrides: dict[str, Any]) -> None:
         rest = {k: v for k, v in overrides.items() if not k.startswith("stress.")}
@@ -228,7 +237,7 @@ class StressStub(StubTrainer):
         views = spec.scene_overrides.get("stress.views", 16)
         rot = spec.scene_overrides.get("stress.pose_rot_deg", 0.0)
         b = spec.variant == "B"
-        if b and rot >= 4:
+        if b and (rot >= 4 or views <= 4):
             return RunOutcome("diverged", "loss is NaN", log=None)
         out = super().run(spec, out_dir)
         grow = (16 / views) ** 0.4 * (1 + (3.0 if b else 0.3) * rot / 2)
@@ -262,7 +271,7 @@ def stub_report(tmp_path_factory):
 def test_the_stub_matrix_runs_every_level(stub_report):
     s, out = stub_report
     assert s.ran == len(s.plan) == 2 * 2 * (1 + 2 + 2)  # variants × seeds × (clean + levels)
-    assert s.counts == {"ok": 18, "diverged": 2}
+    assert s.counts == {"ok": 16, "diverged": 4}
 
 
 def test_the_report_puts_where_it_breaks_first(stub_report):
@@ -275,7 +284,15 @@ def test_the_report_puts_where_it_breaks_first(stub_report):
     # B: × 4 at 2° (breaks), diverged at 4°
     assert "holds to 4" in rows["A"].split("|")[2] and "holds to 4" in rows["A"].split("|")[3]
     assert rows["B"].split("|")[3].strip() == "2"
+    assert rows["B"].split("|")[2].strip() == "4"
     assert (out / "tables" / "stress.csv").is_file() and (out / "index.html").is_file()
+    # pictures at the breaking level: B's surface at 2°, and why there is none at 4 views
+    assert (out / "pictures" / "stress").is_dir()
+    assert "![B on sphere, pose_rot_deg = 2 (breaks there)" in text
+    assert (
+        "B on sphere, views = 4: no surface to show, 2 of 2 runs failed (diverged: loss is NaN)"
+        in text
+    )
 
 
 def test_the_report_gives_failure_rates_per_level(stub_report):

@@ -220,10 +220,11 @@ def _first_screen(plan: Plan, records: dict[str, RunRecord]) -> tuple[str, ...]:
     """What a reader must know before any figure: how many runs, from which code, when."""
     recs = list(records.values())
     m = plan.matrix
-    scenes = f"{len(m.scenes)} scenes"
+    scenes = f"{len(m.scenes)} scene{'s' * (len(m.scenes) != 1)}"
     if m.stress:  # the stressed levels are scene entries of their own
         levels = sum(len(a.levels) - 1 for a in m.stress)
-        scenes = (f"{len(m.clean_scenes())} scenes × (clean + {levels} stressed levels on "
+        n = len(m.clean_scenes())
+        scenes = (f"{n} scene{'s' * (n != 1)} × (clean + {levels} stressed levels on "
                   f"{len(m.stress)} axes)")  # fmt: skip
     lines = [
         f"Matrix {m.name}: {len(m.variants)} variants × {scenes} × "

@@ -163,6 +163,8 @@ class AxisResult:
         span = f"[{format_level(ax, b.low)}–{format_level(ax, b.high)}]"
         if b.low == b.high:
             span = ""
+        if b.index is None and b.last_run == 0:
+            return "no stressed level run"
         if b.index is None:
             last = format_level(ax, b.last_run)
             tail = "" if b.last_run == len(ax.levels) - 1 else " (later levels not run)"

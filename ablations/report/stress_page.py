@@ -64,8 +64,10 @@ def breaks_markdown(found: list[AxisResult], m: Matrix) -> list[str]:
                 for ax in m.stress
             ]
             rows.append([v.label] + [c.cell() for c in cells])
-        header = ["variant"] + [f"{ax.name} ({format_level(ax, 0)} → {ax.levels[-1]})"
-                                for ax in m.stress]  # fmt: skip
+        header = ["variant"] + [
+            f"{ax.name} ({format_level(ax, 0)} → {format_level(ax, len(ax.levels) - 1)})"
+            for ax in m.stress
+        ]
         out += [f"**{clean.label}**", ""] + _md_table(header, rows) + [""]
     return out
 
@@ -202,7 +204,7 @@ def build_stress_report(
             ]
             md += _md_table(header, rows) + [""]
             for png, caption in pics.get((clean.key, axis.name), []):
-                md += [f"![{caption}]({png})", "", caption, ""]
+                md += ([f"![{caption}]({png})", ""] if png else []) + [caption, ""]
     md += ["## Provenance", ""] + [f"- {k}: {v}" for k, v in _provenance(plan, records, store)]
     md += ["", "## Runs", "", "Per-run figures: [tables/stress.csv](tables/stress.csv).", ""]
     run_rows = [[r[c] for c in ("variant", "scene", "seed", "status", "wall", "reason")]

@@ -39,16 +39,17 @@ def breaking_pictures(
     out_dir: Path,
     found: list[AxisResult],
     say: Callable[[str], None],
-) -> dict[tuple[str, str], list[tuple[str, str]]]:
-    """{(clean scene key, axis name): [(picture path, caption)]}; nothing for a scene whose GT
-    mesh is not in the output folder."""
+) -> dict[tuple[str, str], list[tuple[str | None, str]]]:
+    """{(clean scene key, axis name): [(picture path, caption)]}, the path None where every run
+    at the level failed (the caption says why); nothing for a scene whose GT mesh is not in the
+    output folder."""
     from ablations.report.build import representative
     from ablations.report.pictures import error_card
 
     m = plan.matrix
     tau = matrix_tau(records)
     by_key = {r.run_id: r for r in plan.runs}
-    out: dict[tuple[str, str], list[tuple[str, str]]] = {}
+    out: dict[tuple[str, str], list[tuple[str | None, str]]] = {}
     gts: dict[str, tuple] = {}
     for a in found:
         key = a.scene.key
@@ -61,15 +62,25 @@ def breaking_pictures(
         level = shown_level(a)
         runs = a.levels[level].runs
         ids = {r.run_id for r in plan.runs} & set(records)
-        recs = [
+        at_level = [
             records[i]
-            for i in ids
+            for i in sorted(ids)
             if by_key[i].variant == a.variant
-            and records[i].status == "ok"
             and records[i].seed in runs
             and _level_of(plan, by_key[i].scene_key, a) == level
         ]
+        recs = [r for r in at_level if r.status == "ok"]
         rep = representative(recs, "chamfer")
+        if gt is not None and rep is None and at_level:  # every run there failed: say how
+            lv = format_level(a.axis, level)
+            why = sorted({f"{r.status}: {r.reason}" if r.reason else r.status for r in at_level})
+            caption = (
+                f"{m.variant(a.variant).label} on {a.scene.label}, {a.axis.name} = {lv}: no "
+                f"surface to show, {len(at_level)} of {len(at_level)} runs failed "
+                f"({'; '.join(why)})"
+            )
+            out.setdefault((key, a.axis.name), []).append((None, caption))
+            continue
         if gt is None or rep is None or rep.run_dir is None or rep.mesh is None:
             continue
         mesh = out_dir / rep.run_dir / rep.mesh
