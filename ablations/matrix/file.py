@@ -401,6 +401,16 @@ class MatrixFile(StrictModel):
         description="per scene name: the chamfer targets of the time-to-reach table (default: "
         "quantiles of the reference's final chamfer)",
     )
+    budgets: Annotated[
+        tuple[Annotated[int, Field(ge=1)], ...],
+        AS_TUPLE,
+        Explain("expected a list of step counts >= 1"),
+    ] = Field(
+        (),
+        description="training budgets (steps): each of the core's variants runs at each one, "
+        'its schedules scaled with it (docs/ablations.md, "Budgets"); empty: the config\'s '
+        "own",
+    )
     stress: dict[str, StressLevels] = Field(
         {},
         description="stress axes: scene key (bare names are under `stress.`) -> levels, the "
@@ -462,6 +472,13 @@ class MatrixFile(StrictModel):
     def _view_scenes(cls, pictures: PicturesEntry, info: ValidationInfo) -> PicturesEntry:
         _known_scene_names(pictures.views, info, ("views",))
         return pictures
+
+    @field_validator("budgets")
+    @classmethod
+    def _distinct_budgets(cls, budgets: tuple[int, ...]) -> tuple[int, ...]:
+        if len(set(budgets)) != len(budgets):
+            raise ValueError(f"budgets {list(budgets)} repeat a value")
+        return budgets
 
     @field_validator("seeds")
     @classmethod

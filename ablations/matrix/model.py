@@ -87,6 +87,12 @@ class Variant:
     overrides: dict[str, Any]  # the variant's own overrides (dotted keys)
     index: int  # position in the file, for error paths
     method: CommandMethod | None = None  # another program instead of the core (docs/methods.md)
+    budget: int | None = None  # training steps of a `budgets` matrix (None: the config's own)
+    base_id: str = ""  # the id as written, before the budget was appended
+
+    @property
+    def written_id(self) -> str:
+        return self.base_id or self.id
 
 
 @dataclass(frozen=True)
@@ -202,6 +208,7 @@ class Matrix:
     # per scene name: the chamfer targets of the "time to reach" table (absent: the default)
     time_to: dict[str, tuple[float, ...]] = field(default_factory=dict)
     stress: tuple[StressAxis, ...] = ()  # the stress axes (docs/stress.md)
+    budgets: tuple[int, ...] = ()  # training budgets in steps (docs/ablations.md, "Budgets")
 
     def variant(self, vid: str) -> Variant:
         return next(v for v in self.variants if v.id == vid)
@@ -269,15 +276,39 @@ def parse_matrix(path: Path) -> Matrix:
     return Matrix(
         path=path, text=text, hash=hashlib.sha256(text.encode()).hexdigest()[:16], name=f.name,
         description=f.description or "", base=f.base,
-        variants=tuple(
-            Variant(v.id, v.label or v.id, v.overrides, i, v.method)
-            for i, v in enumerate(f.variants)
-        ),
-        reference=f.reference or f.variants[0].id, scenes=tuple(scenes), seeds=f.seeds,
+        variants=_budgeted(f), budgets=f.budgets,
+        reference=_reference(f), scenes=tuple(scenes), seeds=f.seeds,
         metrics=f.metrics, timeout_s=f.timeout_s, tables=_tables(f), charts=_charts(f),
         pictures=_pictures(f.pictures), time_to={k: tuple(v) for k, v in f.time_to.items()},
         stress=axes,
     )  # fmt: skip
+
+
+def budget_id(vid: str, steps: int) -> str:
+    """A variant's id at a budget: `NG+P@6000`."""
+    return f"{vid}@{steps}"
+
+
+def _budgeted(f: MatrixFile) -> tuple[Variant, ...]:
+    """The variants, each of the core's once per budget (in budget order within the variant);
+    a command variant has no steps and runs once."""
+    out = []
+    for i, v in enumerate(f.variants):
+        label = v.label or v.id
+        if not f.budgets or v.method is not None:
+            out.append(Variant(v.id, label, v.overrides, i, v.method))
+            continue
+        for b in f.budgets:
+            out.append(Variant(budget_id(v.id, b), f"{label}, {b} steps", v.overrides, i,
+                               None, b, v.id))  # fmt: skip
+    return tuple(out)
+
+
+def _reference(f: MatrixFile) -> str:
+    """The Δ row: as written, at the first budget when there are budgets."""
+    ref = f.reference or f.variants[0].id
+    core = next(v for v in f.variants if v.id == ref).method is None
+    return budget_id(ref, f.budgets[0]) if f.budgets and core else ref
 
 
 def _stressed(clean: SceneEntry, axes: tuple[StressAxis, ...]) -> list[SceneEntry]:

@@ -134,6 +134,11 @@ def _variant_configs(m: Matrix, trainer: Trainer, sets: dict, problems: list[str
         if not (base_ok and sets_ok):
             continue
         ov = {**m.base, **v.overrides, **sets}
+        if v.budget is not None:
+            scaled = _budget(problems, path, trainer, ov, v.budget)
+            if scaled is _FAILED:
+                continue
+            ov = {**ov, **scaled}
         cfg = _attempt(problems, f"{path} (with base and --set)", trainer.resolve, ov)
         if cfg is _FAILED:
             continue
@@ -146,6 +151,19 @@ def _variant_configs(m: Matrix, trainer: Trainer, sets: dict, problems: list[str
         resolved[blob] = v.id
         combined[v.id] = ov
     return combined
+
+
+def _budget(problems: list[str], path: str, trainer: Trainer, ov: dict, steps: int) -> Any:
+    """The overrides of a variant at a budget, through the trainer's optional
+    `budget_overrides(overrides, steps)` (the core's: recon/budget.py)."""
+    scale = getattr(trainer, "budget_overrides", None)
+    if scale is None:
+        problems.append(
+            f"budgets: this trainer cannot scale a config to a budget "
+            f"(it has no budget_overrides); {path} cannot run at {steps} steps"
+        )
+        return _FAILED
+    return _attempt(problems, f"{path} at {steps} steps", scale, ov, steps)
 
 
 def data_identity(src: DataSource) -> dict[str, Any]:
@@ -224,17 +242,21 @@ def _narrow(
     problems: list[str],
 ) -> tuple[set, set, set]:
     ids = [v.id for v in m.variants]
-    names = [s.name for s in m.scenes] + [s.key for s in m.scenes]
+    # a variant as written names all its budgets (`--only NG+P`: NG+P@1500, NG+P@6000, ...)
+    written = {w: {v.id for v in m.variants if v.written_id == w} for w in
+               dict.fromkeys(v.written_id for v in m.variants)}  # fmt: skip
     for vid in only or []:
-        if vid not in ids:
-            problems.append(f"--only: no variant {vid!r} in the matrix.{did_you_mean(vid, ids)}")
+        if vid not in ids and vid not in written:
+            known = list(dict.fromkeys([*ids, *written]))
+            problems.append(f"--only: no variant {vid!r} in the matrix.{did_you_mean(vid, known)}")
+    names = [s.name for s in m.scenes] + [s.key for s in m.scenes]
     for sc in scenes or []:
         if sc not in names:
             problems.append(f"--scenes: no scene {sc!r} in the matrix.{did_you_mean(sc, names)}")
     for sd in seeds or []:
         if sd not in m.seeds:
             problems.append(f"--seeds: {sd} is not in the matrix's seeds {list(m.seeds)}")
-    keep_v = set(only) if only else set(ids)
+    keep_v = set().union(*({o} | written.get(o, set()) for o in only)) if only else set(ids)
     keep_s = {s.key for s in m.scenes if not scenes or s.name in scenes or s.key in scenes}
     keep_seed = set(seeds) if seeds else set(m.seeds)
     return keep_v, keep_s, keep_seed

@@ -97,6 +97,14 @@ class ReconTrainer:
     def validate_scene(self, scene: str, overrides: dict[str, Any]) -> None:
         _synthetic()[0](scene, overrides)
 
+    def budget_overrides(self, overrides: dict[str, Any], steps: int) -> dict[str, Any]:
+        """The overrides that run `overrides` for `steps` steps, schedules scaled
+        (recon/budget.py)."""
+        from recon.budget import budget_overrides
+        from recon.config import make_config
+
+        return budget_overrides(make_config(overrides), steps)
+
     def scene_value(self, scene: str, overrides: dict[str, Any], key: str) -> Any:
         """The value of a scene key (defaults included): a stress axis's clean level."""
         from synthetic.stress import stress_value
