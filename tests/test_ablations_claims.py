@@ -194,3 +194,25 @@ def test_the_report_writes_claims_md_when_the_matrix_has_a_claim(tmp_path):
     run_matrix(tmp_path / "s.yaml", tmp_path / "o2", trainer=StubTrainer(), progress=False)
     assert (tmp_path / "o2" / "index.md").is_file() and not (tmp_path / "o2" / "claims.md").exists()
     assert '<section id="claims">' not in (tmp_path / "o2" / "index.html").read_text()
+
+
+def test_each_claim_says_how_far_its_test_is_from_the_papers_regime(store):
+    root, plan = store
+    with Store(root / "out" / "results.sqlite") as st:
+        ids = {s.run_id for s in plan.runs}
+        records = {k: r for k, r in st.runs().items() if k in ids}
+    rows = {r.key: r for r in claim_rows(plan, records)}
+    ng = rows["numerical-gradients"]  # the stub's 100 steps against 500,000
+    assert ng.paper_regime == "500,000 steps, object scenes, 49–1107 views, 1600 × 1200 (DTU)"
+    assert ng.tested_regime == ("100 (1/5,000 of the paper's) steps, object scenes, 48 views, "
+                                "128 × 128")  # fmt: skip
+    assert ng.outside == "a budget of 1/5,000 of the paper's; 48 views or fewer against the " \
+        "paper's 49+"  # fmt: skip
+    prior = rows["mvs-prior"]  # MegaSurf's airborne claim tested on objects
+    assert prior.outside == ("a budget of 1/2,000 of the paper's; object scenes, not airborne "
+                             "ones; 48 views or fewer against the paper's 738+")  # fmt: skip
+    assert rows["core-vs-tsdf"].paper_regime == ""  # the baseline claim has no paper regime
+    md = claims_markdown(list(rows.values()))
+    line = next(x for x in md.splitlines() if x.startswith("| **mvs-prior**"))
+    assert line.rstrip("|").rstrip().endswith("738+")
+    assert "Outside the paper's regime: a budget of 1/5,000" in md

@@ -29,6 +29,7 @@ from scipy import stats
 from ablations.gates.check import stale_reason
 from ablations.matrix.plan import Plan
 from ablations.report.paired import pairs
+from ablations.report.regime import PAPER_REGIMES, bench_regime, departures, tested_regime
 from ablations.report.tables import Result
 from ablations.store import RunRecord, Store
 from eval.metadata import metric_info
@@ -184,6 +185,9 @@ class ClaimRow:
     paper_figure: str
     budget: str
     note: str = ""
+    paper_regime: str = ""  # the conditions the paper claims it in (ablations/report/regime.py)
+    tested_regime: str = ""  # the conditions of the runs it is tested on here
+    outside: str = ""  # where the second leaves the first, in words ("" when it does not)
 
 
 def t_interval(values: Sequence[float], level: float = 0.95) -> Interval:
@@ -279,7 +283,23 @@ def _claim_row(
                  "defaults, thread counts or prior versions, they are not these runs")  # fmt: skip
     budget = _budget(plan, c, tested, seeds) if tested else ""
     return ClaimRow(**base, tested_on=tested, interval=iv, verdict=verdict(iv, c.sign),
-                    per_scene=tuple(per_scene), ours=ours, budget=budget, note=note)  # fmt: skip
+                    per_scene=tuple(per_scene), ours=ours, budget=budget, note=note,
+                    **_regime(plan, c, tested))  # fmt: skip
+
+
+def _regime(plan: Plan, c: Claim, scene_keys: Sequence[str]) -> dict[str, str]:
+    """The paper's regime, the tested one and where they part (empty when nothing was tested)."""
+    paper = PAPER_REGIMES.get(c.paper)
+    out = {"paper_regime": paper.text() if paper else ""}
+    if not scene_keys:
+        return out
+    specs = [s for s in plan.runs if s.variant in (c.variant, c.reference)]
+    specs = [s for s in specs if s.scene_key in scene_keys]
+    scenes = [e for e in plan.matrix.scenes if e.key in scene_keys]
+    tested = tested_regime(specs, scenes)
+    out["tested_regime"] = tested.text(paper)
+    out["outside"] = departures(paper, tested) if paper else ""
+    return out
 
 
 def load_bench(out_dir: str | Path) -> list[dict[str, Any]]:
@@ -326,8 +346,13 @@ def _bench_row(c: BenchClaim, bench: list[dict[str, Any]]) -> ClaimRow:
         f"{f.get('views')} views, {f.get('sweeps')} sweeps, {f.get('threads')} threads "
         f"({f['_file']})" for f in bench
     )  # fmt: skip
+    paper = PAPER_REGIMES[c.paper]
+    tested = bench_regime(bench)
+    where = (f"{'/'.join(tested.kinds) or '?'} scenes, "
+             f"{'/'.join(map(str, tested.views)) or '?'} views")  # fmt: skip
     return ClaimRow(**base, claimed=claimed, tested_on=scenes, verdict=v, ours=ours,
-                    budget=budget, note=BENCH_RULES[c.rule])  # fmt: skip
+                    budget=budget, note=BENCH_RULES[c.rule], paper_regime=paper.text(),
+                    tested_regime=where, outside=departures(paper, tested))  # fmt: skip
 
 
 def claim_rows(
@@ -341,6 +366,13 @@ def claim_rows(
     results = _results(plan, records)
     rows = [_claim_row(plan, results, c, elsewhere or {}) for c in CLAIMS]
     return rows + [_bench_row(c, list(bench)) for c in BENCH_CLAIMS]
+
+
+def _outside_cell(r: ClaimRow) -> str:
+    """The table's regime cell: where the test leaves the paper's regime."""
+    if not r.tested_regime or not r.paper_regime:
+        return "—"
+    return r.outside or "no: in the paper's regime"
 
 
 def _iv_text(iv: Interval | None) -> str:
@@ -365,19 +397,22 @@ def claims_markdown(rows: Sequence[ClaimRow], title: str = "Claims of the papers
     """A table with one row per claim, then each claim's statement, figures and budget (for
     OUT/claims.md and the HTML report)."""
     lines = [f"## {title}", "", RULE, ""]
-    lines += ["| claim | paper, where | tested as | Δ [95 % CI] (pairs) | verdict | per scene |"]
-    lines += ["|:---|:---|:---|---:|:---|:---|"]
+    lines += ["| claim | paper, where | tested as | Δ [95 % CI] (pairs) | verdict | per scene "
+              "| outside the paper's regime |"]  # fmt: skip
+    lines += ["|:---|:---|:---|---:|:---|:---|:---|"]
     for r in rows:
         per = "; ".join(f"{k}: {_iv_text(iv)} {v.split()[0]}" for k, iv, v in r.per_scene)
         cells = [f"**{r.key}**", f"{r.paper}, {r.where}", r.claimed, _iv_text(r.interval),
-                 f"**{r.verdict}**", per or "—"]  # fmt: skip
+                 f"**{r.verdict}**", per or "—", _outside_cell(r)]  # fmt: skip
         lines.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
     lines += ["", "### The claims", ""]
     for r in rows:
         lines.append(f"- **{r.key}** ({r.paper}, {r.where}) states: {r.statement}.")
         facts = [
             ("tested on", ", ".join(r.tested_on)), ("ours", r.ours),
-            ("the paper's figure", r.paper_figure), ("budget", r.budget), ("note", r.note),
+            ("the paper's figure", r.paper_figure), ("budget", r.budget),
+            ("the paper's regime", r.paper_regime), ("tested in", r.tested_regime),
+            ("outside the paper's regime", r.outside), ("note", r.note),
         ]  # fmt: skip
         lines += [f"  {k.capitalize()}: {v}." for k, v in facts if v]
     return "\n".join(lines) + "\n"
@@ -411,16 +446,18 @@ def claims_html(rows: Sequence[ClaimRow]) -> list[str]:
     e = html.escape
     out = ['<section id="claims"><h2>Claims of the papers</h2>', f"<p>{e(RULE)}</p>"]
     out += ['<div class="scroll"><table><thead><tr>']
-    head = ("claim", "paper, where", "tested as", "Δ [95 % CI] (pairs)", "verdict", "per scene")
+    head = ("claim", "paper, where", "tested as", "Δ [95 % CI] (pairs)", "verdict", "per scene",
+            "outside the paper's regime")  # fmt: skip
     out += [f"<th>{h}</th>" for h in head] + ["</tr></thead><tbody>"]
     for r in rows:
         per = "; ".join(f"{k}: {_iv_text(iv)} {v.split()[0]}" for k, iv, v in r.per_scene)
         cells = (r.key, f"{r.paper}, {r.where}", r.claimed, _iv_text(r.interval), r.verdict,
-                 per or "—")  # fmt: skip
+                 per or "—", _outside_cell(r))  # fmt: skip
         out.append("<tr>" + "".join(f"<td>{e(c)}</td>" for c in cells) + "</tr>")
     out += ["</tbody></table></div>", "<ul>"]
     for r in rows:
         facts = [("ours", r.ours), ("the paper's figure", r.paper_figure), ("budget", r.budget),
+                 ("the paper's regime", r.paper_regime), ("tested in", r.tested_regime),
                  ("note", r.note)]  # fmt: skip
         extra = "".join(f" {k.capitalize()}: {e(v)}." for k, v in facts if v)
         out.append(
