@@ -27,6 +27,8 @@ SCENES = [
     "textureless-planes",
     "city-block",
     "city-block-wide",
+    "city-shadows",
+    "city-plaza",
     "varying-light",
     "chain",
     "sphere",

@@ -168,6 +168,12 @@ def test_every_bundled_scene_loads(name):
         assert scene.lights.variation.exposure_std > 0
     elif name == "city-block-wide":  # city-block's layout twice along x (docs/capacity.md)
         assert isinstance(scene.cameras, AirborneRig) and scene.bbox[1][0] == 24.0
+    elif name == "city-shadows":  # a low sun and more than 100 training views
+        assert isinstance(scene.cameras, AirborneRig) and scene.cameras.views >= 100
+        assert scene.lights.sun.elevation_deg <= 20 and scene.lights.sun.shadows
+    elif name == "city-plaza":  # low texture, strong exposure changes
+        assert isinstance(scene.cameras, AirborneRig)
+        assert scene.lights.variation.exposure_std >= 0.3
     else:  # object scenes: inside [-1, 1]^3, cameras at radius ~3 with a 40-50 degree fov
         assert scene.bbox == ((-1.0, -1.0, -1.0), (1.0, 1.0, 1.0))
         assert isinstance(scene.cameras, (SphereRig, HemisphereRig))
