@@ -290,7 +290,12 @@ def _evaluate_sets(
 
 
 def evaluate_mesh_and_visible(
-    mesh: MeshLike, gt: PointSet, obs: Any, n_points: int | None = None, seed: int = 0
+    mesh: MeshLike,
+    gt: PointSet,
+    obs: Any,
+    n_points: int | None = None,
+    seed: int = 0,
+    taus: Sequence[float] | None = None,
 ) -> tuple[dict, dict]:
     """The `synthetic` record and the `synthetic-obs` one (obs: an eval.filters.SceneObs for
     these GT points) of one mesh, from one set of nearest-neighbour queries.
@@ -301,8 +306,8 @@ def evaluate_mesh_and_visible(
     unmasked ones. Where the box drops points the masked record is evaluated on its own. Both
     records equal two separate `evaluate_mesh` calls exactly (tests/test_eval_visible_record.py).
     """
-    res = protocols.resolve("synthetic", None, n_points, seed)
-    res_v = protocols.resolve("synthetic-obs", None, n_points, seed, obs=obs)
+    res = protocols.resolve("synthetic", taus, n_points, seed)
+    res_v = protocols.resolve("synthetic-obs", taus, n_points, seed, obs=obs)
     pred_mesh = load_mesh(mesh)
     problem = mesh_problem(pred_mesh)
     if problem:

@@ -75,16 +75,20 @@ def geometry_figures(mesh: Any, dataset: Dataset, n_points: int | None = None) -
             **dataset.gt_params,
         )  # fmt: skip
         return {**rec, "visible": None}
+    taus = dataset.gt_params.get("taus")  # a scene's own τ (synthetic.scene.GtSpec.tau)
     if dataset.scene is None or dataset.gt_mesh is None:
-        return {**evaluate_mesh(mesh, gt, protocol="synthetic", n_points=n_points), "visible": None}
+        rec = evaluate_mesh(mesh, gt, protocol="synthetic", n_points=n_points, taus=taus)
+        return {**rec, "visible": None}
     # sample the GT once, as the protocol would, so both records and the camera counts share it
     gt_set = sample(as_gt(dataset.gt_mesh), resolve("synthetic", n_points=n_points), "gt")
-    out, visible = _with_visible(mesh, dataset, gt_set, n_points)
+    out, visible = _with_visible(mesh, dataset, gt_set, n_points, taus)
     out["visible"] = visible
     return out
 
 
-def _with_visible(mesh: Any, dataset: Dataset, gt_set: Any, n_points: int | None) -> tuple:
+def _with_visible(
+    mesh: Any, dataset: Dataset, gt_set: Any, n_points: int | None, taus: Any = None
+) -> tuple:
     """The unmasked record and the masked one (synthetic-obs) from one set of distances."""
     from eval.filters import SceneObs
     from eval.geometry import evaluate_mesh_and_visible
@@ -93,7 +97,7 @@ def _with_visible(mesh: Any, dataset: Dataset, gt_set: Any, n_points: int | None
 
     knobs = PROTOCOLS["synthetic-obs"].knobs
     obs = SceneObs(*scene_obs(dataset.scene, gt_set.points, knobs["voxel"], knobs["margin"]))
-    rec, masked = evaluate_mesh_and_visible(mesh, gt_set, obs, n_points)
+    rec, masked = evaluate_mesh_and_visible(mesh, gt_set, obs, n_points, taus=taus)
     visible = {k: masked[k] for k in GEOMETRY_KEYS}
     visible.update(
         gt_fraction=masked["protocol_params"]["points"].get("gt_fraction"),
@@ -110,7 +114,9 @@ def part_figures(mesh: Any, dataset: Dataset, n_points: int) -> dict[str, Any] |
         return None
     from eval.parts import evaluate_parts
 
-    rec = evaluate_parts(mesh, dataset.scene, n_points=n_points)
+    taus = dataset.gt_params.get("taus")
+    kw = {"tau": taus[0]} if taus else {}
+    rec = evaluate_parts(mesh, dataset.scene, n_points=n_points, **kw)
     if rec["status"] != "ok":
         return None
     keep = ("comp", "acc", "f1", "share_comp", "share_acc", "visible_fraction")

@@ -212,6 +212,7 @@ def render(
         gt_sdf=scene.sdf,
         meta=meta,
         scene=scene,
+        gt_params={"taus": scene.gt.taus()} if scene.gt.tau is not None else {},
         **views,
     )
     ds.validate()

@@ -25,6 +25,7 @@ from schema import (
     Count,
     Inline,
     NonNegativeInt,
+    Positive,
     StrictModel,
     did_you_mean,
     located,
@@ -68,6 +69,18 @@ class GtSpec(StrictModel):
     )
     points: NonNegativeInt = Field(100_000, description="number of GT surface points")
     newton_steps: Count = Field(10, description="Newton steps projecting GT points onto f = 0")
+    # repr=False: the GT cache key hashes this spec's repr, and τ scores the GT, it is not in it
+    tau: Positive | None = Field(
+        None,
+        repr=False,
+        description="the F-score's primary threshold τ in scene units, scored with τ/2 and 2τ "
+        "beside it (null: the protocol's 0.01); a large scene sets a fixed fraction of its "
+        'extent (docs/metrics.md, "Scene-scaled τ")',
+    )
+
+    def taus(self) -> tuple[float, ...] | None:
+        """(τ, τ/2, 2τ), or None for the protocol's defaults."""
+        return None if self.tau is None else (self.tau, self.tau / 2, 2 * self.tau)
 
 
 class RenderSpec(StrictModel):

@@ -73,3 +73,44 @@ def test_one_set_of_distances_gives_both_records_exactly(tiny_sphere):
     assert rec == evaluate_mesh(mesh, gt_set, n_points=5000)
     assert masked == evaluate_mesh(mesh, gt_set, "synthetic-obs", n_points=5000, obs=obs)
     assert masked["acc"] < rec["acc"]
+
+
+def test_a_scene_tau_sets_the_f_scores_thresholds(tiny_sphere):
+    # the sanity sphere with gt.tau = 0.1: F1 at 0.1 (primary), 0.05 and 0.2 in both records and
+    # the parts, against the protocol's 0.01 when unset; the distances are the same
+    import dataclasses
+
+    from eval.geometry import evaluate_mesh
+
+    taus = (0.1, 0.05, 0.2)
+    shifted = tiny_sphere.gt_mesh.copy()
+    # radius 0.8 -> 0.86: every point-to-point distance is 0.06 plus at most the 5000-point
+    # sampling's spacing (about 0.04), so all of them lie in (0.05, 0.1)
+    shifted.vertices *= 0.86 / 0.8
+    scaled = dataclasses.replace(tiny_sphere, gt_params={"taus": taus})
+    out = geometry_figures(shifted, scaled, n_points=5000)
+    plain = geometry_figures(shifted, tiny_sphere, n_points=5000)
+    assert out["tau"] == 0.1 and set(out["f1_at"]) == {"0.1", "0.05", "0.2"}
+    assert out["f1"] == 1.0 and out["f1_at"]["0.05"] == 0.0
+    assert plain["tau"] == 0.01 and plain["f1"] == 0.0
+    assert out["chamfer"] == plain["chamfer"]
+    assert out["visible"]["f1"] == 1.0
+    ref = evaluate_mesh(shifted, tiny_sphere.gt_mesh, n_points=5000, taus=taus)
+    assert {k: v for k, v in out.items() if k != "visible"} == ref
+    parts = part_figures(shifted, scaled, 5000)
+    assert parts["objects[0]:sphere"]["f1"] == 1.0
+
+
+def test_the_scene_file_carries_tau_into_the_rendered_dataset():
+    import synthetic
+
+    scene = synthetic.load_scene("sphere", {"gt.tau": 0.1})
+    assert scene.gt.taus() == (0.1, 0.05, 0.2)
+    assert synthetic.load_scene("sphere").gt.taus() is None
+    assert scene.geometry_key() == synthetic.load_scene("sphere").geometry_key()  # GT shared
+    tiny = {"image.width": 8, "image.height": 8, "cameras.views": 2, "cameras.test_views": 1}
+    ds = synthetic.render(synthetic.load_scene("sphere", {**tiny, "gt.tau": 0.1}),
+                          ground_truth=False)  # fmt: skip
+    assert ds.gt_params == {"taus": (0.1, 0.05, 0.2)}
+    with pytest.raises(synthetic.SceneError, match="gt.tau"):
+        synthetic.load_scene("sphere", {"gt.tau": -1})
