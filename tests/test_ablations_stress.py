@@ -362,3 +362,19 @@ def test_a_bad_hold_bar_is_a_file_error(stub_report, tmp_path, bad, says):
 
     with pytest.raises(CheckFileError, match=says):
         _check(stub_report, bad, tmp_path)
+
+
+def test_proposed_holds_bars_read_back_and_pass(stub_report, tmp_path):
+    s0, out = stub_report
+    path = tmp_path / "proposed.yaml"
+    run_matrix(s0.matrix_path, out, trainer=StressStub(), progress=False, report_only=True,
+               report=False, propose=path)  # fmt: skip
+    text = path.read_text()
+    # A holds both axes to the end; B holds views to 8 (it diverges at 4) and nothing of pose
+    # (it breaks at the first stressed level, 2)
+    assert '{variant: "A", scene: "sphere", axis: "views", to: 4}' in text
+    assert '{variant: "A", scene: "sphere", axis: "pose_rot_deg", to: 4.0}' in text
+    assert '{variant: "B", scene: "sphere", axis: "views", to: 8}' in text
+    assert "no bar: some resample breaks at the first stressed level" in text
+    s = _check(stub_report, text, tmp_path)
+    assert {b.verdict for b in s.bars} == {"pass"} and len(s.bars) == 3

@@ -156,6 +156,8 @@ def propose_bars(
     (variant, scene) that has ok runs; `ablations.gates.check.load_thresholds` reads it back."""
     today = today or dt.date.today().isoformat()
     m = plan.matrix
+    if m.stress:
+        return propose_holds(plan, records, store, today)
     body: list[str] = []
     all_recs: list[RunRecord] = []
     for s in m.scenes:
@@ -182,4 +184,48 @@ def propose_bars(
                 body += [f"    scene: {json.dumps(s.key)}"] + [f"    {x}" for x in limits]
     lines = _header(plan, str(store), sigmas, all_recs, today)
     lines += [f"matrix: {json.dumps(m.name)}", "aggregate: mean", "provisional: false", "bars:"]
+    return "\n".join(lines + (body or ["  []"])) + "\n"
+
+
+def propose_holds(
+    plan: Plan, records: Mapping[str, RunRecord], store: str | Path, today: str
+) -> str:
+    """A stress matrix's threshold file: per variant and axis, a `holds` bar at the last level
+    that every seed resample of the breaking-point rule holds (below the interval's low end);
+    none where even the first stressed level breaks some resample."""
+    from ablations.report.stress import analyse, format_level
+    from ablations.report.tables import Result
+
+    m = plan.matrix
+    results = [
+        Result(r.variant, r.scene_key, r.seed, rec.status, rec.metrics, rec.cost)
+        for r in plan.runs
+        if (rec := records.get(r.run_id)) is not None
+    ]
+    recs = [rec for r in plan.runs if (rec := records.get(r.run_id)) is not None]
+    body = []
+    for a in analyse(results, m):
+        b = a.breaking
+        safe = min(b.low, b.last_run + 1) - 1  # the last level inside every resample's hold
+        seen = f"breaks at {format_level(a.axis, b.index)}" if b.index else "holds"
+        body.append(f"  # {a.variant} on {a.scene.key}, {a.axis.name}: {seen} "
+                    f"(interval {format_level(a.axis, b.low)}–{format_level(a.axis, b.high)}, "
+                    f"{b.seeds} seeds)")  # fmt: skip
+        if safe < 1:
+            body.append("  #   no bar: some resample breaks at the first stressed level")
+            continue
+        to = a.axis.levels[safe]
+        body.append(f"  - {{variant: {json.dumps(a.variant)}, scene: {json.dumps(a.scene.key)}, "
+                    f"axis: {json.dumps(a.axis.name)}, to: {json.dumps(to)}}}")  # fmt: skip
+    revs = Counter(r.env.get("git_rev", "unknown")[:12] for r in recs)
+    text = (
+        f"Holds bars proposed by `ablate --matrix {m.name} --propose-bars` on {today} from the "
+        f"store {store} (matrix {m.name}, sha256 {m.hash}; {len(recs)} runs; git revisions: "
+        f"{', '.join(f'{k} ({n})' for k, n in sorted(revs.items())) or 'none'}). Rule: per "
+        "variant and axis, the bar asks the variant to hold the axis to the last level below "
+        "the low end of its breaking point's seed-bootstrap interval (docs/stress.md), the "
+        "level every resample holds. Review before committing."
+    )
+    lines = [f"# {x}" for x in textwrap.wrap(text, 96, break_on_hyphens=False)]
+    lines += [f"matrix: {json.dumps(m.name)}", "holds:"]
     return "\n".join(lines + (body or ["  []"])) + "\n"
