@@ -84,3 +84,49 @@ def test_a_trainer_without_the_hook_says_so(tmp_path):
     text += "scenes: [sphere]\nseeds: [0]\nmetrics: [chamfer]\nbudgets: [100, 200]\n"
     with pytest.raises(MatrixError, match="cannot scale a config to a budget"):
         build_plan(_write(tmp_path, text), StubTrainer())
+
+
+# ---- claims per budget, on a stub whose AG+P overtakes NG+P with the budget ----------------
+
+from ablations import run_matrix  # noqa: E402
+from ablations.run.trainer import RunOutcome, RunSpec  # noqa: E402
+
+
+class BudgetStub(StubTrainer):
+    """The stub with budgets: AG+P's chamfer is 1.5× NG+P's at 100 steps and 0.9× at 400."""
+
+    def budget_overrides(self, overrides, steps):
+        return {"train.steps": steps}
+
+    def run(self, spec: RunSpec, out_dir: Path) -> RunOutcome:
+        out = super().run(spec, out_dir)
+        steps = spec.config["train"]["steps"]
+        if spec.variant.startswith("AG+P") and steps == 400:
+            m = {**out.metrics, "chamfer": out.metrics["chamfer"] * 0.6}  # 0.015 -> 0.009
+            return RunOutcome(out.status, out.reason, m, mesh=out.mesh, log=out.log)
+        return out
+
+
+def test_claims_get_a_verdict_per_budget_and_say_where_the_sign_changes(tmp_path):
+    text = """\
+name: budget-claims
+variants:
+  - {id: NG+P, overrides: {}}
+  - {id: AG+P, overrides: {grad.mode: analytic}}
+scenes: [sphere]
+seeds: [0, 1, 2]
+metrics: [chamfer, f1]
+charts: {plots: []}
+budgets: [100, 400]
+"""
+    s = run_matrix(_write(tmp_path, text), tmp_path / "out", trainer=BudgetStub(),
+                   progress=False)  # fmt: skip
+    assert s.counts == {"ok": 12}
+    md = (tmp_path / "out" / "claims.md").read_text()
+    row100 = next(x for x in md.splitlines() if x.startswith("| **numerical-gradients** @ 100 "))
+    row400 = next(x for x in md.splitlines() if x.startswith("| **numerical-gradients** @ 400 "))
+    assert "**reproduced**" in row100 and "+50.0 %" in row100
+    assert "**contradicted**" in row400 and "-10.0 %" in row400
+    assert "- **numerical-gradients**: the mean Δ changes sign between 100 and 400 steps." in md
+    assert "![the claims' Δ against the budget](charts/claims-budget.png)" in md
+    assert (tmp_path / "out" / "charts" / "claims-budget.png").is_file()

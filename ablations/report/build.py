@@ -12,6 +12,7 @@ from pathlib import Path
 from ablations.gates.bars import saturation_warnings
 from ablations.matrix.model import SceneEntry, TableSpec
 from ablations.matrix.plan import Plan
+from ablations.report.budget_chart import budget_chart
 from ablations.report.capacity import capacity_blocks, capacity_csv, capacity_note
 from ablations.report.charts import Chart
 from ablations.report.claims import claims_html, claims_markdown, store_claim_rows
@@ -360,6 +361,9 @@ def build_report(plan: Plan, store: Store, out_dir: Path, say: Say | None = None
     claims_md = (
         "" if claim_rows is None else claims_markdown(claim_rows, f"Claims of the papers: {m.name}")
     )
+    budget_stem = budget_chart(claim_rows, out_dir) if claim_rows and m.budgets else None
+    if budget_stem:  # the claims against the budget, after the table
+        claims_md += f"\n![the claims' Δ against the budget]({budget_stem}.png)\n"
     say("3-D viewer: three.js and the run list")
     view = viewer(plan, records, out_dir)
     page = Page(
@@ -369,7 +373,8 @@ def build_report(plan: Plan, store: Store, out_dir: Path, say: Say | None = None
         runs=_run_rows(plan, records), time_to_note=TIME_TO_NOTE,
         claims_html=tuple(claims_html(claim_rows)) if claim_rows else (), claims_md=claims_md,
     )  # fmt: skip
-    written = [f"{c.stem}.{ext}" for c in charts for ext in ("png", "svg")]
+    stems = [c.stem for c in charts] + ([budget_stem] if budget_stem else [])
+    written = [f"{stem}.{ext}" for stem in stems for ext in ("png", "svg")]
     written += [c.image.path for sec in sections for c in sec.cards]
     written += [sec.gt_card.path for sec in sections if sec.gt_card]
     _prune(out_dir, ("charts", "pictures"), set(written))

@@ -20,13 +20,14 @@ import json
 import math
 from collections import Counter
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 from scipy import stats
 
 from ablations.gates.check import stale_reason
+from ablations.matrix.model import budget_id
 from ablations.matrix.plan import Plan
 from ablations.report.paired import pairs
 from ablations.report.regime import PAPER_REGIMES, bench_regime, departures, tested_regime
@@ -49,6 +50,7 @@ __all__ = [
     "t_interval",
     "verdict",
     "BENCH_GLOB",
+    "sign_changes",
 ]
 
 REPRODUCED, CONTRADICTED, INCONCLUSIVE = "reproduced", "contradicted", "inconclusive at this budget"
@@ -185,6 +187,7 @@ class ClaimRow:
     paper_figure: str
     budget: str
     note: str = ""
+    steps: int | None = None  # the budget of a `budgets` matrix this row is tested at
     paper_regime: str = ""  # the conditions the paper claims it in (ablations/report/regime.py)
     tested_regime: str = ""  # the conditions of the runs it is tested on here
     outside: str = ""  # where the second leaves the first, in words ("" when it does not)
@@ -364,8 +367,49 @@ def claim_rows(
     """One row per claim: the matrix's claims from the store's runs of the plan, then the
     bench's. `elsewhere`: per variant, the store's rows that are not runs of the plan."""
     results = _results(plan, records)
-    rows = [_claim_row(plan, results, c, elsewhere or {}) for c in CLAIMS]
+    budgets = plan.matrix.budgets
+    if not budgets:
+        rows = [_claim_row(plan, results, c, elsewhere or {}) for c in CLAIMS]
+    else:  # one row per claim and budget, both variants at that budget
+        rows = [_at_budget(plan, results, c, b, elsewhere or {}) for c in CLAIMS for b in budgets]
     return rows + [_bench_row(c, list(bench)) for c in BENCH_CLAIMS]
+
+
+def _at_budget(
+    plan: Plan, results: list[Result], c: Claim, steps: int, elsewhere: Mapping[str, int]
+) -> ClaimRow:
+    """A claim tested on its variants' runs at one budget (`NG+P@6000`)."""
+    ids = {v.id for v in plan.matrix.variants}
+
+    def at(vid: str) -> str:
+        return budget_id(vid, steps) if budget_id(vid, steps) in ids else vid
+
+    row = _claim_row(plan, results, replace(c, variant=at(c.variant), reference=at(c.reference)),
+                     elsewhere)  # fmt: skip
+    return replace(row, claimed=_claimed(c), steps=steps)
+
+
+def sign_changes(rows: Sequence[ClaimRow]) -> dict[str, str]:
+    """Per claim tested at several budgets: where its pooled mean Δ changes sign, in words."""
+    out: dict[str, str] = {}
+    by_key: dict[str, list[ClaimRow]] = {}
+    for r in rows:
+        if r.steps is not None and r.interval is not None and r.interval.mean is not None:
+            by_key.setdefault(r.key, []).append(r)
+    for key, rs in by_key.items():
+        rs.sort(key=lambda r: r.steps)
+        flips = [
+            f"between {a.steps:,} and {b.steps:,} steps"
+            for a, b in zip(rs, rs[1:])
+            if (a.interval.mean > 0) != (b.interval.mean > 0)
+        ]
+        if flips:
+            out[key] = "the mean Δ changes sign " + "; ".join(flips)
+    return out
+
+
+def _key_cell(r: ClaimRow) -> str:
+    return f"**{r.key}**" + (f" @ {r.steps:,} steps" if r.steps is not None else "")
 
 
 def _outside_cell(r: ClaimRow) -> str:
@@ -402,9 +446,13 @@ def claims_markdown(rows: Sequence[ClaimRow], title: str = "Claims of the papers
     lines += ["|:---|:---|:---|---:|:---|:---|:---|"]
     for r in rows:
         per = "; ".join(f"{k}: {_iv_text(iv)} {v.split()[0]}" for k, iv, v in r.per_scene)
-        cells = [f"**{r.key}**", f"{r.paper}, {r.where}", r.claimed, _iv_text(r.interval),
+        cells = [_key_cell(r), f"{r.paper}, {r.where}", r.claimed, _iv_text(r.interval),
                  f"**{r.verdict}**", per or "—", _outside_cell(r)]  # fmt: skip
         lines.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
+    flips = sign_changes(rows)
+    if flips:
+        lines += ["", "Where a claim's mean Δ changes sign with the budget:", ""]
+        lines += [f"- **{k}**: {v}." for k, v in flips.items()]
     lines += ["", "### The claims", ""]
     for r in rows:
         lines.append(f"- **{r.key}** ({r.paper}, {r.where}) states: {r.statement}.")
@@ -421,7 +469,7 @@ def claims_markdown(rows: Sequence[ClaimRow], title: str = "Claims of the papers
 def store_claim_rows(plan: Plan, store: Store, out_dir: str | Path) -> list[ClaimRow] | None:
     """The claim rows of this output folder (the store's runs and OUT/bench's figures), or None
     when the matrix has no claim's pair of variants."""
-    ids = {v.id for v in plan.matrix.variants}
+    ids = {v.id for v in plan.matrix.variants} | {v.written_id for v in plan.matrix.variants}
     if not any(c.variant in ids and c.reference in ids for c in CLAIMS):
         return None
     every = store.runs()
@@ -451,7 +499,8 @@ def claims_html(rows: Sequence[ClaimRow]) -> list[str]:
     out += [f"<th>{h}</th>" for h in head] + ["</tr></thead><tbody>"]
     for r in rows:
         per = "; ".join(f"{k}: {_iv_text(iv)} {v.split()[0]}" for k, iv, v in r.per_scene)
-        cells = (r.key, f"{r.paper}, {r.where}", r.claimed, _iv_text(r.interval), r.verdict,
+        key = r.key + (f" @ {r.steps:,} steps" if r.steps is not None else "")
+        cells = (key, f"{r.paper}, {r.where}", r.claimed, _iv_text(r.interval), r.verdict,
                  per or "—", _outside_cell(r))  # fmt: skip
         out.append("<tr>" + "".join(f"<td>{e(c)}</td>" for c in cells) + "</tr>")
     out += ["</tbody></table></div>", "<ul>"]
