@@ -188,6 +188,7 @@ def test_bad_options_are_errors(tmp_path, kwargs, message):
 def test_bundled_matrices_resolve_by_bare_name():
     assert bundled_matrices() == [
         "airborne",
+        "budget",
         "capacity",
         "dtu",
         "paper",
@@ -198,7 +199,8 @@ def test_bundled_matrices_resolve_by_bare_name():
     assert resolve_matrix_path("paper") == resolve_matrix_path("paper.yaml")
     assert resolve_matrix_path("paper").parent.name == "matrices"
     with pytest.raises(
-        MatrixError, match="bundled matrices: airborne, capacity, dtu, paper, quick, smoke, stress"
+        MatrixError,
+        match="bundled matrices: airborne, budget, capacity, dtu, paper, quick, smoke, stress",
     ):
         resolve_matrix_path("papr")
 
@@ -255,8 +257,8 @@ def test_cli_bad_matrix_exits_2_with_the_path_and_no_traceback(tmp_path, capsys)
     [
         (
             ["--matrix", "nope"],
-            "nope: no such matrix file; bundled matrices: airborne, capacity, dtu, paper, quick, "
-            "smoke, stress",
+            "nope: no such matrix file; bundled matrices: airborne, budget, capacity, dtu, paper, "
+            "quick, smoke, stress",
         ),
         (["--matrix", "smoke", "--trainer", "nosuchmodule:X"], "cannot import 'nosuchmodule'"),
         (
