@@ -369,7 +369,25 @@ def test_the_committed_capacity_store_fails_the_bars_docs_explain(
     assert len(s.bars) == 15 and s.exit_code == 1
 
 
-@pytest.mark.parametrize("store", [PAPER_STORE, CAPACITY_STORE], ids=["paper", "capacity"])
+STRESS_STORE = Path(__file__).parent.parent / "reports" / "stress" / "results.sqlite"
+
+
+def test_the_committed_stress_store_holds_its_bars(tmp_path):
+    """`ablate --matrix stress --report-only --check tests/thresholds/stress.yaml` on a copy of
+    the committed store (made with the kernels, as a fresh clone runs): every run of the plan
+    is in it, and every variant and axis with a bar holds it."""
+    shutil.copy(STRESS_STORE, tmp_path / "results.sqlite")
+    s = run_matrix("stress", tmp_path, report_only=True, report=False, progress=False,
+                   check=THRESHOLDS / "stress.yaml")  # fmt: skip
+    assert len(s.plan) == 156 and s.counts == {"ok": 150, "failed": 6}
+    assert s.bars and s.failed_bars == 0 and len(s.bars) == 19, [
+        (b.subject, b.metric, b.reason) for b in s.bars if b.verdict == "fail"
+    ]
+
+
+@pytest.mark.parametrize(
+    "store", [PAPER_STORE, CAPACITY_STORE, STRESS_STORE], ids=["paper", "capacity", "stress"]
+)
 def test_a_committed_store_names_no_folder_of_the_clone_that_wrote_it(store):
     """Run folders, meshes, logs and matrix files are named relative to the store or the
     repository, so that a committed store reads the same in every clone."""

@@ -300,7 +300,7 @@ def test_the_report_gives_failure_rates_per_level(stub_report):
 
     _, out = stub_report
     df = pd.read_csv(out / "tables" / "stress.csv")
-    b4 = df[(df.variant == "B") & (df.axis == "pose_rot_deg") & (df.level_index == 2)]
+    b4 = df[(df.variant == "B") & (df.stress_axis == "pose_rot_deg") & (df.level_index == 2)]
     assert sorted(b4.seed) == [0, 1] and set(b4.status) == {"diverged"}
     assert set(b4.failure) == {"diverged"}
     a = df[df.variant == "A"]
