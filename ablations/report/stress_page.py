@@ -102,8 +102,9 @@ def _csv(found: list[AxisResult]) -> str:
         for i, lv in enumerate(a.levels):
             for seed, r in sorted(lv.runs.items()):
                 rows.append({
-                    "scene": a.scene.key, "stress_axis": a.axis.name, "level": format_level(a.axis, i),
-                    "level_index": i, "variant": a.variant, "seed": seed, "status": r.status,
+                    "scene": a.scene.key, "stress_axis": a.axis.name,
+                    "level": format_level(a.axis, i), "level_index": i, "variant": a.variant,
+                    "seed": seed, "status": r.status,
                     **{k: metric_value(r, k) for k in CHART_METRICS},
                     "failure": failure(r, clean_mean) or "",
                 })  # fmt: skip
