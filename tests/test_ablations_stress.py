@@ -140,6 +140,17 @@ def test_a_level_breaks_when_its_mean_exceeds_twice_the_clean_mean():
     assert b.index == 2 and b.seeds == 2 and b.last_run == 3
 
 
+def test_the_f1_walk_breaks_where_the_mean_f1_halves():
+    def lv(i, f1s):
+        return Level(i, {sd: Result("A", "k", sd, "ok", {"chamfer": 0.01, "f1": f}, {})
+                         for sd, f in f1s.items()})  # fmt: skip
+
+    # clean mean 0.6, half 0.3: level 1 mean 0.375 holds, level 2 mean 0.275 breaks
+    levels = [lv(0, {0: 0.6, 1: 0.6}), lv(1, {0: 0.4, 1: 0.35}), lv(2, {0: 0.25, 1: 0.3})]
+    assert breaking_point(levels, metric="f1").index == 2
+    assert breaking_point(levels).index is None  # the chamfer never moved
+
+
 def test_a_failed_run_breaks_its_level_whatever_the_mean():
     lv = _levels({0: 0.01, 1: 0.01}, {0: 0.011, 1: (None, "diverged")}, {0: 0.01, 1: 0.01})
     assert breaking_point(lv).index == 1
@@ -278,6 +289,7 @@ def test_the_report_puts_where_it_breaks_first(stub_report):
     _, out = stub_report
     text = (out / "index.md").read_text()
     assert "Where it breaks" in text.split("##")[1]
+    assert "Where F1 halves" in text.split("##")[2]
     table = text.split("Where it breaks")[1].split("\n\n")[2]
     rows = {line.split("|")[1].strip(): line for line in table.splitlines()[2:]}
     # A: chamfer × 1.32 at 8 views, × 1.74 at 4: holds; pose × 1.3 then × 1.6: holds

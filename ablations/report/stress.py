@@ -16,11 +16,21 @@ import numpy as np
 from ablations.matrix.model import Matrix, SceneEntry, StressAxis
 from ablations.report.tables import Result, metric_value
 
-__all__ = ["BREAK_FACTOR", "FAIL_FACTOR", "BOOTSTRAP", "Level", "Breaking", "axis_runs"]
+__all__ = [
+    "BREAK_FACTOR",
+    "F1_FACTOR",
+    "FAIL_FACTOR",
+    "BOOTSTRAP",
+    "Level",
+    "Breaking",
+    "axis_runs",
+]
 __all__ += ["failure", "failure_counts", "level_stats", "breaking_point", "format_level"]
 __all__ += ["AxisResult", "analyse"]
 
 BREAK_FACTOR = 2.0  # a level breaks a method when its mean chamfer exceeds this × the clean mean
+# the same walk on F1 (higher is better): a level breaks when the mean F1 falls below clean / this
+F1_FACTOR = 2.0
 FAIL_FACTOR = 5.0  # a run fails when its chamfer exceeds this × its variant's clean mean
 BOOTSTRAP = 2000  # seed resamples behind a breaking point's interval
 METRIC = "chamfer"
@@ -79,7 +89,11 @@ def _mean(values: dict[int, float], seeds: Sequence[int]) -> float | None:
 
 
 def _break_index(
-    levels: list[dict[int, float]], failed: list[set[int]], ran: list[set[int]], seeds: list[int]
+    levels: list[dict[int, float]],
+    failed: list[set[int]],
+    ran: list[set[int]],
+    seeds: list[int],
+    metric: str = METRIC,
 ) -> int | None:
     """The first stressed level whose mean chamfer over `seeds` exceeds BREAK_FACTOR × the
     clean mean, or where one of `seeds` failed or diverged; None: it holds to the last level
@@ -93,9 +107,16 @@ def _break_index(
         if any(s in failed[i] for s in seeds if s in ran[i]):
             return i
         mean = _mean(levels[i], seeds)
-        if mean is None or mean > BREAK_FACTOR * clean:
+        if mean is None or _worse(metric, mean, clean):
             return i
     return None
+
+
+def _worse(metric: str, mean: float, clean: float) -> bool:
+    """chamfer: beyond BREAK_FACTOR × clean; f1: below clean / F1_FACTOR."""
+    if metric == "f1":
+        return mean < clean / F1_FACTOR
+    return mean > BREAK_FACTOR * clean
 
 
 @dataclass(frozen=True)
@@ -111,17 +132,17 @@ class Breaking:
     seeds: int
 
 
-def breaking_point(levels: list[Level], rng_seed: int = 0) -> Breaking:
+def breaking_point(levels: list[Level], rng_seed: int = 0, metric: str = METRIC) -> Breaking:
     """The breaking point of one variant on one axis, with the percentile interval (2.5 %,
     97.5 %) of the same rule applied to BOOTSTRAP resamples of the seeds, drawn with
     replacement and paired across levels (a seed's runs move together)."""
-    values = [lv.values() for lv in levels]
+    values = [lv.values(metric) for lv in levels]
     # a run that failed, diverged, timed out or left no surface breaks its level
     failed = [{s for s, r in lv.runs.items() if failure(r, None) is not None} for lv in levels]
     ran = [set(lv.runs) for lv in levels]
     seeds = sorted(set().union(*ran))
     n = len(levels)
-    index = _break_index(values, failed, ran, seeds)
+    index = _break_index(values, failed, ran, seeds, metric)
     last_run = max((i for i in range(n) if ran[i]), default=0)
     if not seeds:
         return Breaking(0, 0, 0, 0.0, 0, 0)
@@ -129,7 +150,7 @@ def breaking_point(levels: list[Level], rng_seed: int = 0) -> Breaking:
     draws = []
     for _ in range(BOOTSTRAP):
         pick = [seeds[j] for j in rng.integers(0, len(seeds), len(seeds))]
-        b = _break_index(values, failed, ran, pick)
+        b = _break_index(values, failed, ran, pick, metric)
         draws.append(n if b is None else b)
     arr = np.asarray(draws)
     low, high = (int(x) for x in np.percentile(arr, [2.5, 97.5], method="nearest"))
@@ -154,10 +175,12 @@ class AxisResult:
     levels: list[Level]
     breaking: Breaking
     failures: list[tuple[int, int]]  # per level: (runs counted as failed, runs recorded)
+    breaking_f1: Breaking | None = None  # the same walk on F1 (F1_FACTOR)
 
-    def cell(self) -> str:
-        """The "where it breaks" table's cell: "12 [24–6]", "holds to 6 [12–holds]"."""
-        b, ax = self.breaking, self.axis
+    def cell(self, b: Breaking | None = None) -> str:
+        """The "where it breaks" table's cell: "12 [24–6]", "holds to 6 [12–holds]"; of
+        `breaking` unless another Breaking is given."""
+        b, ax = b or self.breaking, self.axis
         if b.seeds == 0:
             return "not run"
         span = f"[{format_level(ax, b.low)}–{format_level(ax, b.high)}]"
@@ -182,8 +205,13 @@ def analyse(results: Sequence[Result], m: Matrix) -> list[AxisResult]:
             for v in m.variants:
                 levels = axis_runs(results, m, clean, axis, v.id)
                 fails = failure_counts(levels)
-                out.append(AxisResult(v.id, clean, axis, levels, breaking_point(levels), fails))
+                f1 = breaking_point(levels, metric="f1") if _has(levels, "f1") else None
+                out.append(AxisResult(v.id, clean, axis, levels, breaking_point(levels), fails, f1))
     return out
+
+
+def _has(levels: list[Level], metric: str) -> bool:
+    return any(lv.values(metric) for lv in levels)
 
 
 def failure_counts(levels: list[Level]) -> list[tuple[int, int]]:

@@ -19,6 +19,7 @@ from ablations.matrix.plan import Plan
 from ablations.report.stress import (
     BOOTSTRAP,
     BREAK_FACTOR,
+    F1_FACTOR,
     FAIL_FACTOR,
     AxisResult,
     analyse,
@@ -53,8 +54,11 @@ def _md_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]
     return out + ["| " + " | ".join(map(esc, r)) + " |" for r in rows]
 
 
-def breaks_markdown(found: list[AxisResult], m: Matrix) -> list[str]:
-    """Per clean scene: variants × axes, each cell the breaking level [interval]."""
+def breaks_markdown(found: list[AxisResult], m: Matrix, f1: bool = False) -> list[str]:
+    """Per clean scene: variants × axes, each cell the breaking level [interval] (of the F1
+    walk with `f1`; empty when no run has an F1)."""
+    if f1 and not any(a.breaking_f1 for a in found):
+        return []
     out = []
     for clean in m.clean_scenes():
         rows = []
@@ -63,7 +67,7 @@ def breaks_markdown(found: list[AxisResult], m: Matrix) -> list[str]:
                 next(a for a in found if a.scene == clean and a.variant == v.id and a.axis == ax)
                 for ax in m.stress
             ]
-            rows.append([v.label] + [c.cell() for c in cells])
+            rows.append([v.label] + [c.cell(c.breaking_f1 if f1 else None) for c in cells])
         header = ["variant"] + [
             f"{ax.name} ({format_level(ax, 0)} → {format_level(ax, len(ax.levels) - 1)})"
             for ax in m.stress
@@ -187,6 +191,9 @@ def build_stress_report(
     md = [f"# Stress report: {m.name}", ""] + ([m.description, ""] if m.description else [])
     md += [f"- {line}" for line in _first_screen(plan, records)] + [""]
     md += ["## Where it breaks", ""] + breaks_markdown(found, m) + [RULES, ""]
+    by_f1 = breaks_markdown(found, m, f1=True)
+    if by_f1:
+        md += ["## Where F1 halves", ""] + by_f1 + [F1_RULE, ""]
     md += ["## Failure rate (failed runs / runs)", ""] + _failure_markdown(found, m)
     write_atomic(out_dir / "tables" / "stress.csv", _csv(found))
     pics = breaking_pictures(plan, records, out_dir, found, say) if pictures else {}
@@ -217,6 +224,12 @@ def build_stress_report(
     write_atomic(out_dir / INDEX_HTML, _HTML.format(title=f"Stress report: {m.name}", body=body))
     return out_dir / INDEX_HTML
 
+
+F1_RULE = (
+    f"The same walk on F1 at the primary τ: the first level whose mean F1 falls below 1/"
+    f"{F1_FACTOR:g} of the clean mean, or where a run failed; the interval as above. F1 counts "
+    "the points within τ, so it falls long before chamfer, which averages every distance, doubles."
+)
 
 _HTML = """<!doctype html>
 <html lang="en"><head><meta charset="utf-8"><title>{title}</title>
