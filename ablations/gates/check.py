@@ -39,11 +39,11 @@ import yaml
 from pydantic import BaseModel, ConfigDict, ValidationError, model_validator
 
 from ablations.errors import UsageError
-from ablations.matrix.model import did_you_mean
 from ablations.matrix.plan import Plan
 from ablations.run.trainer import RunSpec
 from ablations.store import RunRecord
 from eval.metadata import COST_METRICS, METRICS, metric_info
+from schema import did_you_mean
 
 __all__ = [
     "CheckFileError",

@@ -44,12 +44,10 @@ from schema import problems as _problems
 
 __all__ = [
     "MatrixError",
-    "MatrixFile",
     "Variant",
     "SceneEntry",
     "DataSource",
     "DATA_ENV",
-    "GT_FILES",
     "TableSpec",
     "ChartSpec",
     "PictureSpec",
@@ -58,12 +56,10 @@ __all__ = [
     "StressPoint",
     "Matrix",
     "BUNDLED_DIR",
-    "PLOTS",
     "bundled_matrices",
     "resolve_matrix_path",
     "parse_matrix",
     "flatten_overrides",
-    "did_you_mean",
 ]
 
 BUNDLED_DIR = Path(__file__).parent.parent / "matrices"

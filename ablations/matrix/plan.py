@@ -23,12 +23,11 @@ from ablations.matrix.model import (
     Matrix,
     MatrixError,
     SceneEntry,
-    did_you_mean,
     parse_matrix,
     resolve_matrix_path,
 )
 from ablations.run.trainer import RunSpec, Trainer
-from schema import ConfigError, config_hash, parse_override_args
+from schema import ConfigError, config_hash, did_you_mean, parse_override_args
 
 __all__ = [
     "Plan",
