@@ -144,7 +144,9 @@ class KillAtSwapTrainer(StubTrainer):
 
 @pytest.mark.slow  # a forced rerun killed mid-way, 30 s; the default tier keeps the plain kills
 def test_a_kill_between_the_renames_of_a_forced_rerun_loses_nothing(tmp_path):
-    cmd, env, out, calls = _setup(tmp_path, "test_ablations_kill:KillAtSwapTrainer")
+    # spawned workers: a forked one's parent is the fork server (tests/conftest.py), not ablate
+    cmd, env, out, calls = _setup(tmp_path, "test_ablations_kill:KillAtSwapTrainer",
+                                  SURFBENCH_WORKER_START="spawn")  # fmt: skip
     assert subprocess.run(cmd, env=env, capture_output=True).returncode == 0
     with Store(out / "results.sqlite", readonly=True) as store:
         (rec,) = store.runs().values()
