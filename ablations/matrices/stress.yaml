@@ -1,10 +1,11 @@
 # Where each idea breaks: one stress axis at a time from the clean scene, on the training views
 # only (docs/stress.md). The budget is a small one (64×64 images, 600 steps) so that the whole
-# matrix (156 runs) fits an afternoon on two cores: the breaking points are those of this budget.
+# matrix (225 runs) fits an afternoon on two cores: the breaking points are those of this budget.
 name: stress
 description: >-
-  NG+P, AG+P, MegaSurf (MS) and a classical baseline (light MVS + TSDF) on csg-object along five
-  stress axes: training views, pose noise, exposure changes, image noise and vanishing texture.
+  NG+P, AG+P, NG, MegaSurf (MS) and a classical baseline (light MVS + TSDF) on csg-object along
+  six stress axes: training views, pose noise, exposure changes, sun jitter, image noise and
+  vanishing texture.
 base:
   train.steps: 600
   train.rays_per_batch: 512
@@ -17,6 +18,7 @@ base:
 variants:
   - {id: NG+P, label: NG+P (Neuralangelo), overrides: {}}
   - {id: AG+P, label: AG+P (analytic gradients), overrides: {grad.mode: analytic}}
+  - {id: NG, label: NG (no coarse-to-fine), overrides: {schedule.progressive: false}}
   - id: MS
     label: MS (MegaSurf, MVS prior)
     overrides: {prior.enabled: true, sampling.mode: proposal}
@@ -34,5 +36,6 @@ stress:
   views: [48, 24, 12, 6]
   pose_rot_deg: [0.0, 1.0, 2.0, 4.0]
   lights.variation.exposure_std: [0.0, 0.25, 0.5]
+  lights.variation.sun_jitter_deg: [0.0, 10.0, 20.0]
   image_noise: [0.0, 10.0, 20.0]
   texture: [scene, faint, constant]
