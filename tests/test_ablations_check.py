@@ -379,8 +379,8 @@ def test_the_committed_stress_store_holds_its_bars(tmp_path):
     shutil.copy(STRESS_STORE, tmp_path / "results.sqlite")
     s = run_matrix("stress", tmp_path, report_only=True, report=False, progress=False,
                    check=THRESHOLDS / "stress.yaml")  # fmt: skip
-    assert len(s.plan) == 156 and s.counts == {"ok": 150, "failed": 6}
-    assert s.bars and s.failed_bars == 0 and len(s.bars) == 19, [
+    assert len(s.plan) == 225 and s.counts == {"ok": 219, "failed": 6}
+    assert s.bars and s.failed_bars == 0 and len(s.bars) == 29, [
         (b.subject, b.metric, b.reason) for b in s.bars if b.verdict == "fail"
     ]
 
