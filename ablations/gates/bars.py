@@ -193,18 +193,12 @@ def propose_holds(
     """A stress matrix's threshold file: per variant and axis, a `holds` bar at the last level
     that every seed resample of the breaking-point rule holds (below the interval's low end);
     none where even the first stressed level breaks some resample."""
-    from ablations.report.stress import analyse, format_level
-    from ablations.report.tables import Result
+    from ablations.report.stress import analyse, format_level, run_results
 
     m = plan.matrix
-    results = [
-        Result(r.variant, r.scene_key, r.seed, rec.status, rec.metrics, rec.cost)
-        for r in plan.runs
-        if (rec := records.get(r.run_id)) is not None
-    ]
     recs = [rec for r in plan.runs if (rec := records.get(r.run_id)) is not None]
     body = []
-    for a in analyse(results, m):
+    for a in analyse(run_results(plan.runs, records), m):
         b = a.breaking
         safe = min(b.low, b.last_run + 1) - 1  # the last level inside every resample's hold
         seen = f"breaks at {format_level(a.axis, b.index)}" if b.index else "holds"

@@ -434,17 +434,10 @@ def check_bars(tf: ThresholdFile, plan: Plan, records: Mapping[str, RunRecord]) 
 def _hold_bars(tf: ThresholdFile, plan: Plan, records: Mapping[str, RunRecord]) -> list[BarResult]:
     """Each hold bar on each clean scene and variant it covers: the figure is the index of the
     last level held (the breaking level's minus one), the limit the index of `to`."""
-    from ablations.report.stress import analyse, format_level
-    from ablations.report.tables import Result
+    from ablations.report.stress import analyse, format_level, run_results
 
     m = plan.matrix
-    chosen = {r.run_id for r in plan.selected}
-    results = [
-        Result(r.variant, r.scene_key, r.seed, rec.status, rec.metrics, rec.cost)
-        for r in plan.runs
-        if r.run_id in chosen and (rec := records.get(r.run_id)) is not None
-    ]
-    found = analyse(results, m)
+    found = analyse(run_results(plan.selected, records), m)
     out = []
     for i, h in enumerate(tf.holds):
         for a in found:

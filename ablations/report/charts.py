@@ -125,6 +125,7 @@ def read_losses(path: Path) -> dict[str, list[float]]:
 def _save(fig: Any, out_dir: Path, stem: str) -> None:
     (out_dir / stem).parent.mkdir(parents=True, exist_ok=True)
     save_png(fig, out_dir / f"{stem}.png")
+    plt.rcParams["svg.hashsalt"] = "surfbench"  # the SVG's ids the same on every rebuild
     fig.savefig(out_dir / f"{stem}.svg", metadata={"Date": None})
     plt.close(fig)
 
@@ -474,7 +475,6 @@ def make_charts(
     """Draw the matrix's charts into out_dir/charts/, one file per (kind, scene); `runs` pairs
     each result with its log, `pixels` maps a scene key to its pixel footprint (scene units).
     The geometry chart belongs to the `time` plot of the matrix's charts.plots."""
-    plt.rcParams["svg.hashsalt"] = "surfbench"
     results = [r for r, _ in runs]
     titles = _titles(m)
     charts: list[Chart] = []

@@ -7,7 +7,7 @@ and its stressed levels, paired by seed.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -26,7 +26,7 @@ __all__ = [
     "axis_runs",
 ]
 __all__ += ["failure", "failure_counts", "level_stats", "breaking_point", "format_level"]
-__all__ += ["AxisResult", "analyse"]
+__all__ += ["AxisResult", "analyse", "run_results"]
 
 BREAK_FACTOR = 2.0  # a level breaks a method when its mean chamfer exceeds this × the clean mean
 # the same walk on F1 (higher is better): a level breaks when the mean F1 falls below clean / this
@@ -51,6 +51,15 @@ class Level:
             if v is not None:
                 out[seed] = v
         return out
+
+
+def run_results(runs: Sequence[Any], records: Mapping[str, Any]) -> list[Result]:
+    """The Results of the planned `runs` (RunSpecs) that the store recorded (`records`)."""
+    return [
+        Result(r.variant, r.scene_key, r.seed, rec.status, rec.metrics, rec.cost)
+        for r in runs
+        if (rec := records.get(r.run_id)) is not None
+    ]
 
 
 def axis_runs(

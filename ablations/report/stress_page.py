@@ -26,9 +26,10 @@ from ablations.report.stress import (
     failure,
     format_level,
     level_stats,
+    run_results,
 )
-from ablations.report.tables import Result, metric_value
-from ablations.store import RunRecord, Store
+from ablations.report.tables import metric_value
+from ablations.store import Store
 
 __all__ = ["build_stress_report", "RULES", "breaks_markdown"]
 
@@ -160,12 +161,6 @@ def _chart(found: list[AxisResult], m: Matrix, clean: SceneEntry, ax_i: int, out
     return stem
 
 
-def _results(plan: Plan, records: dict[str, RunRecord]) -> list[Result]:
-    from ablations.report.build import _result
-
-    return [_result(s, records.get(s.run_id)) for s in plan.runs]
-
-
 def build_stress_report(
     plan: Plan, store: Store, out_dir: Path, say: Say | None = None, pictures: bool = True
 ) -> Path:
@@ -185,7 +180,7 @@ def build_stress_report(
     say = say or (lambda _msg: None)
     m = plan.matrix
     records = store.runs([s.run_id for s in plan.runs])
-    results = _results(plan, records)
+    results = run_results(plan.runs, records)
     found = analyse(results, m)
     say(f"stress: {len(found)} variant × axis × scene results from {len(records)} runs")
     md = [f"# Stress report: {m.name}", ""] + ([m.description, ""] if m.description else [])

@@ -49,6 +49,7 @@ def breaking_pictures(
     m = plan.matrix
     tau = matrix_tau(records)
     by_key = {r.run_id: r for r in plan.runs}
+    ids = sorted(set(by_key) & set(records))  # the recorded runs, looked through per axis
     out: dict[tuple[str, str], list[tuple[str | None, str]]] = {}
     gts: dict[str, tuple] = {}
     for a in found:
@@ -61,10 +62,9 @@ def breaking_pictures(
         gt, to_gt = gts[key]
         level = shown_level(a)
         runs = a.levels[level].runs
-        ids = {r.run_id for r in plan.runs} & set(records)
         at_level = [
             records[i]
-            for i in sorted(ids)
+            for i in ids
             if by_key[i].variant == a.variant
             and records[i].seed in runs
             and _level_of(plan, by_key[i].scene_key, a) == level
