@@ -8,9 +8,10 @@ Rows, all on the same reference views with the same cost function and sources:
                  sweeps over every pixel, its confident pixels unfiltered
     full_fused   `full` followed by the depth fusion step (the geometric consistency filter,
                  kept where >= --fusion-views other views agree), as ACMH's pipeline has
-    light_twin   with `--before twin`: `light` on the batched torch cost (the compiled kernel's
-                 twin, recon.prior.patchmatch.torch_plane_cost), so that its time and figures
-                 compare with the kernel's in one process (`light_twin/...` ratios)
+    light_twin   with `--before twin`: `light` on the compiled kernel's twins (the batched torch
+                 cost, recon.prior.patchmatch.torch_plane_cost, and the growth rounds in torch,
+                 `_grow`), so that its time and figures compare with the kernel's in one process
+                 (`light_twin/...` ratios)
 Each row reports the PatchMatch seconds (MegaSurf's Table 2 counts these only; the SfM seconds
 that `light` needs beside them and the fusion seconds are separate keys), the per-pixel accuracy
 against the exact depth (recon.prior.prior_stats), the plane hypotheses whose cost was evaluated
@@ -20,9 +21,13 @@ Overall95 (UrbanScene3D's p % averages) and F1 at tau (eval.geometry.evaluate_po
 the full rows' PatchMatch time over light's (MegaSurf reports > 4x), and their figures over
 light's.
 
-    python -m bench prior_mvs [--scene csg-object] [--view-every 2] [--sweeps 4]
-        [--fusion-views 2] [--light-tries N ...] [--points 200000] [--threads N]
+    python -m bench prior_mvs [--scene csg-object] [--scene-set KEY=VALUE ...] [--view-every 2]
+        [--sweeps 4] [--fusion-views 2] [--light-tries N ...] [--points 200000] [--threads N]
         [--before twin] [--no-full]
+
+`light_s_per_view` is the whole light prior (SfM and PatchMatch) per reference view. A DTU scan
+at a quarter of its size has 49 views of 400 x 300; `--scene-set image.width=400
+image.height=300 cameras.views=49` renders csg-object so (49 training views, 8 more held out).
 """
 
 from __future__ import annotations
@@ -31,6 +36,7 @@ import argparse
 import contextlib
 import dataclasses
 import os
+import sys
 import time
 from typing import Any
 
@@ -41,6 +47,9 @@ PIXEL = ("coverage", "outside_foreground", "abs_err_median", "within_0.01", "wit
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m bench prior_mvs")
     p.add_argument("--scene", default="csg-object")
+    p.add_argument(
+        "--scene-set", nargs="+", default=[], metavar="KEY=VALUE", help="scene file overrides"
+    )
     p.add_argument("--view-every", type=int, default=2, help="reference views (MS: 2)")
     p.add_argument("--sweeps", type=int, default=4, help="the heavy baseline's sweeps")
     p.add_argument("--fusion-views", type=int, default=2, help="full_fused's consistency")
@@ -70,7 +79,8 @@ def _torch_cost():
 
 @contextlib.contextmanager
 def _counting(counter: dict[str, int]):
-    """Count the hypotheses passed to plane_cost by both searches (a measurement wrapper)."""
+    """Count the hypotheses whose cost both searches evaluate, by plane_cost and by the compiled
+    growth rounds (a measurement wrapper)."""
     from unittest import mock
 
     import recon.prior.fullpm as fullpm
@@ -82,9 +92,17 @@ def _counting(counter: dict[str, int]):
         counter["n"] += int(uv.shape[0])
         return real(ref, srcs, uv, *args, **kwargs)
 
+    real_round = patchmatch.grow_round
+
+    def counted_round(*args):
+        out = real_round(*args)
+        counter["n"] += int(out[4].sum())
+        return out
+
     with mock.patch.object(patchmatch, "plane_cost", counted):
         with mock.patch.object(fullpm, "plane_cost", counted):
-            yield
+            with mock.patch.object(patchmatch, "grow_round", counted_round):
+                yield
 
 
 def _build(ds, points, cfg, views):
@@ -136,7 +154,12 @@ def run(argv: list[str]) -> dict[str, Any]:
     args = _parser().parse_args(argv)
     if args.threads:
         torch.set_num_threads(args.threads)
-    ds = synthetic.render(synthetic.load_scene(args.scene))
+    try:
+        scene = synthetic.load_scene(args.scene, args.scene_set)
+    except synthetic.SceneError as err:
+        print(f"error: {err}", file=sys.stderr)
+        raise SystemExit(2) from None
+    ds = synthetic.render(scene)
     if ds.depth is None:
         raise SystemExit(f"scene {args.scene!r} has no exact depth: the figures need one")
     views = list(ds.train_ids)[:: max(1, args.view_every)]
@@ -184,7 +207,10 @@ def run(argv: list[str]) -> dict[str, Any]:
         )
     figures: dict[str, Any] = {
         "scene": args.scene,
+        "scene_set": args.scene_set,
+        "image": list(ds.images.shape[1:3]),
         "views": len(views),
+        "light_s_per_view": (rows["light"]["patchmatch_s"] + sfm_s) / max(len(views), 1),
         "sweeps": args.sweeps,
         "fusion_views": args.fusion_views,
         "threads": torch.get_num_threads(),

@@ -144,3 +144,107 @@ def test_the_frontier_dilation_is_the_square_max_filter():
         mask[0, 0] = mask[-1, -1] = True  # the borders too
         square = F.max_pool2d(mask[None, None].float(), 2 * r + 1, 1, r)[0, 0] > 0
         assert torch.equal(pm._dilate(mask, r), square)
+
+
+def _rounds(ds, cfg, monkeypatch):
+    """The inputs of every growth round of view 0's light prior (grown on the twin's rounds),
+    each with the generator's state before the round's draws."""
+    points = np.array(
+        [[x, y, 0.0] for x in np.linspace(-0.5, 0.5, 5) for y in np.linspace(-0.5, 0.5, 5)]
+    )
+    captured = []
+    twin = pm._grow
+
+    def spy(ref, srcs, uv, active, depth, normal, offsets, accuracy, cfg, gen):
+        state = [x.clone() if isinstance(x, torch.Tensor) else x for x in (uv, active, depth)]
+        captured.append((ref, srcs, *state, normal.clone(), offsets, accuracy, gen.get_state()))
+        return twin(ref, srcs, uv, active, depth, normal, offsets, accuracy, cfg, gen)
+
+    with monkeypatch.context() as m:
+        m.setattr(pm, "_grow", spy)
+        m.setattr(pm, "compiled_grows", lambda *a: False)
+        mvs_prior(ds, points, cfg, views=[0])
+    return captured
+
+
+def _round(fn, args, cfg):
+    *state, gen_state = args
+    return fn(*state, cfg, torch.Generator().set_state(gen_state))
+
+
+@pytest.mark.parametrize(
+    "cfg",
+    [
+        MVSConfig(),
+        MVSConfig(sigma_color=0.2),
+        MVSConfig(refine=0, patch=3),
+        MVSConfig(distinct_range=0.5, distinct_margin=0.0),
+    ],
+    ids=["plain", "bilateral", "no-refine", "distinct"],
+)
+def test_a_growth_round_on_the_kernel_is_the_twins_round(plane, cfg, monkeypatch):
+    """From the same state and the same draws, the compiled round accepts the same candidates
+    with the same planes as the twin's (which tests planarity for every candidate, where the
+    kernel tests it only for those under the cost threshold); the costs differ by a rounding."""
+    rounds = _rounds(plane, cfg, monkeypatch)
+    assert len(rounds) >= 3
+    ref, srcs = rounds[0][0], rounds[0][1]
+    assert pm.compiled_grows(ref, srcs, cfg)
+    accepted = 0
+    for args in rounds:
+        ok0, d0, n0, c0 = _round(pm._grow, args, cfg)
+        ok1, d1, n1, c1 = _round(pm._grow_compiled, args, cfg)
+        assert torch.equal(ok0, ok1)
+        torch.testing.assert_close(d1[ok0], d0[ok0], rtol=1e-6, atol=1e-6)
+        torch.testing.assert_close(n1[ok0], n0[ok0], rtol=1e-6, atol=1e-6)
+        torch.testing.assert_close(c1[ok0], c0[ok0], rtol=0, atol=2e-5)
+        accepted += int(ok0.sum())
+    # the rounds accepted pixels, and rejected some (the threshold and the tests had work)
+    assert accepted > 1000 and accepted < sum(a[2].shape[0] for a in rounds)
+
+
+def test_a_growth_round_on_the_kernel_is_the_same_at_one_and_two_threads(plane, monkeypatch):
+    cfg = MVSConfig()
+    args = _rounds(plane, cfg, monkeypatch)[2]
+    before = torch.get_num_threads()
+    try:
+        out = []
+        for threads in (1, 2):
+            torch.set_num_threads(threads)
+            out.append(_round(pm._grow_compiled, args, cfg))
+    finally:
+        torch.set_num_threads(before)
+    for a, b in zip(*out):
+        torch.testing.assert_close(a, b, rtol=0, atol=0, equal_nan=True)
+
+
+def test_the_growth_rounds_run_on_the_kernel_only_where_the_cost_does(plane, monkeypatch):
+    views = make_views(plane.images, plane.K, plane.c2w)
+    assert pm.compiled_grows(views[0], views[1:], MVSConfig())
+    assert not pm.compiled_grows(views[0], views[1:], MVSConfig(refine=65))
+    monkeypatch.setattr(kernels, "_loaded", {})
+    monkeypatch.setattr(kernels, "_failed", {"reason": "off"})
+    assert not pm.compiled_grows(views[0], views[1:], MVSConfig())
+
+
+def test_a_growth_round_counts_the_hypotheses_it_evaluates(plane, monkeypatch):
+    """A candidate under no cost threshold evaluates its active proposers and its refinements;
+    one that passes it evaluates the planarity test's hypotheses beside them."""
+    cfg = MVSConfig()
+    ref, srcs, uv, active, depth, normal, offsets, accuracy, state = _rounds(
+        plane, cfg, monkeypatch
+    )[2]
+    seen = []
+    real = pm.grow_round
+    monkeypatch.setattr(pm, "grow_round", lambda *a: seen.append(real(*a)) or seen[-1])
+    ok, _, _, cost = _round(pm._grow_compiled, (ref, srcs, uv, active, depth, normal, offsets,
+                                                 accuracy, state), cfg)  # fmt: skip
+    evaluated = seen[0][4].long()
+    h, w = ref.hw
+    pix = uv[:, None, :] + offsets[None]
+    inside = (pix[..., 0] >= 0) & (pix[..., 0] < w) & (pix[..., 1] >= 0) & (pix[..., 1] < h)
+    proposers = (inside & active[pix[..., 1].clamp(0, h - 1), pix[..., 0].clamp(0, w - 1)]).sum(1)
+    failed = ~(cost < cfg.max_cost)
+    assert failed.any() and ok.any()
+    assert torch.equal(evaluated[failed], proposers[failed] + cfg.refine)
+    assert (evaluated[ok] > proposers[ok] + cfg.refine).all()

@@ -56,6 +56,8 @@ __all__ = [
     "KERNEL_REVISION",
     "uses_kernel",
     "propagate_view",
+    "compiled_grows",
+    "grow_round",
 ]
 
 # The 8 directions at 1, 3 and 5 px from which a candidate takes its neighbours' planes.
@@ -308,7 +310,7 @@ def compiled_covers(ref: View, srcs: list[View], cfg: MVSConfig) -> bool:
 
 # The compiled cost's revision in the prior's cache key: raised whenever a change to
 # kernels/patchmatch.cpp moves any cost by a float rounding (priors grown on it differ then)
-KERNEL_REVISION = 2
+KERNEL_REVISION = 3
 
 
 def uses_kernel() -> bool:
@@ -536,6 +538,7 @@ def propagate_view(
     active[suv[:, 1], suv[:, 0]] = True
     new = active.clone()
     offsets = _propagation_offsets(cfg, dev)
+    grow = _grow_compiled if compiled_grows(ref, srcs, cfg) else _grow
     rounds = 0
     for rounds in range(1, cfg.max_rounds + 1):
         near = _dilate(new, cfg.window)
@@ -547,7 +550,7 @@ def propagate_view(
             break
         vu = cand.nonzero()
         uv = torch.stack([vu[:, 1], vu[:, 0]], dim=-1)  # [P, 2]
-        joined = _grow(ref, srcs, uv, active, depth, normal, offsets, accuracy, cfg, gen)
+        joined = grow(ref, srcs, uv, active, depth, normal, offsets, accuracy, cfg, gen)
         tries[cand] += 1
         ok, d_new, n_new, c_new = joined
         if not ok.any():
@@ -610,9 +613,40 @@ def _sweep(ref, srcs, active, depth, normal, cost, step, cfg, gen) -> None:
     cost[sel[:, 0], sel[:, 1]] = best_c[better]
 
 
+def compiled_grows(ref: View, srcs: list[View], cfg: MVSConfig) -> bool:
+    """Whether the growth rounds run on the compiled kernel (kernels/patchmatch.cpp's
+    grow_round, `_grow_compiled`): where the compiled cost covers the views and the round's
+    offsets and draws fit its bounds."""
+    return compiled_covers(ref, srcs, cfg) and cfg.refine <= 64 and cfg.patch <= 11
+
+
+def _grow_compiled(ref, srcs, uv, active, depth, normal, offsets, accuracy, cfg, gen):
+    """`_grow` on the compiled kernel, one candidate per thread from its proposals to its
+    planarity test: the same random draws in the same order, the same rules, the same returns.
+    The kernel tests planarity only where the cost threshold passed (the twin tests every
+    candidate, then ands the two), so most of the twin's planarity costs are never spent."""
+    p, r = uv.shape[0], cfg.refine
+    rnd = torch.rand(p, r, generator=gen, device=uv.device) if r else torch.zeros(p, 0)
+    rndn = torch.randn((p, r, 3), generator=gen, device=uv.device) if r else torch.zeros(p, 0, 3)
+    ref_cam, src_grey, src_cam = _packed(ref, tuple(srcs))
+    ok, d, n, c, _ = grow_round(
+        ref.grey, ref_cam, src_grey, src_cam, uv, active, depth, normal, offsets, rnd, rndn,
+        accuracy, cfg.tilt_sigma, cfg.max_cost, cfg.neighbour_px, cfg.distinct_range,
+        cfg.distinct_margin, cfg.patch, cfg.dilation, cfg.best_k, cfg.min_texture,
+        cfg.sigma_color, cfg.min_weighted_var,
+    )  # fmt: skip
+    return ok, d, n, c
+
+
+def grow_round(*args) -> list[Tensor]:
+    """The kernel's growth round: (accepted, depth, normal, cost, hypotheses evaluated) per
+    candidate; a function of its own so that a measurement can count the hypotheses."""
+    return kernels.load("patchmatch").grow_round(*args)
+
+
 def _grow(ref, srcs, uv, active, depth, normal, offsets, accuracy, cfg, gen):
     """One propagation round for the candidate pixels uv [P, 2]: returns (accepted [P],
-    depth [P], camera normal [P, 3], cost [P])."""
+    depth [P], camera normal [P, 3], cost [P]). The twin of `_grow_compiled`."""
     h, w = ref.hw
     p, o = uv.shape[0], offsets.shape[0]
     src_pix = uv[:, None, :] + offsets[None]  # [P, O, 2]
