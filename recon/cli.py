@@ -159,7 +159,7 @@ def main(argv: list[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
     except UsageError as e:
         return user_error(PROG, f"{e} (see recon-train --help)")
-    from recon.train import resolve_device, train
+    from recon.train import check_views, resolve_device, train
 
     try:
         overrides = parse_override_args(args.set)
@@ -173,6 +173,10 @@ def main(argv: list[str] | None = None) -> int:
         if out_dir_problem(args.out):
             raise _UserError(f"--out {out_dir_problem(args.out)}")
         dataset = _dataset(args)
+        try:
+            check_views(dataset)
+        except ValueError as e:
+            raise _UserError(str(e)) from None
     except (ConfigError, SceneError, FormatError, _UserError) as e:
         return user_error(PROG, e)
     if args.threads is not None:

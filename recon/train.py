@@ -47,7 +47,7 @@ from recon.schedule import StepState, step_state
 from schema import config_hash, to_dict
 
 __all__ = ["PriorTransform", "TrainResult", "train", "resolve_device", "make_optimizer", "run_hash"]
-__all__ += ["kernel_context"]
+__all__ += ["kernel_context", "check_views"]
 
 PriorTransform = Callable[[MVSPrior, Dataset], MVSPrior]
 log = logging.getLogger(__name__)
@@ -85,6 +85,17 @@ def kernel_context() -> dict[str, str]:
     its PyTorch twin, so a run on them is not the run the PyTorch paths make (docs/encoding.md,
     "Run identity"); without them, runs keep the identities they had before the kernels."""
     return {"kernels": "compiled"} if kernels.load("hashgrid") is not None else {}
+
+
+def check_views(dataset: Dataset) -> None:
+    """Raises ValueError (user error) for a dataset with fewer than 2 training views: one view
+    fixes no depth, any surface along its rays fits it."""
+    n = len(dataset.train_ids)
+    if n < 2:
+        raise ValueError(
+            f"dataset {dataset.name!r} has {n} training view{'s' if n != 1 else ''}: a "
+            "reconstruction needs at least 2"
+        )
 
 
 def run_hash(cfg: Config, dataset: Dataset) -> str:
@@ -531,11 +542,7 @@ def train(
     config in out_dir, or device=cuda without CUDA; a diverging run returns status 'diverged'.
     """
     dataset.validate()
-    if len(dataset.train_ids) < 2:  # one view fixes no depth: any surface along its rays fits
-        raise ValueError(
-            f"dataset {dataset.name!r} has {len(dataset.train_ids)} training view: a "
-            "reconstruction needs at least 2"
-        )
+    check_views(dataset)
     cfg, auto = capacity.resolve(cfg, dataset)  # model.size=auto: sizes from the data
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -38,6 +38,9 @@ def test_a_tiny_run_writes_its_files(tmp_path, capsys):
         (["--set", "train.steps=abc"], "expected an integer"),
         (["--set", "novalue"], "key=value"),
         (["--scene-set", "image.widht=8"], "image"),
+        (["--set", "train.steps=0"], "train.steps"),
+        (["--set", "encoding.log2_table_size=40"], "log2_table_size"),
+        ([*SCENE[2:], "--scene-set", "cameras.views=1"], "at least 2"),
     ],
 )
 def test_user_errors_exit_2_with_one_line(tmp_path, capsys, args, match):
