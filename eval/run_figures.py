@@ -108,11 +108,11 @@ def _with_visible(
 
 def part_figures(mesh: Any, dataset: Dataset, n_points: int) -> dict[str, Any] | None:
     """Per-part comp / acc / F1 at 0.01, each part's share of the error and the share of its GT
-    seen by ≥ k training cameras (eval.parts), for a dataset rendered from a synthetic scene;
+    seen by ≥ k training cameras (eval.part_metrics), for a dataset rendered from a synthetic scene;
     None for imported data or a failed mesh."""
     if dataset.scene is None:
         return None
-    from eval.parts import evaluate_parts
+    from eval.part_metrics import evaluate_parts
 
     taus = dataset.gt_params.get("taus")
     kw = {"tau": taus[0]} if taus else {}

@@ -3,7 +3,7 @@ point lies on.
 
 A scene-level chamfer hides where a reconstruction fails; on csg-object the error sits in the
 subtracted shapes (dent, tunnel) and the thin torus while the box faces are fine. Labelling the
-ground-truth surface by part lets eval.parts report every metric per part.
+ground-truth surface by part lets eval.part_metrics report every metric per part.
 
 Parts are named by their YAML path and type, depth first over `scene.objects`:
 `objects[0].children[1]:sphere`, `objects[1]:torus`, `objects[0]:mesh` (a mesh leaf is a part

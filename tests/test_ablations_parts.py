@@ -1,4 +1,4 @@
-"""The per-part tables (ablations/report/parts.py) from known results, against hand-written
+"""The per-part tables (ablations/report/part_tables.py) from known results, against hand-written
 Markdown; runs without parts add nothing; the CSV is long format."""
 
 from __future__ import annotations
@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 
 from ablations.matrix.model import parse_matrix
-from ablations.report.parts import part_blocks, parts_csv
+from ablations.report.part_tables import part_blocks, parts_csv
 from ablations.report.tables import Result, to_markdown
 
 MATRIX = """\

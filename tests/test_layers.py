@@ -37,7 +37,7 @@ ALLOWED = {
 # the only modules of a package that may import one more package
 EXCEPTIONS = {
     # the ground truth of a synthetic scene: per-part labels, the synthetic-obs camera counts
-    ("eval", "synthetic"): {"eval/parts.py", "eval/run_figures.py"},
+    ("eval", "synthetic"): {"eval/part_metrics.py", "eval/run_figures.py"},
     # the harness runs recon through this one adapter (and is tested with a stub trainer)
     ("ablations", "recon"): {"ablations/run/recon_trainer.py"},
 }
@@ -45,8 +45,8 @@ LIMITED = {("eval", "synthetic")}  # allowed, but only in the modules EXCEPTIONS
 
 
 def imported_modules(source: str, module: str, is_package: bool = False) -> list[str]:
-    """The absolute names of the modules that `source` (the module `module`, e.g. 'eval.parts')
-    imports; a relative import is resolved against `module`'s package."""
+    """The absolute names of the modules that `source` (the module `module`, e.g.
+    'eval.part_metrics') imports; a relative import is resolved against `module`'s package."""
     package = module if is_package else module.rpartition(".")[0]
     names = []
     for node in ast.walk(ast.parse(source)):
@@ -120,7 +120,7 @@ def test_a_forbidden_import_is_reported(tmp_path, monkeypatch):
         "eval/__init__.py": "",
         "eval/bad.py": "def f():\n    from recon.train import train\n",
         "eval/also.py": "import synthetic.parts\n",
-        "eval/parts.py": "from synthetic.parts import part_names\n",
+        "eval/part_metrics.py": "from synthetic.parts import part_names\n",
     }.items():
         (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
         (tmp_path / rel).write_text(text)

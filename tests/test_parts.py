@@ -1,5 +1,5 @@
 """Per-part metrics: part names and surface labels of synthetic scenes (synthetic.parts) and the
-metrics per part (eval.parts), against hand-computed and analytic values."""
+metrics per part (eval.part_metrics), against hand-computed and analytic values."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from scipy.spatial.transform import Rotation
 
 import synthetic
 from eval.geometry import evaluate_mesh
-from eval.parts import PART_KEYS, evaluate_parts, per_part_metrics
+from eval.part_metrics import PART_KEYS, evaluate_parts, per_part_metrics
 from synthetic.groundtruth import ground_truth
 from synthetic.parts import leaf_distances, part_names, surface_labels
 from synthetic.scene import load_scene_file
@@ -195,7 +195,7 @@ def test_labels_chunk_boundary_does_not_change_results(monkeypatch, tmp_path):
     np.testing.assert_allclose(leaf_distances(scene, pts), whole, rtol=0, atol=1e-14)
 
 
-# ---- eval.parts.per_part_metrics ---------------------------------------------------------------
+# ---- eval.part_metrics.per_part_metrics ----------------------------------------------------------
 
 # part A: two GT points, part B: three; 1 apart so that every nearest neighbour is the twin point
 GT_A = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
@@ -270,7 +270,7 @@ def test_per_part_metrics_rejects_bad_arguments(kwargs, match):
         per_part_metrics(**{**args, "tau": 0.01, **kwargs})
 
 
-# ---- eval.parts.evaluate_parts -----------------------------------------------------------------
+# ---- eval.part_metrics.evaluate_parts ------------------------------------------------------------
 
 
 def test_evaluate_parts_of_the_gt_mesh_itself(gt_cache):

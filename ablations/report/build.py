@@ -27,7 +27,7 @@ from ablations.report.html import (
     to_index_markdown,
 )
 from ablations.report.paired import PAIRED_NOTE, paired_blocks
-from ablations.report.parts import part_blocks, parts_csv
+from ablations.report.part_tables import part_blocks, parts_csv
 from ablations.report.summary import scene_summary
 from ablations.report.tables import (
     Result,

@@ -1,6 +1,6 @@
-"""Per-part tables ("where does it break?"): for each synthetic scene, rows = variants, columns =
-the scene's parts (every CSG leaf, eval/parts.py), cells = mean ± std over seeds of the part's
-completeness (mean GT → prediction distance) and of its F1 at 0.01.
+"""Per-part tables ("where does it break?"): for each synthetic scene, rows = variants,
+columns = the scene's parts (every CSG leaf, eval/part_metrics.py), cells = mean ± std over seeds
+of the part's completeness (mean GT → prediction distance) and of its F1 at 0.01.
 
 The columns differ from scene to scene, so the blocks are built here rather than from a matrix
 TableSpec; they reuse the Block model and the Markdown / LaTeX / HTML writers of tables.py. Runs
