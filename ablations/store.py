@@ -165,6 +165,19 @@ class Store:
         row = self._db.execute("SELECT * FROM runs WHERE id = ?", (run_id,)).fetchone()
         return _record(row) if row else None
 
+    def planned(self, runs: Iterable[RunSpec]) -> dict[str, RunRecord]:
+        """The record of each planned run, by its planned id: its own record, else the same run's
+        on the other implementation (ablations/matrix/plan.py IMPLEMENTATION); the record keeps
+        its own `id`."""
+        runs = list(runs)
+        got = self.runs({s.run_id for s in runs} | {a for s in runs for a in s.alias_ids})
+        out = {}
+        for s in runs:
+            rec = got.get(s.run_id) or next((got[a] for a in s.alias_ids if a in got), None)
+            if rec is not None:
+                out[s.run_id] = rec
+        return out
+
     def runs(self, ids: Iterable[str] | None = None) -> dict[str, RunRecord]:
         """Rows by id (all rows, or those of `ids` that exist)."""
         rows = self._db.execute("SELECT * FROM runs ORDER BY id").fetchall()

@@ -7,7 +7,9 @@ import json
 import os
 import time
 from collections import Counter
+from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import pytest
 from test_ablations_stub import StubTrainer
@@ -530,3 +532,78 @@ def test_a_matrix_file_is_named_by_its_place_in_the_repository_else_as_given(tmp
     assert matrix_path_label(REPO_ROOT / "ablations" / ".." / "README.md") == "README.md"
     outside = tmp_path / "m.yaml"
     assert matrix_path_label(outside) == str(outside)
+
+
+class _OnKernels(StubTrainer):
+    """The stub as if its runs were computed on the compiled kernels (ReconTrainer's context
+    where they load)."""
+
+    def context(self, resolved: dict[str, Any]) -> dict[str, Any]:
+        return {**super().context(resolved), "kernels": "compiled"}
+
+
+TWO = "".join(ln for ln in MATRIX.splitlines(keepends=True) if "stub." not in ln)
+
+
+def test_a_run_recorded_on_the_other_implementation_is_shown_but_not_resumed(tmp_path, calls):
+    """Runs recorded on the kernels, planned on the PyTorch paths: their ids differ (a resume
+    reruns them), the report shows them for the planned runs and says so."""
+    from ablations.matrix.plan import other_implementation, run_id
+
+    m = tmp_path / "m.yaml"
+    m.write_text(TWO)
+    out = tmp_path / "out"
+    first = run_matrix(m, out, trainer=_OnKernels(), progress=False, report=False)
+    assert first.ran == 4
+    plan = build_plan(m, StubTrainer())
+    spec = plan.runs[0]
+    other = other_implementation(spec.context)
+    assert other == {**spec.context, "kernels": "compiled"}
+    alias = run_id(spec.config, spec.scene, spec.scene_overrides, spec.seed, other)
+    assert spec.alias_ids == (alias,)
+    assert other_implementation(other_implementation(spec.context)) == spec.context
+    with Store(out / "results.sqlite") as store:
+        assert not store.runs([s.run_id for s in plan.runs])
+        shown = store.planned(plan.runs)
+    assert set(shown) == {s.run_id for s in plan.runs}
+    assert all(shown[s.run_id].id == s.alias_ids[0] for s in plan.runs)
+    # a resume on the PyTorch paths runs them: a record on the kernels is not this run
+    dry = run_matrix(m, out, trainer=StubTrainer(), progress=False, dry_run=True, report=False)
+    assert sum(r.will_run for r in dry.plan) == 4
+    # the report shows them and names the implementation they were recorded on
+    built = run_matrix(m, out, trainer=StubTrainer(), progress=False, report_only=True)
+    assert built.counts == {"ok": 4}
+    page = (out / "index.md").read_text()
+    assert "4 planned on the PyTorch paths, recorded on the compiled kernels" in page
+    # a run recorded under its planned id wins over the other implementation's
+    again = run_matrix(m, out, trainer=StubTrainer(), progress=False, report=False)
+    assert again.ran == 4
+    with Store(out / "results.sqlite") as store:
+        shown = store.planned(plan.runs)
+    assert all(shown[s.run_id].id == s.run_id for s in plan.runs)
+
+
+def test_the_recon_trainer_writes_a_missing_gt_mesh_from_the_gt_cache(tmp_path):
+    """A report rebuilt from a committed store, whose GT meshes are not kept, gets the mesh the
+    runs measured against: the one `render` attaches to the scene's dataset."""
+    import numpy as np
+    import trimesh
+
+    import synthetic
+    from ablations.run.recon_trainer import ReconTrainer
+    from ablations.run.trainer import RunSpec
+
+    overrides = {"image.width": 8, "image.height": 8, "cameras.views": 2,
+                 "cameras.test_views": 0, "gt.mesh_resolution": 32}  # fmt: skip
+    spec = RunSpec("x", "NG+P", "NG+P", "sphere", "sphere", overrides, 0, {}, {},
+                   gt_path=tmp_path / "gt" / "sphere.ply")  # fmt: skip
+    ReconTrainer().write_gt(spec)
+    got = trimesh.load(spec.gt_path, process=False)
+    want = synthetic.render(synthetic.load_scene("sphere", overrides)).gt_mesh
+    np.testing.assert_allclose(got.vertices, want.vertices, rtol=0, atol=1e-6)
+    assert np.array_equal(got.faces, want.faces)
+    before = spec.gt_path.stat().st_mtime_ns
+    ReconTrainer().write_gt(spec)  # there already: left as it is
+    assert spec.gt_path.stat().st_mtime_ns == before
+    ReconTrainer().write_gt(replace(spec, data={"path": "x"}, gt_path=tmp_path / "d.ply"))
+    assert not (tmp_path / "d.ply").exists()  # a dataset entry's GT is its own files

@@ -14,8 +14,10 @@ KEPT = ["results.sqlite", "index.html", "index.md", "NOTES.md", "claims.md", "ta
         "charts/time.png", "pictures/csg-object/gt.png", "vendor/three/three.min.js",
         "viewer.js", "runs/abc/metrics.json", "runs/abc/config.yaml", "runs/abc/log.jsonl",
         "runs/abc/traceback.txt", "runs/abc/mesh.preview.js", "runs/abc/mesh.errors.js",
+        "runs/abc/method/mesh.preview.js", "runs/abc/method/mesh.errors.js",
         "gt/k.preview.js", "gt/k.points.js"]  # fmt: skip
 DROPPED = ["runs/abc/mesh.ply", "runs/abc/checkpoint.pt", "runs/abc/run.json",
+           "runs/abc/method/mesh.ply", "runs/abc/method/method.json", "runs/abc/method.stdout",
            "runs/abc/mesh.preview.ply", "runs/.partial-abc/metrics.json",
            "runs/.old-abc/metrics.json", "gt/k.ply", ".lock", "results.sqlite-wal",
            "tables/.main.md.tmp"]  # fmt: skip

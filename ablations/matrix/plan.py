@@ -38,6 +38,8 @@ __all__ = [
     "data_identity",
     "NEUTRAL_THREADS",
     "NO_DATA_ID",
+    "IMPLEMENTATION",
+    "other_implementation",
 ]
 
 # the id shown for a run whose dataset is not there (--dry-run only: it cannot be hashed)
@@ -56,6 +58,25 @@ class Plan:
 # The thread count at which it is left out of the run id: every committed store was made at
 # one thread per worker, so those runs keep the ids they were stored under.
 NEUTRAL_THREADS = 1
+
+
+# The context entry that names how a run is computed, not what it computes: the compiled kernels
+# (recon.train.kernel_context) sum in another order than the PyTorch paths. A run recorded on the
+# other implementation keeps its own id: a resumed matrix does not take it for this run. The
+# report and the gates show it where this one is not recorded (docs/ablations.md,
+# "Implementations"), so a store made across the kernels' arrival reads whole.
+IMPLEMENTATION = ("kernels", "compiled")
+
+
+def other_implementation(context: Mapping[str, Any]) -> dict[str, Any]:
+    """`context` on the other implementation: the IMPLEMENTATION entry added or taken away."""
+    key, value = IMPLEMENTATION
+    out = dict(context)
+    if out.get(key) == value:
+        del out[key]
+    else:
+        out[key] = value
+    return out
 
 
 def run_context(trainer: Trainer, resolved: Mapping[str, Any], threads: int) -> dict[str, Any]:
@@ -284,6 +305,7 @@ def _expand(m: Matrix, trainer: Trainer, combined: dict[str, dict], threads: int
                 if data is not None:
                     ctx["data"] = data
                 rid = run_id(body, s.name, s.overrides, seed, ctx)
+                alias = run_id(body, s.name, s.overrides, seed, other_implementation(ctx))
                 runs.append(
                     RunSpec(
                         run_id=rid if s.data is None or there else NO_DATA_ID,
@@ -298,6 +320,7 @@ def _expand(m: Matrix, trainer: Trainer, combined: dict[str, dict], threads: int
                         timeout_s=m.timeout_s,
                         context=ctx,
                         data=data_spec(s.data) if there else None,
+                        alias_ids=(alias,) if s.data is None or there else (),
                     )  # fmt: skip
                 )
     return runs

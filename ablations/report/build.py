@@ -11,7 +11,7 @@ from pathlib import Path
 
 from ablations.gates.bars import saturation_warnings
 from ablations.matrix.model import SceneEntry, TableSpec
-from ablations.matrix.plan import Plan
+from ablations.matrix.plan import IMPLEMENTATION, Plan
 from ablations.report.budget_chart import budget_chart
 from ablations.report.capacity import capacity_blocks, capacity_csv, capacity_note
 from ablations.report.charts import Chart
@@ -200,6 +200,7 @@ def _provenance(plan: Plan, records: dict[str, RunRecord], store: Store) -> tupl
             _iso(max((r.finished or 0 for r in recs), default=None) or None),
         ),
         ("machines", ", ".join(machines) or "none"),
+        *_implementations(plan, records),
         ("total wall time", f"{store.total_wall_s(m.name):.1f} s over all sessions"),
         ("timing conditions", load.provenance() if load else "no load averages recorded"),
         (
@@ -207,6 +208,19 @@ def _provenance(plan: Plan, records: dict[str, RunRecord], store: Store) -> tupl
             ", ".join(f"{k}={v}" for k, v in plan.sets.items()) or "none",
         ),
     ) + ((("warnings", "; ".join(warnings)),) if warnings else ())
+
+
+def _implementations(plan: Plan, records: dict[str, RunRecord]) -> tuple:
+    """A provenance row where some runs shown were recorded on the other implementation than the
+    planned one (ablations/matrix/plan.py IMPLEMENTATION); none where all are the planned."""
+    key, value = IMPLEMENTATION
+    other = [s for s in plan.runs if s.run_id in records and records[s.run_id].id != s.run_id]
+    if not other:
+        return ()
+    names = {True: "the compiled kernels", False: "the PyTorch paths"}
+    counts = Counter(s.context.get(key) == value for s in other)
+    parts = [f"{n} planned on {names[k]}, recorded on {names[not k]}" for k, n in counts.items()]
+    return (("implementation", "; ".join(parts) + " (shown as recorded)"),)
 
 
 def _run_counts(plan: Plan, recs: list[RunRecord]) -> str:
@@ -334,7 +348,7 @@ def build_report(plan: Plan, store: Store, out_dir: Path, say: Say | None = None
 
         return build_stress_report(plan, store, out_dir, say)
     ids = [s.run_id for s in plan.runs]
-    records = store.runs(ids)
+    records = store.planned(plan.runs)
     results = [_result(s, records.get(s.run_id)) for s in plan.runs]
     say(f"tables from {len(records)} recorded runs of {len(plan.runs)}")
     tables = _tables(plan, results, out_dir)

@@ -473,9 +473,9 @@ def store_claim_rows(plan: Plan, store: Store, out_dir: str | Path) -> list[Clai
     if not any(c.variant in ids and c.reference in ids for c in CLAIMS):
         return None
     every = store.runs()
-    run_ids = {s.run_id for s in plan.runs}
-    records = {k: r for k, r in every.items() if k in run_ids}
-    elsewhere = Counter(r.variant for k, r in every.items() if k not in run_ids)
+    records = store.planned(plan.runs)
+    shown = {r.id for r in records.values()}
+    elsewhere = Counter(r.variant for k, r in every.items() if k not in shown)
     return claim_rows(plan, records, load_bench(out_dir), elsewhere)
 
 

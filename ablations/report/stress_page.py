@@ -179,7 +179,7 @@ def build_stress_report(
 
     say = say or (lambda _msg: None)
     m = plan.matrix
-    records = store.runs([s.run_id for s in plan.runs])
+    records = store.planned(plan.runs)
     results = run_results(plan.runs, records)
     found = analyse(results, m)
     say(f"stress: {len(found)} variant × axis × scene results from {len(records)} runs")

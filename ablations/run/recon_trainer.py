@@ -68,9 +68,13 @@ def save_gt(dataset: Any, path: Path | None) -> None:
     """Write the GT mesh once (atomically: a temporary name, then rename)."""
     if path is None or path.exists() or getattr(dataset, "gt_mesh", None) is None:
         return
+    _export(dataset.gt_mesh, path)
+
+
+def _export(mesh: Any, path: Path) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.ply")
-    dataset.gt_mesh.export(tmp)
+    mesh.export(tmp)
     os.replace(tmp, path)
 
 
@@ -111,6 +115,18 @@ class ReconTrainer:
 
         load_scene, _, _ = _synthetic()
         return stress_value(load_scene(scene, overrides), key)
+
+    def write_gt(self, spec: RunSpec) -> None:
+        """A bundled scene's GT mesh at spec.gt_path where it is missing (a committed report
+        keeps only its preview), from the GT cache without rendering the views: the mesh
+        `render` attaches to the scene's dataset. A dataset entry's GT is its own files."""
+        if spec.data is not None or spec.gt_path is None or spec.gt_path.exists():
+            return
+        from synthetic.groundtruth import ground_truth
+
+        load_scene, _, _ = _synthetic()
+        mesh, _, _ = ground_truth(load_scene(spec.scene, spec.scene_overrides))
+        _export(mesh, spec.gt_path)
 
     def validate_data(self, data: dict[str, Any]) -> None:
         """A dataset folder's layout can be told (or is the one named), before anything runs."""

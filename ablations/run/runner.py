@@ -258,13 +258,14 @@ def run_matrix(
             per_run_bar = progress and workers == 1 and sys.stderr.isatty()
             specs = [_prepare(s, out_dir, per_run_bar) for s in todo]
             summary.ran = _run_all(plan, specs, out_dir, store, ex, force, progress, workers, t0)
-        records = store.runs([s.run_id for s in plan.runs])
+        records = store.planned(plan.runs)
         selected = {s.run_id for s in plan.selected}
         summary.counts = dict(Counter(r.status for k, r in records.items() if k in selected))
         summary.warnings = saturation_warnings(plan, records)
         if report:
             from ablations.report.build import build_report
 
+            _write_missing_gt(trainer, plan, records, out_dir)
             summary.report = build_report(
                 plan, store, out_dir, say=_report_say if progress else None
             )
@@ -274,6 +275,20 @@ def run_matrix(
             summary.proposed = _propose(plan, records, sigmas, out_dir / STORE_NAME, propose)
     summary.wall_s = time.time() - t0
     return summary
+
+
+def _write_missing_gt(trainer: Any, plan: Plan, records: dict, out_dir: Path) -> None:
+    """The GT mesh of each scene with recorded runs, where the output folder lacks it (a
+    committed report keeps only its preview; the pictures measure against the full mesh): the
+    trainer's optional write_gt (Trainer.resolve's docstring)."""
+    write = getattr(trainer, "write_gt", None)
+    if write is None:
+        return
+    done: set[str] = set()
+    for s in plan.runs:
+        if s.scene_key not in done and s.run_id in records:
+            done.add(s.scene_key)
+            write(_prepare(s, out_dir, False))
 
 
 def _tidy(run_root: Path, store: Store, todo: list[RunSpec], force: bool) -> None:

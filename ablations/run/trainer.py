@@ -43,6 +43,9 @@ class RunSpec:
     # A dataset entry's data (ablations/matrix/plan.py data_spec): {path, fmt, downscale, max_side,
     # protocol, gt: {points, mesh, obs_mask, plane}}; None for a bundled scene
     data: dict[str, Any] | None = None
+    # the ids of this run computed on the other implementation (ablations/matrix/plan.py
+    # IMPLEMENTATION): shown where this one is not recorded, never taken for it by a resume
+    alias_ids: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -95,7 +98,9 @@ class Trainer(Protocol):
         `context(resolved) -> dict`, what else changes the run's result (recon: the MVS prior's
         version for MegaSurf runs), which joins the id and the run's record, and
         `views_context() -> dict`, what changes a scene's rendered views (the input of a
-        command variant, docs/methods.md)."""
+        command variant, docs/methods.md), and `write_gt(spec) -> None`, which writes the
+        scene's ground-truth mesh to `spec.gt_path` where it is missing, for a report built from
+        a store whose run folders no longer hold it."""
         ...
 
     def run(self, spec: RunSpec, out_dir: Path) -> RunOutcome:
