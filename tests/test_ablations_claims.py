@@ -216,3 +216,15 @@ def test_each_claim_says_how_far_its_test_is_from_the_papers_regime(store):
     line = next(x for x in md.splitlines() if x.startswith("| **mvs-prior**"))
     assert line.rstrip("|").rstrip().endswith("738+")
     assert "Outside the paper's regime: a budget of 1/5,000" in md
+
+
+def test_a_regime_of_both_kinds_says_which_leave_the_papers():
+    from ablations.report.regime import PAPER_REGIMES, TestedRegime, departures
+
+    ms = PAPER_REGIMES["MegaSurf"]
+    both = TestedRegime((), ("airborne", "object"), (1000,), ())
+    assert departures(ms, both) == "object scenes beside airborne ones"
+    assert departures(ms, TestedRegime((), ("object",), (1000,), ())) == (
+        "object scenes, not airborne ones"
+    )
+    assert departures(ms, TestedRegime((), ("airborne",), (1000,), ())) == ""

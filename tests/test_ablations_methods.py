@@ -144,6 +144,21 @@ def test_a_command_run_is_evaluated_as_the_cores_runs_are(matrix_run):
     # the 10 training views and no GT, on the run's one thread
     assert seen == {"views": 10, "gt": False, "seed": 0, "threads": "1"}
     assert (run_dir / "method" / "mesh.ply").exists() and not (run_dir / "views").exists()
+    assert rec.mesh == "method/mesh.ply"
+
+
+def test_a_command_runs_mesh_is_recorded_in_its_method_folder_from_a_relative_out(
+    tmp_path, monkeypatch
+):
+    """`ablate` writes to reports/<name>/ by default, a relative folder: the mesh's path in the
+    run's record is still the one inside the run folder, not its bare name."""
+    from ablations.run.folder import _relative
+
+    monkeypatch.chdir(tmp_path)
+    run = Path("reports") / "m" / "runs" / ".partial-abc"
+    assert _relative(run / "method" / "mesh.ply", run) == "method/mesh.ply"
+    assert _relative(tmp_path / run / "mesh.ply", run) == "mesh.ply"
+    assert _relative("/elsewhere/mesh.ply", run) == "mesh.ply"
 
 
 @pytest.mark.parametrize(

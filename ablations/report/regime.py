@@ -99,7 +99,9 @@ def departures(paper: PaperRegime, tested: TestedRegime) -> str:
     if tested.steps and max(tested.steps) < paper.steps:
         out.append(f"a budget of {_fraction(max(tested.steps) / paper.steps)} of the paper's")
     others = [k for k in tested.kinds if not k.startswith(paper.kind)]
-    if others:
+    if others and len(others) < len(tested.kinds):  # some of the paper's kind, some not
+        out.append(f"{' and '.join(others)} scenes beside {paper.kind} ones")
+    elif others:
         out.append(f"{' and '.join(others)} scenes, not {paper.kind} ones")
     if tested.views and max(tested.views) < paper.views[0]:
         out.append(f"{max(tested.views)} views or fewer against the paper's {paper.views[0]}+")

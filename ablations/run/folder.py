@@ -30,10 +30,12 @@ def last_line(tb: str) -> str:
 
 
 def _relative(path: str | Path | None, root: Path) -> str | None:
+    """`path` relative to the run folder `root` (a command run's mesh lies in its method/
+    folder), both taken from the working folder when relative; its name where it lies outside."""
     if path is None:
         return None
-    p = Path(path)
-    return str(p.relative_to(root)) if p.is_absolute() and p.is_relative_to(root) else p.name
+    p, r = Path(path).resolve(), Path(root).resolve()
+    return str(p.relative_to(r)) if p.is_relative_to(r) else p.name
 
 
 def _old_dir(final: Path) -> Path:

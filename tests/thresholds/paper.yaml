@@ -631,128 +631,131 @@ bars:
     psnr: {min: 19.67}
     ssim: {min: 0.7043}
   # The classical baselines (tsdf-light, poisson-light), proposed the same way on 2026-12-22
-  # from the 24 runs added to the store that day (revision of the matrix with them), reviewed:
-  # the baselines are deterministic but for Poisson's last digits, so their σ is the floor.
+  # from their 24 runs on the compiled MVS prior (the kernel's revision 3), which replaced
+  # the runs on the torch cost that morning; reviewed: the baselines are deterministic but for
+  # Poisson's last digits, so their σ is the floor. Against the torch-cost runs the figures
+  # moved by up to 7 % (poisson-light acc on bowl, 0.01551 -> 0.01666): a prior grown at
+  # another float rounding keeps a few other pixels, and Poisson's surface follows them.
   # tsdf-light on csg-object, seeds 0,1,2:
-  #   chamfer mean 0.020678, std 0, σ used 0.000414 (floored) -> max 0.02192
-  #   acc mean 0.019776, std 0, σ used 0.000396 (floored) -> max 0.02097
-  #   comp mean 0.02158, std 0, σ used 0.000432 (floored) -> max 0.02288
-  #   f1 mean 0.43301, std 0, σ used 0.00866 (floored) -> min 0.407
-  #   normal_consistency mean 0.70282, std 1.36e-16, σ used 0.0141 (floored) -> min 0.6606
+  #   chamfer mean 0.020632, std 0, σ used 0.000413 (floored) -> max 0.02187
+  #   acc mean 0.020073, std 0, σ used 0.000401 (floored) -> max 0.02128
+  #   comp mean 0.021191, std 0, σ used 0.000424 (floored) -> max 0.02247
+  #   f1 mean 0.43043, std 6.799e-17, σ used 0.00861 (floored) -> min 0.4046
+  #   normal_consistency mean 0.70219, std 0, σ used 0.014 (floored) -> min 0.66
   #   psnr: no bar, missing in a run
   #   ssim: no bar, missing in a run
   - variant: "tsdf-light"
     scene: "csg-object"
-    chamfer: {max: 0.02192}
-    acc: {max: 0.02097}
-    comp: {max: 0.02288}
-    f1: {min: 0.407}
-    normal_consistency: {min: 0.6606}
+    chamfer: {max: 0.02187}
+    acc: {max: 0.02128}
+    comp: {max: 0.02247}
+    f1: {min: 0.4046}
+    normal_consistency: {min: 0.66}
   # poisson-light on csg-object, seeds 0,1,2:
-  #   chamfer mean 0.02123, std 6.983e-06, σ used 0.000425 (floored) -> max 0.02251
-  #   acc mean 0.023214, std 1.555e-05, σ used 0.000464 (floored) -> max 0.02461
-  #   comp mean 0.019246, std 3.541e-06, σ used 0.000385 (floored) -> max 0.02041
-  #   f1 mean 0.56743, std 9.143e-05, σ used 0.0113 (floored) -> min 0.5333
-  #   normal_consistency mean 0.70568, std 0.0001888, σ used 0.0141 (floored) -> min 0.6633
+  #   chamfer mean 0.021772, std 1.013e-05, σ used 0.000435 (floored) -> max 0.02308
+  #   acc mean 0.024598, std 1.439e-05, σ used 0.000492 (floored) -> max 0.02608
+  #   comp mean 0.018946, std 5.927e-06, σ used 0.000379 (floored) -> max 0.02009
+  #   f1 mean 0.55357, std 0.0001997, σ used 0.0111 (floored) -> min 0.5203
+  #   normal_consistency mean 0.72309, std 0.000312, σ used 0.0145 (floored) -> min 0.6797
   #   psnr: no bar, missing in a run
   #   ssim: no bar, missing in a run
   - variant: "poisson-light"
     scene: "csg-object"
-    chamfer: {max: 0.02251}
-    acc: {max: 0.02461}
-    comp: {max: 0.02041}
-    f1: {min: 0.5333}
-    normal_consistency: {min: 0.6633}
+    chamfer: {max: 0.02308}
+    acc: {max: 0.02608}
+    comp: {max: 0.02009}
+    f1: {min: 0.5203}
+    normal_consistency: {min: 0.6797}
   # tsdf-light on thin-rods, seeds 0,1,2:
-  #   chamfer mean 0.036038, std 0, σ used 0.000721 (floored) -> max 0.03821
-  #   acc mean 0.019951, std 0, σ used 0.000399 (floored) -> max 0.02115
-  #   comp mean 0.052125, std 0, σ used 0.00104 (floored) -> max 0.05526
-  #   f1 mean 0.41235, std 6.799e-17, σ used 0.00825 (floored) -> min 0.3876
-  #   normal_consistency mean 0.70931, std 1.36e-16, σ used 0.0142 (floored) -> min 0.6667
+  #   chamfer mean 0.036145, std 0, σ used 0.000723 (floored) -> max 0.03832
+  #   acc mean 0.01989, std 0, σ used 0.000398 (floored) -> max 0.02109
+  #   comp mean 0.052401, std 0, σ used 0.00105 (floored) -> max 0.05555
+  #   f1 mean 0.41205, std 6.799e-17, σ used 0.00824 (floored) -> min 0.3873
+  #   normal_consistency mean 0.70968, std 1.36e-16, σ used 0.0142 (floored) -> min 0.6671
   #   psnr: no bar, missing in a run
   #   ssim: no bar, missing in a run
   - variant: "tsdf-light"
     scene: "thin-rods"
-    chamfer: {max: 0.03821}
-    acc: {max: 0.02115}
-    comp: {max: 0.05526}
-    f1: {min: 0.3876}
-    normal_consistency: {min: 0.6667}
+    chamfer: {max: 0.03832}
+    acc: {max: 0.02109}
+    comp: {max: 0.05555}
+    f1: {min: 0.3873}
+    normal_consistency: {min: 0.6671}
   # poisson-light on thin-rods, seeds 0,1,2:
-  #   chamfer mean 0.032689, std 1.698e-05, σ used 0.000654 (floored) -> max 0.03465
-  #   acc mean 0.038251, std 2.72e-05, σ used 0.000765 (floored) -> max 0.04055
-  #   comp mean 0.027127, std 2.296e-05, σ used 0.000543 (floored) -> max 0.02876
-  #   f1 mean 0.38249, std 0.0002871, σ used 0.00765 (floored) -> min 0.3595
-  #   normal_consistency mean 0.61033, std 0.0007226, σ used 0.0122 (floored) -> min 0.5737
+  #   chamfer mean 0.032791, std 2.334e-05, σ used 0.000656 (floored) -> max 0.03476
+  #   acc mean 0.038466, std 3.89e-05, σ used 0.000769 (floored) -> max 0.04078
+  #   comp mean 0.027115, std 9.881e-06, σ used 0.000542 (floored) -> max 0.02875
+  #   f1 mean 0.38117, std 0.000484, σ used 0.00762 (floored) -> min 0.3583
+  #   normal_consistency mean 0.61137, std 0.0003163, σ used 0.0122 (floored) -> min 0.5746
   #   psnr: no bar, missing in a run
   #   ssim: no bar, missing in a run
   - variant: "poisson-light"
     scene: "thin-rods"
-    chamfer: {max: 0.03465}
-    acc: {max: 0.04055}
-    comp: {max: 0.02876}
-    f1: {min: 0.3595}
-    normal_consistency: {min: 0.5737}
+    chamfer: {max: 0.03476}
+    acc: {max: 0.04078}
+    comp: {max: 0.02875}
+    f1: {min: 0.3583}
+    normal_consistency: {min: 0.5746}
   # tsdf-light on bowl, seeds 0,1,2:
-  #   chamfer mean 0.017032, std 0, σ used 0.000341 (floored) -> max 0.01806
-  #   acc mean 0.018968, std 0, σ used 0.000379 (floored) -> max 0.02011
-  #   comp mean 0.015096, std 0, σ used 0.000302 (floored) -> max 0.01601
-  #   f1 mean 0.40701, std 0, σ used 0.00814 (floored) -> min 0.3825
-  #   normal_consistency mean 0.69608, std 0, σ used 0.0139 (floored) -> min 0.6543
+  #   chamfer mean 0.016916, std 0, σ used 0.000338 (floored) -> max 0.01794
+  #   acc mean 0.018835, std 0, σ used 0.000377 (floored) -> max 0.01997
+  #   comp mean 0.014997, std 2.125e-18, σ used 0.0003 (floored) -> max 0.0159
+  #   f1 mean 0.41167, std 0, σ used 0.00823 (floored) -> min 0.3869
+  #   normal_consistency mean 0.69634, std 0, σ used 0.0139 (floored) -> min 0.6545
   #   psnr: no bar, missing in a run
   #   ssim: no bar, missing in a run
   - variant: "tsdf-light"
     scene: "bowl"
-    chamfer: {max: 0.01806}
-    acc: {max: 0.02011}
-    comp: {max: 0.01601}
-    f1: {min: 0.3825}
-    normal_consistency: {min: 0.6543}
+    chamfer: {max: 0.01794}
+    acc: {max: 0.01997}
+    comp: {max: 0.0159}
+    f1: {min: 0.3869}
+    normal_consistency: {min: 0.6545}
   # poisson-light on bowl, seeds 0,1,2:
-  #   chamfer mean 0.012639, std 1.19e-06, σ used 0.000253 (floored) -> max 0.0134
-  #   acc mean 0.015505, std 3.918e-06, σ used 0.00031 (floored) -> max 0.01644
-  #   comp mean 0.0097732, std 4.153e-06, σ used 0.000195 (floored) -> max 0.01036
-  #   f1 mean 0.76442, std 4.501e-05, σ used 0.0153 (floored) -> min 0.7185
-  #   normal_consistency mean 0.84946, std 0.0001381, σ used 0.017 (floored) -> min 0.7984
+  #   chamfer mean 0.01294, std 7.127e-06, σ used 0.000259 (floored) -> max 0.01372
+  #   acc mean 0.016659, std 1.503e-05, σ used 0.000333 (floored) -> max 0.01766
+  #   comp mean 0.009222, std 1.918e-06, σ used 0.000184 (floored) -> max 0.009776
+  #   f1 mean 0.75234, std 0.0003892, σ used 0.015 (floored) -> min 0.7071
+  #   normal_consistency mean 0.84695, std 0.000334, σ used 0.0169 (floored) -> min 0.7961
   #   psnr: no bar, missing in a run
   #   ssim: no bar, missing in a run
   - variant: "poisson-light"
     scene: "bowl"
-    chamfer: {max: 0.0134}
-    acc: {max: 0.01644}
-    comp: {max: 0.01036}
-    f1: {min: 0.7185}
-    normal_consistency: {min: 0.7984}
+    chamfer: {max: 0.01372}
+    acc: {max: 0.01766}
+    comp: {max: 0.009776}
+    f1: {min: 0.7071}
+    normal_consistency: {min: 0.7961}
   # tsdf-light on textureless-planes, seeds 0,1,2:
-  #   chamfer mean 0.052335, std 0, σ used 0.00105 (floored) -> max 0.05548
-  #   acc mean 0.027364, std 0, σ used 0.000547 (floored) -> max 0.02901
-  #   comp mean 0.077305, std 0, σ used 0.00155 (floored) -> max 0.08195
-  #   f1 mean 0.18214, std 0, σ used 0.00364 (floored) -> min 0.1712
-  #   normal_consistency mean 0.55353, std 0, σ used 0.0111 (floored) -> min 0.5203
+  #   chamfer mean 0.044436, std 8.498e-18, σ used 0.000889 (floored) -> max 0.04711
+  #   acc mean 0.02737, std 0, σ used 0.000547 (floored) -> max 0.02902
+  #   comp mean 0.061503, std 0, σ used 0.00123 (floored) -> max 0.0652
+  #   f1 mean 0.19023, std 0, σ used 0.0038 (floored) -> min 0.1788
+  #   normal_consistency mean 0.55794, std 0, σ used 0.0112 (floored) -> min 0.5244
   #   psnr: no bar, missing in a run
   #   ssim: no bar, missing in a run
   - variant: "tsdf-light"
     scene: "textureless-planes"
-    chamfer: {max: 0.05548}
-    acc: {max: 0.02901}
-    comp: {max: 0.08195}
-    f1: {min: 0.1712}
-    normal_consistency: {min: 0.5203}
+    chamfer: {max: 0.04711}
+    acc: {max: 0.02902}
+    comp: {max: 0.0652}
+    f1: {min: 0.1788}
+    normal_consistency: {min: 0.5244}
   # poisson-light on textureless-planes, seeds 0,1,2:
-  #   chamfer mean 0.068993, std 3.163e-05, σ used 0.00138 (floored) -> max 0.07314
-  #   acc mean 0.036932, std 7.208e-05, σ used 0.000739 (floored) -> max 0.03915
-  #   comp mean 0.10105, std 1.318e-05, σ used 0.00202 (floored) -> max 0.1072
-  #   f1 mean 0.19075, std 0.0002776, σ used 0.00382 (floored) -> min 0.1793
-  #   normal_consistency mean 0.61707, std 0.0009547, σ used 0.0123 (floored) -> min 0.58
+  #   chamfer mean 0.066448, std 4.543e-05, σ used 0.00133 (floored) -> max 0.07044
+  #   acc mean 0.03753, std 3.343e-05, σ used 0.000751 (floored) -> max 0.03979
+  #   comp mean 0.095366, std 6.45e-05, σ used 0.00191 (floored) -> max 0.1011
+  #   f1 mean 0.18851, std 9.069e-05, σ used 0.00377 (floored) -> min 0.1771
+  #   normal_consistency mean 0.62428, std 0.0007008, σ used 0.0125 (floored) -> min 0.5868
   #   psnr: no bar, missing in a run
   #   ssim: no bar, missing in a run
   - variant: "poisson-light"
     scene: "textureless-planes"
-    chamfer: {max: 0.07314}
-    acc: {max: 0.03915}
-    comp: {max: 0.1072}
-    f1: {min: 0.1793}
-    normal_consistency: {min: 0.58}
+    chamfer: {max: 0.07044}
+    acc: {max: 0.03979}
+    comp: {max: 0.1011}
+    f1: {min: 0.1771}
+    normal_consistency: {min: 0.5868}
 ratios:
   # MegaSurf's headline on the scene built for it, set by hand by the same rule: per-seed
   # MS / NG+P chamfer on csg-object 0.5707, 0.4815, 0.5254 (seeds 0-2), mean 0.5259, std 0.0446
