@@ -80,7 +80,7 @@ def _torch_cost():
 @contextlib.contextmanager
 def _counting(counter: dict[str, int]):
     """Count the hypotheses whose cost both searches evaluate, by plane_cost and by the compiled
-    growth rounds (a measurement wrapper)."""
+    growth rounds and sweeps (a measurement wrapper)."""
     from unittest import mock
 
     import recon.prior.fullpm as fullpm
@@ -92,17 +92,19 @@ def _counting(counter: dict[str, int]):
         counter["n"] += int(uv.shape[0])
         return real(ref, srcs, uv, *args, **kwargs)
 
-    real_round = patchmatch.grow_round
+    def counting(real):
+        def counted_round(*args):
+            out = real(*args)
+            counter["n"] += int(out[4].sum())
+            return out
 
-    def counted_round(*args):
-        out = real_round(*args)
-        counter["n"] += int(out[4].sum())
-        return out
+        return counted_round
 
     with mock.patch.object(patchmatch, "plane_cost", counted):
         with mock.patch.object(fullpm, "plane_cost", counted):
-            with mock.patch.object(patchmatch, "grow_round", counted_round):
-                yield
+            with mock.patch.object(patchmatch, "grow_round", counting(patchmatch.grow_round)):
+                with mock.patch.object(patchmatch, "sweep_round", counting(patchmatch.sweep_round)):
+                    yield
 
 
 def _build(ds, points, cfg, views):

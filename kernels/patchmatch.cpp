@@ -653,9 +653,131 @@ std::vector<at::Tensor> grow_round(
   return {ok, best_d, best_n, best_c, evaluated};
 }
 
+
+// ---- one refinement sweep of the light search (recon/prior/patchmatch.py's _sweep, its twin) --
+
+struct Sweep {  // the state a sweep reads, its draws and its outputs
+  const int64_t* pix;           // [P, 2] the active pixels (u, v), in the twin's order
+  const bool* active;           // [H, W]
+  const float *depth, *normal;  // [H, W], [H, W, 3]
+  const float* cost;            // [H, W]
+  const float *rnd, *rndn;      // [P, R] uniform, [P, R, 3] normal draws (the twin's order)
+  int R;
+  float step, tilt_sigma;
+  bool* better;                 // [P] outputs: whether the pixel's plane changed, and the plane
+  float *out_d, *out_n, *out_c;
+  int32_t* evaluated;           // [P] the hypotheses whose cost was evaluated
+};
+
+// Each active pixel tries the planes of its 8 active neighbours (1 px), extrapolated to its ray,
+// and R perturbations of its own (depth within +-step, tilts of tilt_sigma); it keeps the
+// cheapest where it costs less than its current plane (first of equals, as the twin's min).
+template <bool W>
+void sweep_pixel(const Scene& sc, const Sweep& g, int64_t i, PixelPatch& pp) {
+  static const int kDirs[8][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1},
+                                  {1, 1}, {1, -1}, {-1, 1}, {-1, -1}};
+  const int u = static_cast<int>(g.pix[2 * i]), v = static_cast<int>(g.pix[2 * i + 1]);
+  const int h = sc.h, w = sc.w;
+  const int64_t at = static_cast<int64_t>(v) * w + u;
+  float q0[3];
+  ray(sc.ref, static_cast<float>(u), static_cast<float>(v), q0);
+  float best_c = kInf, best_d = kNan, best_n[3] = {kNan, kNan, kNan};
+  bool first = true;
+  int evaluated = 0;
+  auto consider = [&](float d, const float* n, bool ok) {
+    const bool use = ok && std::isfinite(d);
+    evaluated += use;
+    const float c = use ? hypothesis_cost<W>(sc, u, v, d, n, pp) : kInf;
+    if (first || c < best_c) {
+      best_c = c;
+      best_d = d;
+      std::copy(n, n + 3, best_n);
+      first = false;
+    }
+  };
+  for (const auto& dir : kDirs) {
+    const int nu = u + dir[0], nv = v + dir[1];
+    const bool inside = nu >= 0 && nu < w && nv >= 0 && nv < h;
+    const int cu = std::min(std::max(nu, 0), w - 1), cv = std::min(std::max(nv, 0), h - 1);
+    const int64_t nat = static_cast<int64_t>(cv) * w + cu;
+    float qn[3];
+    ray(sc.ref, static_cast<float>(nu), static_cast<float>(nv), qn);
+    const float* n_nb = g.normal + 3 * nat;
+    consider(plane_depth(q0, g.depth[nat], n_nb, qn), n_nb, inside && g.active[nat]);
+  }
+  const float d_own = g.depth[at];
+  const float* n_own = g.normal + 3 * at;
+  for (int j = 0; j < g.R; ++j) {
+    const float d = d_own + (g.rnd[i * g.R + j] * 2.0f - 1.0f) * g.step;
+    float n[3];
+    tilted(n_own, g.rndn + 3 * (i * g.R + j), g.tilt_sigma, q0, n);
+    consider(d, n, true);
+  }
+  const bool b = best_c < g.cost[at];
+  g.evaluated[i] = evaluated;
+  g.better[i] = b;
+  g.out_d[i] = b ? best_d : d_own;
+  g.out_c[i] = b ? best_c : g.cost[at];
+  for (int k = 0; k < 3; ++k) g.out_n[3 * i + k] = b ? best_n[k] : n_own[k];
+}
+
+SURFBENCH_CLONES __attribute__((flatten)) void sweep_range(const Scene& sc, const Sweep& g,
+                                                           int64_t begin, int64_t end) {
+  PixelPatch pp;
+  for (int64_t i = begin; i < end; ++i) {
+    if (sc.set.sigma_color > 0.0f)
+      sweep_pixel<true>(sc, g, i, pp);
+    else
+      sweep_pixel<false>(sc, g, i, pp);
+  }
+}
+
+std::vector<at::Tensor> sweep_round(
+    const at::Tensor& ref_grey, const at::Tensor& ref_cam, const at::Tensor& src_grey,
+    const at::Tensor& src_cam, const at::Tensor& pix_, const at::Tensor& active_,
+    const at::Tensor& depth_, const at::Tensor& normal_, const at::Tensor& cost_,
+    const at::Tensor& rnd_, const at::Tensor& rndn_, double step, double tilt_sigma,
+    int64_t patch, int64_t dilation, int64_t best_k, double min_texture, double sigma_color,
+    double min_weighted_var) {
+  const Scene sc = make_scene(ref_grey, ref_cam, src_grey, src_cam, patch, dilation, best_k,
+                              min_texture, sigma_color, min_weighted_var);
+  auto pix = pix_.to(at::kLong).contiguous();
+  auto active = active_.to(at::kBool).contiguous();
+  auto depth = depth_.contiguous();
+  auto normal = normal_.contiguous();
+  auto cost = cost_.contiguous();
+  auto rnd = rnd_.contiguous();
+  auto rndn = rndn_.contiguous();
+  const int64_t P = pix.size(0);
+  TORCH_CHECK(depth.scalar_type() == at::kFloat && normal.scalar_type() == at::kFloat &&
+                  cost.scalar_type() == at::kFloat && rnd.scalar_type() == at::kFloat &&
+                  rndn.scalar_type() == at::kFloat,
+              "patchmatch: float32 tensors only");
+  TORCH_CHECK(active.dim() == 2 && active.size(0) == sc.h && active.size(1) == sc.w &&
+                  depth.numel() == sc.h * sc.w && cost.numel() == sc.h * sc.w &&
+                  normal.numel() == 3 * sc.h * sc.w,
+              "patchmatch: active, depth, cost [H, W] and normal [H, W, 3] of the reference view");
+  TORCH_CHECK(rnd.dim() == 2 && rnd.size(0) == P && rnd.size(1) <= kMaxRefine &&
+                  rndn.numel() == 3 * rnd.numel(),
+              "patchmatch: draws [P, R] and [P, R, 3], R <= 64");
+  auto better = at::zeros({P}, pix.options().dtype(at::kBool));
+  auto out_d = at::empty({P}, depth.options());
+  auto out_n = at::empty({P, 3}, depth.options());
+  auto out_c = at::empty({P}, depth.options());
+  auto evaluated = at::empty({P}, pix.options().dtype(at::kInt));
+  const Sweep g{pix.data_ptr<int64_t>(), active.data_ptr<bool>(), depth.data_ptr<float>(),
+                normal.data_ptr<float>(), cost.data_ptr<float>(), rnd.data_ptr<float>(),
+                rndn.data_ptr<float>(), static_cast<int>(rnd.size(1)), static_cast<float>(step),
+                static_cast<float>(tilt_sigma), better.data_ptr<bool>(), out_d.data_ptr<float>(),
+                out_n.data_ptr<float>(), out_c.data_ptr<float>(), evaluated.data_ptr<int32_t>()};
+  at::parallel_for(0, P, 16, [&](int64_t begin, int64_t end) { sweep_range(sc, g, begin, end); });
+  return {better, out_d, out_n, out_c, evaluated};
+}
+
 }  // namespace
 
 TORCH_LIBRARY(surfbench_patchmatch, m) {
   m.def("plane_cost", &plane_cost);
   m.def("grow_round", &grow_round);
+  m.def("sweep_round", &sweep_round);
 }

@@ -248,3 +248,42 @@ def test_a_growth_round_counts_the_hypotheses_it_evaluates(plane, monkeypatch):
     assert failed.any() and ok.any()
     assert torch.equal(evaluated[failed], proposers[failed] + cfg.refine)
     assert (evaluated[ok] > proposers[ok] + cfg.refine).all()
+
+
+@pytest.mark.parametrize("cfg", [MVSConfig(), MVSConfig(sigma_color=0.2, refine=2)],
+                         ids=["plain", "bilateral"])  # fmt: skip
+def test_a_refinement_sweep_on_the_kernel_is_the_twins_sweep(plane, cfg, monkeypatch):
+    """From the same state and draws, the compiled sweep changes the same pixels to the same
+    planes as the twin's; the costs differ by a rounding."""
+    points = np.array(
+        [[x, y, 0.0] for x in np.linspace(-0.5, 0.5, 5) for y in np.linspace(-0.5, 0.5, 5)]
+    )
+    captured = []
+    twin = pm._sweep
+
+    def spy(ref, srcs, active, depth, normal, cost, step, cfg_, gen):
+        state = [t.clone() for t in (active, depth, normal, cost)]
+        captured.append((ref, srcs, *state, step, gen.get_state()))
+        return twin(ref, srcs, active, depth, normal, cost, step, cfg_, gen)
+
+    with monkeypatch.context() as m:
+        m.setattr(pm, "_sweep", spy)
+        m.setattr(pm, "compiled_grows", lambda *a: False)
+        mvs_prior(plane, points, cfg, views=[0])
+    assert len(captured) == cfg.refine_sweeps
+    changed = 0
+    for ref, srcs, active, depth, normal, cost, step, state in captured:
+        out = []
+        for fn in (pm._sweep, pm._sweep_compiled):
+            d, n, c = depth.clone(), normal.clone(), cost.clone()
+            fn(ref, srcs, active, d, n, c, step, cfg, torch.Generator().set_state(state))
+            out.append((d, n, c))
+        (d0, n0, c0), (d1, n1, c1) = out
+        moved0, moved1 = d0 != depth, d1 != depth
+        assert torch.equal(moved0 & active, moved1 & active)
+        torch.testing.assert_close(d1[active], d0[active], rtol=1e-6, atol=1e-6)
+        torch.testing.assert_close(n1[active], n0[active], rtol=1e-6, atol=1e-6)
+        torch.testing.assert_close(c1[active], c0[active], rtol=0, atol=2e-5)
+        assert not torch.isfinite(d1[~active]).any()
+        changed += int((moved0 & active).sum())
+    assert changed > 100  # the sweeps had work

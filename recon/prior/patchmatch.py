@@ -58,6 +58,7 @@ __all__ = [
     "propagate_view",
     "compiled_grows",
     "grow_round",
+    "sweep_round",
 ]
 
 # The 8 directions at 1, 3 and 5 px from which a candidate takes its neighbours' planes.
@@ -310,7 +311,7 @@ def compiled_covers(ref: View, srcs: list[View], cfg: MVSConfig) -> bool:
 
 # The compiled cost's revision in the prior's cache key: raised whenever a change to
 # kernels/patchmatch.cpp moves any cost by a float rounding (priors grown on it differ then)
-KERNEL_REVISION = 3
+KERNEL_REVISION = 4
 
 
 def uses_kernel() -> bool:
@@ -538,7 +539,8 @@ def propagate_view(
     active[suv[:, 1], suv[:, 0]] = True
     new = active.clone()
     offsets = _propagation_offsets(cfg, dev)
-    grow = _grow_compiled if compiled_grows(ref, srcs, cfg) else _grow
+    compiled = compiled_grows(ref, srcs, cfg)
+    grow, sweep = (_grow_compiled, _sweep_compiled) if compiled else (_grow, _sweep)
     rounds = 0
     for rounds in range(1, cfg.max_rounds + 1):
         near = _dilate(new, cfg.window)
@@ -563,7 +565,7 @@ def propagate_view(
         new[u_ok[:, 1], u_ok[:, 0]] = True
         active |= new
     for k in range(cfg.refine_sweeps):
-        _sweep(ref, srcs, active, depth, normal, cost, cfg.refine_range * accuracy / 2**k, cfg, gen)
+        sweep(ref, srcs, active, depth, normal, cost, cfg.refine_range * accuracy / 2**k, cfg, gen)
     n_world = normal @ ref.R.T
     return ViewDepth(
         depth=depth.cpu().numpy(),
@@ -575,10 +577,33 @@ def propagate_view(
     )
 
 
+def _sweep_compiled(ref, srcs, active, depth, normal, cost, step, cfg, gen) -> None:
+    """`_sweep` on the compiled kernel (kernels/patchmatch.cpp's sweep_round), one pixel per
+    thread: the same draws in the same order, the same rule, in place."""
+    vu = active.nonzero()
+    if vu.shape[0] == 0:
+        return
+    uv = torch.stack([vu[:, 1], vu[:, 0]], dim=-1)
+    p, r = uv.shape[0], cfg.refine
+    rnd = torch.rand(p, r, generator=gen, device=uv.device) if r else torch.zeros(p, 0)
+    rndn = torch.randn((p, r, 3), generator=gen, device=uv.device) if r else torch.zeros(p, 0, 3)
+    ref_cam, src_grey, src_cam = _packed(ref, tuple(srcs))
+    better, d, n, c, _ = sweep_round(
+        ref.grey, ref_cam, src_grey, src_cam, uv, active, depth, normal, cost, rnd, rndn,
+        step, cfg.tilt_sigma / 2, cfg.patch, cfg.dilation, cfg.best_k, cfg.min_texture,
+        cfg.sigma_color, cfg.min_weighted_var,
+    )  # fmt: skip
+    sel = vu[better]
+    depth[sel[:, 0], sel[:, 1]] = d[better]
+    normal[sel[:, 0], sel[:, 1]] = n[better]
+    cost[sel[:, 0], sel[:, 1]] = c[better]
+
+
 def _sweep(ref, srcs, active, depth, normal, cost, step, cfg, gen) -> None:
     """One refinement sweep over the active pixels, in place: each tries the planes of its 8
     active neighbours (1 px) and `cfg.refine` perturbations of its own (depth within +-step,
-    tilts of half the growth's sigma) and keeps the cheapest; its cost never rises."""
+    tilts of half the growth's sigma) and keeps the cheapest; its cost never rises. The twin of
+    `_sweep_compiled`."""
     h, w = ref.hw
     vu = active.nonzero()
     if vu.shape[0] == 0:
@@ -642,6 +667,12 @@ def grow_round(*args) -> list[Tensor]:
     """The kernel's growth round: (accepted, depth, normal, cost, hypotheses evaluated) per
     candidate; a function of its own so that a measurement can count the hypotheses."""
     return kernels.load("patchmatch").grow_round(*args)
+
+
+def sweep_round(*args) -> list[Tensor]:
+    """The kernel's refinement sweep: (changed, depth, normal, cost, hypotheses evaluated) per
+    active pixel; a function of its own, as `grow_round`."""
+    return kernels.load("patchmatch").sweep_round(*args)
 
 
 def _grow(ref, srcs, uv, active, depth, normal, offsets, accuracy, cfg, gen):
