@@ -294,9 +294,11 @@ PAPER_STORE = Path(__file__).parent.parent / "reports" / "paper" / "results.sqli
 
 @pytest.fixture
 def as_the_stores_were_made(monkeypatch):
-    """The committed stores were made on the PyTorch paths with torch's foreach AdamW, which
-    their run ids say: they are read with the kernels off and `--set optim.fused=false`
-    (docs/encoding.md, "Run identity")."""
+    """The committed stores' core runs were made on the PyTorch paths with torch's foreach
+    AdamW, which their run ids say: they are read with the kernels off and `--set
+    optim.fused=false` (docs/encoding.md, "Run identity"); runs made on the kernels since (the
+    paper store's classical baselines) are shown for them (docs/ablations.md,
+    "Implementations")."""
     import kernels
 
     monkeypatch.setenv("SURFBENCH_KERNELS", "off")
@@ -314,9 +316,10 @@ def test_the_committed_paper_store_holds_its_bars(tmp_path, as_the_stores_were_m
     assert s.bars and s.failed_bars == 0 and s.exit_code == 0, [
         (b.subject, b.scene_key, b.metric, b.reason) for b in s.bars if b.verdict == "fail"
     ]
-    # every run of today's plan is in the store (a change to the run ids shows here), and
-    # every variant has bars
-    assert s.left == 0
+    # every run of today's plan is in the store, on one implementation or the other (a change
+    # to the run ids shows here: the classical runs are on the kernels, the core's are not, so
+    # 24 are due under their own ids), and every variant has bars
+    assert sum(s.counts.values()) == len(s.plan) == 132 and s.left == 24
     assert {r.spec.variant for r in s.plan} == {b.subject for b in s.bars if "/" not in b.subject}
     assert {b.subject for b in s.bars if "/" in b.subject} == {"MS / NG+P"}
 
