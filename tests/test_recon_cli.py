@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import json
+from types import SimpleNamespace
 
 import pytest
 from test_recon_train import TINY
@@ -90,7 +91,8 @@ def fake_run(monkeypatch):
         seen.update(cfg=cfg, out=out_dir)
         return _Result()
 
-    monkeypatch.setattr(synthetic, "render", lambda scene: "dataset")
+    # a stand-in dataset: the CLI reads only its training views before `train`
+    monkeypatch.setattr(synthetic, "render", lambda scene: SimpleNamespace(train_ids=[0, 1]))
     monkeypatch.setattr(recon.train, "train", train)
     return seen
 

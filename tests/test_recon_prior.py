@@ -392,7 +392,17 @@ def test_max_tries_caps_how_often_a_candidate_is_evaluated(plane, monkeypatch):
         count["n"] += uv.shape[0]
         return real(ref, srcs, uv, *args, **kwargs)
 
+    def counted_round(real_round):  # the compiled rounds count what they evaluate
+        def wrapper(*args):
+            out = real_round(*args)
+            count["n"] += int(out[4].sum())
+            return out
+
+        return wrapper
+
     monkeypatch.setattr(pm, "plane_cost", counted)
+    monkeypatch.setattr(pm, "grow_round", counted_round(pm.grow_round))
+    monkeypatch.setattr(pm, "sweep_round", counted_round(pm.sweep_round))
     seen = {}
     for tries in (0, 1, 2):
         count["n"] = 0
