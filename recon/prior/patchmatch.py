@@ -338,6 +338,21 @@ def _packed(ref: View, srcs: tuple[View, ...]) -> tuple[Tensor, Tensor, Tensor]:
     )
 
 
+def _cost_settings(cfg: MVSConfig) -> tuple:
+    """The cost's settings in the order every kernel entry point takes them."""
+    return (cfg.patch, cfg.dilation, cfg.best_k, cfg.min_texture, cfg.sigma_color,
+            cfg.min_weighted_var)  # fmt: skip
+
+
+def _refine_draws(p: int, r: int, gen: torch.Generator, device) -> tuple[Tensor, Tensor]:
+    """The twins' random draws of p pixels' r perturbations, in their order: the depths'
+    uniforms [p, r], then the normals' noise [p, r, 3] (no draw at all for r = 0)."""
+    if not r:
+        return torch.zeros(p, 0), torch.zeros(p, 0, 3)
+    rnd = torch.rand(p, r, generator=gen, device=device)
+    return rnd, torch.randn((p, r, 3), generator=gen, device=device)
+
+
 def plane_cost(
     ref: View, srcs: list[View], uv: Tensor, depth: Tensor, normal: Tensor, cfg: MVSConfig
 ) -> Tensor:
@@ -350,8 +365,7 @@ def plane_cost(
         ref_cam, src_grey, src_cam = _packed(ref, tuple(srcs))
         return kernels.load("patchmatch").plane_cost(
             ref.grey, ref_cam, src_grey, src_cam, uv, depth.float(), normal.float(),
-            cfg.patch, cfg.dilation, cfg.best_k, cfg.min_texture, cfg.sigma_color,
-            cfg.min_weighted_var,
+            *_cost_settings(cfg),
         )  # fmt: skip
     return torch_plane_cost(ref, srcs, uv, depth, normal, cfg)
 
@@ -584,14 +598,11 @@ def _sweep_compiled(ref, srcs, active, depth, normal, cost, step, cfg, gen) -> N
     if vu.shape[0] == 0:
         return
     uv = torch.stack([vu[:, 1], vu[:, 0]], dim=-1)
-    p, r = uv.shape[0], cfg.refine
-    rnd = torch.rand(p, r, generator=gen, device=uv.device) if r else torch.zeros(p, 0)
-    rndn = torch.randn((p, r, 3), generator=gen, device=uv.device) if r else torch.zeros(p, 0, 3)
+    rnd, rndn = _refine_draws(uv.shape[0], cfg.refine, gen, uv.device)
     ref_cam, src_grey, src_cam = _packed(ref, tuple(srcs))
     better, d, n, c, _ = sweep_round(
         ref.grey, ref_cam, src_grey, src_cam, uv, active, depth, normal, cost, rnd, rndn,
-        step, cfg.tilt_sigma / 2, cfg.patch, cfg.dilation, cfg.best_k, cfg.min_texture,
-        cfg.sigma_color, cfg.min_weighted_var,
+        step, cfg.tilt_sigma / 2, *_cost_settings(cfg),
     )  # fmt: skip
     sel = vu[better]
     depth[sel[:, 0], sel[:, 1]] = d[better]
@@ -650,15 +661,12 @@ def _grow_compiled(ref, srcs, uv, active, depth, normal, offsets, accuracy, cfg,
     planarity test: the same random draws in the same order, the same rules, the same returns.
     The kernel tests planarity only where the cost threshold passed (the twin tests every
     candidate, then ands the two), so most of the twin's planarity costs are never spent."""
-    p, r = uv.shape[0], cfg.refine
-    rnd = torch.rand(p, r, generator=gen, device=uv.device) if r else torch.zeros(p, 0)
-    rndn = torch.randn((p, r, 3), generator=gen, device=uv.device) if r else torch.zeros(p, 0, 3)
+    rnd, rndn = _refine_draws(uv.shape[0], cfg.refine, gen, uv.device)
     ref_cam, src_grey, src_cam = _packed(ref, tuple(srcs))
     ok, d, n, c, _ = grow_round(
         ref.grey, ref_cam, src_grey, src_cam, uv, active, depth, normal, offsets, rnd, rndn,
         accuracy, cfg.tilt_sigma, cfg.max_cost, cfg.neighbour_px, cfg.distinct_range,
-        cfg.distinct_margin, cfg.patch, cfg.dilation, cfg.best_k, cfg.min_texture,
-        cfg.sigma_color, cfg.min_weighted_var,
+        cfg.distinct_margin, *_cost_settings(cfg),
     )  # fmt: skip
     return ok, d, n, c
 
